@@ -1,0 +1,46 @@
+# Two commands do all the set-up on a fresh machine:
+#   make run    create .venv if needed, start the rig on the paper's case,
+#               serving rerun on 127.0.0.1
+#   make test   create .venv if needed, run the whole test suite
+#
+# DDS discovery stays on this machine unless you already chose otherwise
+# (see the README, "Networking").
+
+SHELL := /bin/bash
+PYTHON ?= python3
+VENV ?= .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+CONFIG ?= config/paper_jis6306.yaml
+ARGS ?=
+PYTEST_ARGS ?=
+
+export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
+# The ROS wheels install their ament index into the venv.
+export AMENT_PREFIX_PATH ?= $(abspath $(VENV))
+export PYTHONDONTWRITEBYTECODE ?=
+
+.PHONY: run test bench venv clean
+
+venv: $(STAMP)
+
+$(STAMP): requirements.txt requirements-ros.txt setup.py
+	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -r requirements-ros.txt -r requirements.txt
+	$(BIN)/python -m pip install --quiet --no-deps -e .
+	@$(BIN)/rerun analytics disable >/dev/null 2>&1 || true
+	@touch $@
+
+run: $(STAMP)
+	$(BIN)/bearing-sim frequencies --config $(CONFIG)
+	$(BIN)/bearing-sim simulate --config $(CONFIG) --duration 1.5 --out run.npz --plot fig.png $(ARGS)
+
+test: $(STAMP)
+	$(BIN)/python -m pytest $(PYTEST_ARGS)
+
+bench: $(STAMP)
+	$(BIN)/python benchmarks/bench_offline.py
+
+clean:
+	rm -rf $(VENV) build install log .pytest_cache

@@ -1,0 +1,228 @@
+"""Rig configuration: one ROS-params YAML file for the node and the CLI.
+
+The file has the ROS 2 parameter-file shape, with nested groups::
+
+    /**:
+      ros__parameters:
+        rotor: {disk_mass: 32.1, ...}
+        fault: {type: inner, diameter: 0.5e-3, ...}
+
+Nested keys flatten to dotted names (``fault.diameter``), the same names the
+node declares as ROS parameters and ``--set`` overrides. Every value is
+validated; unknown keys are refused with the closest known key suggested.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Iterable, Mapping
+
+import yaml
+
+from .physics.params import (BearingParams, FaultParams, ParameterError, RotorParams,
+                             SamplingParams, SensorParams, SpeedParams, coerce, check)
+from .rig_params import RigParams
+
+__all__ = ["Config", "ConfigError", "load_config", "parse_overrides", "GROUPS"]
+
+# Group name -> dataclass, in the order they are written out.
+GROUPS = {
+    "rotor": RotorParams,
+    "bearing": BearingParams,
+    "fault": FaultParams,
+    "speed": SpeedParams,
+    "sampling": SamplingParams,
+    "sensor": SensorParams,
+}
+
+
+class ConfigError(ParameterError):
+    """The configuration file or an override is malformed or invalid."""
+
+
+@dataclass(frozen=True)
+class Config:
+    """The full, validated configuration of one rig."""
+
+    rotor: RotorParams = field(default_factory=RotorParams)
+    bearing: BearingParams = field(default_factory=BearingParams)
+    fault: FaultParams = field(default_factory=FaultParams)
+    speed: SpeedParams = field(default_factory=SpeedParams)
+    sampling: SamplingParams = field(default_factory=SamplingParams)
+    sensor: SensorParams = field(default_factory=SensorParams)
+    rig: RigParams = field(default_factory=RigParams)
+
+    def __post_init__(self):
+        if self.fault.type != "none" and self.fault.diameter >= self.bearing.ball_diameter:
+            raise ConfigError(
+                f"fault.diameter = {self.fault.diameter!r}: must be < bearing.ball_diameter = "
+                f"{self.bearing.ball_diameter!r} m (the ball must span the pit)")
+        if self.fault.type == "ball" and self.fault.ball_index >= self.bearing.ball_count:
+            raise ConfigError(
+                f"fault.ball_index = {self.fault.ball_index}: must be < bearing.ball_count = "
+                f"{self.bearing.ball_count}")
+
+    def flat(self) -> dict[str, Any]:
+        """Dotted key -> value for every parameter (top-level rig keys undotted)."""
+        out = {}
+        for name in GROUPS:
+            group = getattr(self, name)
+            for f in dataclasses.fields(group):
+                out[f"{name}.{f.name}"] = getattr(group, f.name)
+        for f in dataclasses.fields(self.rig):
+            out[f.name] = getattr(self.rig, f.name)
+        return out
+
+    def nested(self) -> dict[str, Any]:
+        """Group -> {key: value}, rig keys at the top level."""
+        out: dict[str, Any] = {}
+        for key, value in self.flat().items():
+            if "." in key:
+                g, k = key.split(".", 1)
+                out.setdefault(g, {})[k] = value
+            else:
+                out[key] = value
+        return out
+
+    def to_yaml(self) -> str:
+        """The configuration in ROS params-file form (loads back to an equal Config)."""
+        return yaml.safe_dump({"/**": {"ros__parameters": self.nested()}}, sort_keys=False)
+
+    def with_overrides(self, overrides: Mapping[str, Any]) -> Config:
+        """A new Config with dotted keys replaced (validated)."""
+        flat = self.flat()
+        flat.update(_check_keys(overrides))
+        return from_flat(flat)
+
+
+def _known_keys() -> dict[str, dict]:
+    keys = {}
+    for name, cls in GROUPS.items():
+        for f in dataclasses.fields(cls):
+            keys[f"{name}.{f.name}"] = f.metadata
+    for f in dataclasses.fields(RigParams):
+        keys[f.name] = f.metadata
+    return keys
+
+
+KNOWN_KEYS = _known_keys()
+
+
+def _check_keys(flat: Mapping[str, Any]) -> dict[str, Any]:
+    out = {}
+    for key, value in flat.items():
+        if key not in KNOWN_KEYS:
+            close = difflib.get_close_matches(key, list(KNOWN_KEYS), n=1, cutoff=0.6)
+            hint = f"; did you mean {close[0]!r}?" if close else ""
+            group = key.split(".", 1)[0]
+            if not close and "." in key and group in GROUPS:
+                names = ", ".join(f.name for f in dataclasses.fields(GROUPS[group]))
+                hint = f"; {group} has {names}"
+            raise ConfigError(f"unknown key {key!r}{hint}")
+        out[key] = value
+    return out
+
+
+def from_flat(flat: Mapping[str, Any]) -> Config:
+    """Build a Config from dotted keys; missing keys take their defaults."""
+    flat = _check_keys(flat)
+    groups: dict[str, dict] = {name: {} for name in GROUPS}
+    rig = {}
+    for key, value in flat.items():
+        meta = KNOWN_KEYS[key]
+        value = coerce(key, value, meta)
+        check(key, value, meta)
+        if "." in key:
+            g, k = key.split(".", 1)
+            groups[g][k] = value
+        else:
+            rig[key] = value
+    built = {name: cls(**groups[name]) for name, cls in GROUPS.items()}
+    return Config(**built, rig=RigParams(**rig))
+
+
+def _flatten(tree: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    out = {}
+    for key, value in tree.items():
+        if not isinstance(key, str):
+            raise ConfigError(f"key {prefix}{key!r}: keys must be strings")
+        name = f"{prefix}{key}"
+        if isinstance(value, Mapping):
+            out.update(_flatten(value, name + "."))
+        else:
+            out[name] = value
+    return out
+
+
+def _unwrap(doc: Any, source: str) -> Mapping[str, Any]:
+    if doc is None:
+        return {}
+    if not isinstance(doc, Mapping):
+        raise ConfigError(f"{source}: expected a mapping at the top level, got "
+                          f"{type(doc).__name__}")
+    wrapped = [v for v in doc.values() if isinstance(v, Mapping) and "ros__parameters" in v]
+    if wrapped:
+        if len(doc) != 1:
+            raise ConfigError(f"{source}: expected one node entry (e.g. '/**:') holding "
+                              f"ros__parameters, found {', '.join(map(str, doc))}")
+        node = next(iter(doc.values()))
+        extra = set(node) - {"ros__parameters"}
+        if extra:
+            raise ConfigError(f"{source}: unexpected keys beside ros__parameters: "
+                              f"{', '.join(sorted(extra))}")
+        params = node["ros__parameters"]
+        if params is None:
+            return {}
+        if not isinstance(params, Mapping):
+            raise ConfigError(f"{source}: ros__parameters must be a mapping")
+        return params
+    return doc
+
+
+def parse_overrides(items: Iterable[str]) -> dict[str, Any]:
+    """``["fault.diameter=1e-3", ...]`` -> {"fault.diameter": 0.001, ...} (YAML scalars)."""
+    out = {}
+    for item in items:
+        if "=" not in item:
+            raise ConfigError(f"--set {item!r}: expected key=value, e.g. fault.diameter=0.001")
+        key, text = item.split("=", 1)
+        key = key.strip()
+        try:
+            value = yaml.safe_load(text) if text.strip() else ""
+        except yaml.YAMLError as exc:
+            raise ConfigError(f"--set {item!r}: value is not a YAML scalar ({exc})") from None
+        if isinstance(value, (dict, list)):
+            raise ConfigError(f"--set {item!r}: value must be a scalar")
+        out[key] = value
+    return out
+
+
+def load_config(path: str | Path | None = None,
+                overrides: Mapping[str, Any] | None = None) -> Config:
+    """Read and validate a config file (None: the defaults), then apply overrides."""
+    flat: dict[str, Any] = {}
+    if path is not None:
+        path = Path(path)
+        try:
+            text = path.read_text()
+        except OSError as exc:
+            raise ConfigError(f"cannot read config {str(path)!r}: {exc.strerror}") from None
+        try:
+            doc = yaml.safe_load(text)
+        except yaml.YAMLError as exc:
+            mark = getattr(exc, "problem_mark", None)
+            where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+            problem = getattr(exc, "problem", None) or str(exc)
+            raise ConfigError(f"{path}: malformed YAML{where}: {problem}") from None
+        flat = _flatten(_unwrap(doc, str(path)))
+    if overrides:
+        flat.update(overrides)
+    try:
+        return from_flat(flat)
+    except ParameterError as exc:
+        if isinstance(exc, ConfigError) or path is None:
+            raise ConfigError(str(exc)) from None
+        raise ConfigError(f"{path}: {exc}") from None

@@ -1,0 +1,325 @@
+"""Compiled stepping kernel: 6-DOF rotor on two Hertzian ball bearings.
+
+State layout (SI): ``y = [xR, yR, xp, yp, xL, yL, and their six velocities]``
+(m, m/s), as in the paper's equations; angles are kept apart as
+``angles = [phi, phi_c, revolutions]`` with phi, phi_c wrapped to [0, 2 pi).
+
+The clearance drop ``u_i`` of a defect switches on and off at times that
+depend only on the shaft and cage angles. Within one output sample the speed
+is linear in time, so both angles are exact quadratics and every window edge
+is the root of a quadratic. The kernel finds those roots, splits the sample
+at them and integrates each piece with classical RK4 at steps no longer than
+``h_max``. Nothing discontinuous is ever stepped across, which is why a 10 µs
+step resolves a 34 µs defect passage.
+
+Per-sample arithmetic never depends on where a block starts, so any chunking
+of a run is bit-identical to one long call.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+__all__ = ["advance", "rhs_forces", "N_OUT", "OUT", "P"]
+
+TWO_PI = 2.0 * math.pi
+MAX_BREAKS = 512
+
+# Layout of the packed parameter vector.
+P = dict(m_right=0, m_left=1, m_disk=2, k=3, c_bearing=4, c_disk=5, e=6, g=7, gamma=8,
+         kb_left=9, kb_right=10)
+N_PARAMS = len(P)
+
+# Output columns per sample.
+OUT = dict(
+    x_right=0, y_right=1, x_disk=2, y_disk=3, x_left=4, y_left=5,
+    vx_right=6, vy_right=7, vx_disk=8, vy_disk=9, vx_left=10, vy_left=11,
+    ax_right=12, ay_right=13, ax_disk=14, ay_disk=15, ax_left=16, ay_left=17,
+    fx_left=18, fy_left=19, fx_right=20, fy_right=21, shaft_angle=22, shaft_speed=23,
+    cage_angle=24,
+)
+N_OUT = len(OUT)
+
+
+@njit(cache=True, inline="always")
+def _contact(x, y, c, s, gamma, kb, u, nb):
+    """Total Hertz force (N) of one bearing: -sum kb [x c + y s - gamma - u]_+^1.5 (c, s)."""
+    fx = 0.0
+    fy = 0.0
+    for i in range(nb):
+        d = x * c[i] + y * s[i] - gamma - u[i]
+        if d > 0.0:
+            f = kb * d * math.sqrt(d)
+            fx -= f * c[i]
+            fy -= f * s[i]
+    return fx, fy
+
+
+@njit(cache=True)
+def _rhs(y, c, s, u_left, u_right, cph, sph, w, alpha, p, nb, dy, force):
+    """Time derivative of ``y`` into ``dy``; bearing forces (N) into ``force``."""
+    m_r = p[0]
+    m_l = p[1]
+    m_p = p[2]
+    k = p[3]
+    cb = p[4]
+    cp = p[5]
+    e = p[6]
+    g = p[7]
+    gamma = p[8]
+    x_r, y_r, x_p, y_p, x_l, y_l = y[0], y[1], y[2], y[3], y[4], y[5]
+    fx_l, fy_l = _contact(x_l, y_l, c, s, gamma, p[9], u_left, nb)
+    fx_r, fy_r = _contact(x_r, y_r, c, s, gamma, p[10], u_right, nb)
+    # Unbalance m_p e (w^2 cos phi + alpha sin phi, w^2 sin phi - alpha cos phi).
+    radial = m_p * e * w * w
+    tangential = m_p * e * alpha
+    fu_x = radial * cph + tangential * sph
+    fu_y = radial * sph - tangential * cph
+    for i in range(6):
+        dy[i] = y[6 + i]
+    dy[6] = (fx_r - cb * y[6] - k * (x_r - x_p)) / m_r
+    dy[7] = (fy_r - cb * y[7] - k * (y_r - y_p)) / m_r - g
+    dy[8] = (fu_x - cp * y[8] - k * (2.0 * x_p - x_r - x_l)) / m_p
+    dy[9] = (fu_y - cp * y[9] - k * (2.0 * y_p - y_r - y_l)) / m_p - g
+    dy[10] = (fx_l - cb * y[10] - k * (x_l - x_p)) / m_l
+    dy[11] = (fy_l - cb * y[11] - k * (y_l - y_p)) / m_l - g
+    force[0] = fx_l
+    force[1] = fy_l
+    force[2] = fx_r
+    force[3] = fy_r
+
+
+@njit(cache=True, inline="always")
+def _rotate(c0, s0, theta0, d):
+    """cos and sin of theta0 + d, given c0 = cos(theta0), s0 = sin(theta0).
+
+    Within one sample the increment d is tiny, and a Taylor series (exact to
+    double precision for |d| < 0.02) is far cheaper than libm.
+    """
+    if abs(d) < 0.02:
+        d2 = d * d
+        cd = 1.0 - d2 * (0.5 - d2 * (1.0 / 24.0 - d2 * (1.0 / 720.0)))
+        sd = d * (1.0 - d2 * (1.0 / 6.0 - d2 * (1.0 / 120.0 - d2 * (1.0 / 5040.0))))
+        return c0 * cd - s0 * sd, s0 * cd + c0 * sd
+    return math.cos(theta0 + d), math.sin(theta0 + d)
+
+
+@njit(cache=True, inline="always")
+def _trig_at(tau, phi0, cph0, sph0, w0, a0, phic0, cc0, sc0, wc0, ac0, co, so, c, s, nb):
+    """Ball cos/sin into c, s; returns (cos phi, sin phi, w) at tau into the sample."""
+    cc, sc = _rotate(cc0, sc0, phic0, tau * (wc0 + 0.5 * ac0 * tau))
+    for i in range(nb):
+        c[i] = cc * co[i] - sc * so[i]
+        s[i] = sc * co[i] + cc * so[i]
+    cph, sph = _rotate(cph0, sph0, phi0, tau * (w0 + 0.5 * a0 * tau))
+    return cph, sph, w0 + a0 * tau
+
+
+@njit(cache=True)
+def _set_drops(tau, phi0, w0, a0, phic0, wc0, ac0, nb, ball_phase, d_bearing, d_ball, d_a, d_b,
+               d_c, d_g, d_p, d_w, d_u, u_left, u_right):
+    """Fill per-ball compression drops (m) valid on a segment containing ``tau``."""
+    phi = phi0 + tau * (w0 + 0.5 * a0 * tau)
+    phic = phic0 + tau * (wc0 + 0.5 * ac0 * tau)
+    for i in range(nb):
+        u_left[i] = 0.0
+        u_right[i] = 0.0
+    for k in range(d_bearing.size):
+        base = d_a[k] * phi + d_b[k] * phic + d_c[k]
+        period = d_p[k]
+        for i in range(nb):
+            if d_ball[k] >= 0 and d_ball[k] != i:
+                continue
+            rho = base + d_g[k] * ball_phase[i]
+            m = rho - period * math.floor(rho / period)
+            if m <= d_w[k]:
+                if d_bearing[k] == 0:
+                    if d_u[k] > u_left[i]:
+                        u_left[i] = d_u[k]
+                elif d_u[k] > u_right[i]:
+                    u_right[i] = d_u[k]
+
+
+@njit(cache=True, inline="always")
+def _root(r0, r1, rb, ra, level):
+    """Time at which rho(tau) = r0 + rb tau + ra tau^2 / 2 reaches ``level`` (stable form)."""
+    c0 = r0 - level
+    disc = rb * rb - 2.0 * ra * c0
+    if disc < 0.0:
+        disc = 0.0
+    sq = math.sqrt(disc)
+    den = rb + sq if r1 > r0 else rb - sq
+    if den == 0.0:
+        return -1.0
+    return -2.0 * c0 / den
+
+
+@njit(cache=True)
+def _breaks(h, phi0, w0, a0, phic0, wc0, ac0, nb, ball_phase, d_bearing, d_ball, d_a, d_b, d_c,
+            d_g, d_p, d_w, out):
+    """Times in (0, h) at which any defect window opens or closes; sorted into ``out``."""
+    n = 0
+    for k in range(d_bearing.size):
+        ra = d_a[k] * a0 + d_b[k] * ac0          # rho''
+        rb = d_a[k] * w0 + d_b[k] * wc0          # rho'(0)
+        period = d_p[k]
+        width = d_w[k]
+        base = d_a[k] * phi0 + d_b[k] * phic0 + d_c[k]
+        step = h * (rb + 0.5 * ra * h)
+        if step == 0.0:
+            continue
+        for i in range(nb):
+            if d_ball[k] >= 0 and d_ball[k] != i:
+                continue
+            r0 = base + d_g[k] * ball_phase[i]
+            r1 = r0 + step
+            lo = min(r0, r1)
+            hi = max(r0, r1)
+            span = hi - lo
+            m_lo = lo - period * math.floor(lo / period)   # lo modulo the period
+            # Levels 0 and width (mod period) lying in [lo, hi]; one floor per ball.
+            for edge in (0.0, width):
+                gap = edge - m_lo
+                if gap < 0.0:
+                    gap += period
+                while gap <= span:
+                    tau = _root(r0, r1, rb, ra, lo + gap)
+                    if 0.0 < tau < h and n < out.size:
+                        out[n] = tau
+                        n += 1
+                    gap += period
+    # Insertion sort: n is a handful.
+    for i in range(1, n):
+        v = out[i]
+        j = i - 1
+        while j >= 0 and out[j] > v:
+            out[j + 1] = out[j]
+            j -= 1
+        out[j + 1] = v
+    return n
+
+
+@njit(cache=True)
+def advance(y, angles, fs, w, acc, wc, accc, p, nb, co, so, d_bearing, d_ball, d_a, d_b, d_c,
+            d_g, d_p, d_w, d_u, h_max, out):
+    """Advance ``len(w)`` output samples in place; write sample rows into ``out``.
+
+    Args:
+        y: state (12,), updated in place.
+        angles: [phi, phi_c, revolutions] (rad, rad, count), updated in place.
+        fs: output sample rate (Hz).
+        w, acc: shaft speed at each sample start (rad/s) and its constant
+            acceleration over the sample (rad/s^2).
+        wc, accc: the same for the cage.
+        p: packed parameters (see ``P``); nb: ball count.
+        co, so: cos/sin of the ball offsets 2 pi i / nb.
+        d_*: defect table columns (see ``defects.DefectTable``).
+        h_max: largest internal step (s).
+        out: (n, N_OUT) rows, the state at each sample start.
+
+    Returns:
+        Number of RK4 steps taken (a work counter).
+    """
+    n = w.size
+    h = 1.0 / fs
+    c = np.empty(nb)
+    s = np.empty(nb)
+    u_l = np.zeros(nb)
+    u_r = np.zeros(nb)
+    k1 = np.empty(12)
+    k2 = np.empty(12)
+    k3 = np.empty(12)
+    k4 = np.empty(12)
+    tmp = np.empty(12)
+    force = np.empty(4)
+    brk = np.empty(MAX_BREAKS)
+    ball_phase = TWO_PI * np.arange(nb) / nb
+    steps = 0
+    for j in range(n):
+        phi0 = angles[0]
+        phic0 = angles[1]
+        w0 = w[j]
+        a0 = acc[j]
+        wc0 = wc[j]
+        ac0 = accc[j]
+        cph0 = math.cos(phi0)
+        sph0 = math.sin(phi0)
+        cc0 = math.cos(phic0)
+        sc0 = math.sin(phic0)
+        nbrk = _breaks(h, phi0, w0, a0, phic0, wc0, ac0, nb, ball_phase, d_bearing, d_ball, d_a,
+                       d_b, d_c, d_g, d_p, d_w, brk)
+        t_a = 0.0
+        first = True
+        for b in range(nbrk + 1):
+            t_b = brk[b] if b < nbrk else h
+            seg = t_b - t_a
+            if seg <= 0.0:
+                continue
+            _set_drops(t_a + 0.5 * seg, phi0, w0, a0, phic0, wc0, ac0, nb, ball_phase, d_bearing,
+                       d_ball, d_a, d_b, d_c, d_g, d_p, d_w, d_u, u_l, u_r)
+            m = int(math.ceil(seg / h_max - 1e-9))
+            if m < 1:
+                m = 1
+            dt = seg / m
+            for q in range(m):
+                t0 = t_a + q * dt
+                cph, sph, ww = _trig_at(t0, phi0, cph0, sph0, w0, a0, phic0, cc0, sc0, wc0, ac0, co,
+                                         so, c, s, nb)
+                _rhs(y, c, s, u_l, u_r, cph, sph, ww, a0, p, nb, k1, force)
+                if first:
+                    # The sample row: state, acceleration and forces at the sample start.
+                    row = out[j]
+                    for i in range(12):
+                        row[i] = y[i]
+                    for i in range(6):
+                        row[12 + i] = k1[6 + i]
+                    for i in range(4):
+                        row[18 + i] = force[i]
+                    row[22] = angles[2] * TWO_PI + phi0
+                    row[23] = w0
+                    row[24] = phic0
+                    first = False
+                cph, sph, ww = _trig_at(t0 + 0.5 * dt, phi0, cph0, sph0, w0, a0, phic0, cc0, sc0,
+                                         wc0, ac0, co, so, c, s, nb)
+                for i in range(12):
+                    tmp[i] = y[i] + 0.5 * dt * k1[i]
+                _rhs(tmp, c, s, u_l, u_r, cph, sph, ww, a0, p, nb, k2, force)
+                for i in range(12):
+                    tmp[i] = y[i] + 0.5 * dt * k2[i]
+                _rhs(tmp, c, s, u_l, u_r, cph, sph, ww, a0, p, nb, k3, force)
+                cph, sph, ww = _trig_at(t0 + dt, phi0, cph0, sph0, w0, a0, phic0, cc0, sc0, wc0,
+                                         ac0, co, so, c, s, nb)
+                for i in range(12):
+                    tmp[i] = y[i] + dt * k3[i]
+                _rhs(tmp, c, s, u_l, u_r, cph, sph, ww, a0, p, nb, k4, force)
+                for i in range(12):
+                    y[i] += dt / 6.0 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i])
+                steps += 1
+            t_a = t_b
+        # Angles at the next sample start, wrapped exactly (Sterbenz) to [0, 2 pi).
+        phi1 = phi0 + h * (w0 + 0.5 * a0 * h)
+        while phi1 >= TWO_PI:
+            phi1 -= TWO_PI
+            angles[2] += 1.0
+        phic1 = phic0 + h * (wc0 + 0.5 * ac0 * h)
+        while phic1 >= TWO_PI:
+            phic1 -= TWO_PI
+        angles[0] = phi1
+        angles[1] = phic1
+    return steps
+
+
+@njit(cache=True)
+def rhs_forces(y, phi, phic, w, alpha, p, nb, co, so, u_left, u_right):
+    """Derivative and bearing forces at one instant (for equilibrium and tests)."""
+    c = np.empty(nb)
+    s = np.empty(nb)
+    cph, sph, ww = _trig_at(0.0, phi, math.cos(phi), math.sin(phi), w, alpha, phic,
+                            math.cos(phic), math.sin(phic), 0.0, 0.0, co, so, c, s, nb)
+    dy = np.empty(12)
+    force = np.empty(4)
+    _rhs(y, c, s, u_left, u_right, cph, sph, ww, alpha, p, nb, dy, force)
+    return dy, force

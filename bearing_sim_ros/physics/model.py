@@ -1,0 +1,128 @@
+"""The rotor-bearing model: packed parameters, equilibrium, linear modes.
+
+The equations (model.md, the paper's eq. with its errors corrected)::
+
+    mR xR'' + cb xR' + k (xR - xp)               = FxR
+    mR yR'' + cb yR' + k (yR - yp)               = FyR - mR g
+    mp xp'' + cp xp' + k (xp - xR) + k (xp - xL) = mp e (w^2 cos phi + w' sin phi)
+    mp yp'' + cp yp' + k (yp - yR) + k (yp - yL) = mp e (w^2 sin phi - w' cos phi) - mp g
+    mL xL'' + cb xL' + k (xL - xp)               = FxL
+    mL yL'' + cb yL' + k (yL - yp)               = FyL - mL g
+
+The paper's unbalance term is ``mp e w^2 (cos, sin)``; the ``w'`` terms are the
+tangential part that appears when the speed changes, zero at constant speed.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import optimize
+
+from . import kernel
+from .defects import DefectTable, build_table
+from .params import BearingParams, RotorParams
+
+__all__ = ["RotorBearingModel"]
+
+
+@dataclass
+class RotorBearingModel:
+    """Packed, kernel-ready form of the rotor and bearing parameters."""
+
+    rotor: RotorParams
+    bearing: BearingParams
+
+    def __post_init__(self):
+        r, b = self.rotor, self.bearing
+        self.params = np.zeros(kernel.N_PARAMS)
+        P = kernel.P
+        self.params[P["m_right"]] = r.bearing_mass_right
+        self.params[P["m_left"]] = r.bearing_mass_left
+        self.params[P["m_disk"]] = r.disk_mass
+        self.params[P["k"]] = r.shaft_stiffness
+        self.params[P["c_bearing"]] = r.bearing_damping
+        self.params[P["c_disk"]] = r.disk_damping
+        self.params[P["e"]] = r.eccentricity
+        self.params[P["g"]] = r.gravity
+        self.params[P["gamma"]] = b.clearance
+        self.params[P["kb_left"]] = b.contact_stiffness
+        self.params[P["kb_right"]] = b.contact_stiffness
+        offsets = 2.0 * math.pi * np.arange(b.ball_count) / b.ball_count
+        self.ball_cos = np.cos(offsets)
+        self.ball_sin = np.sin(offsets)
+
+    @property
+    def ball_count(self) -> int:
+        return self.bearing.ball_count
+
+    def set_eccentricity(self, e: float) -> None:
+        """Change the disk eccentricity e (m) in place; takes effect at the next call."""
+        self.params[kernel.P["e"]] = e
+
+    def table(self, defects) -> DefectTable:
+        """Kernel defect table for this bearing geometry."""
+        return build_table(defects, self.bearing)
+
+    def derivative(self, y, phi=0.0, phic=0.0, w=0.0, alpha=0.0, u_left=None,
+                   u_right=None):
+        """State derivative and bearing forces (N) [FxL, FyL, FxR, FyR] at one instant."""
+        nb = self.ball_count
+        u_l = np.zeros(nb) if u_left is None else np.asarray(u_left, float)
+        u_r = np.zeros(nb) if u_right is None else np.asarray(u_right, float)
+        return kernel.rhs_forces(np.asarray(y, float), phi, phic, w, alpha, self.params, nb,
+                                 self.ball_cos, self.ball_sin, u_l, u_r)
+
+    def static_equilibrium(self, cage_angle: float = 0.0) -> np.ndarray:
+        """Rest state (12,) under gravity alone: e = 0, w = 0, no defect, cage at ``cage_angle``."""
+        r, b = self.rotor, self.bearing
+        saved = self.params.copy()
+        self.params[kernel.P["e"]] = 0.0
+        try:
+            w_l = (r.bearing_mass_left + 0.5 * r.disk_mass) * r.gravity
+            w_r = (r.bearing_mass_right + 0.5 * r.disk_mass) * r.gravity
+            # Guess: the bottom ball alone carries the load.
+            y_l = -(b.clearance + (w_l / b.contact_stiffness) ** (2 / 3))
+            y_r = -(b.clearance + (w_r / b.contact_stiffness) ** (2 / 3))
+            y_p = 0.5 * (y_l + y_r) - r.disk_mass * r.gravity / (2 * r.shaft_stiffness)
+            guess = np.array([0.0, y_r, 0.0, y_p, 0.0, y_l])
+            scale = max(abs(y_p), 1e-9)
+
+            def residual(q):
+                y = np.concatenate([q * scale, np.zeros(6)])
+                dy, _ = self.derivative(y, phic=cage_angle)
+                return dy[6:12]
+
+            sol = optimize.root(residual, guess / scale, method="hybr", tol=1e-14)
+            q = sol.x
+            # Polish with Newton steps on the finite-difference Jacobian.
+            for _ in range(5):
+                f = residual(q)
+                jac = np.empty((6, 6))
+                for i in range(6):
+                    dq = np.zeros(6)
+                    dq[i] = 1e-7
+                    jac[:, i] = (residual(q + dq) - residual(q - dq)) / 2e-7
+                q = q - np.linalg.solve(jac, f)
+            return np.concatenate([q * scale, np.zeros(6)])
+        finally:
+            self.params[:] = saved
+
+    def linear_modes(self, cage_angle: float = 0.0) -> np.ndarray:
+        """Undamped natural frequencies (Hz) linearised about the static equilibrium."""
+        y0 = self.static_equilibrium(cage_angle)
+        masses = np.array([self.rotor.bearing_mass_right] * 2 + [self.rotor.disk_mass] * 2
+                          + [self.rotor.bearing_mass_left] * 2)
+        stiff = np.empty((6, 6))
+        for i in range(6):
+            dq = np.zeros(12)
+            dq[i] = 1e-10
+            a_plus, _ = self.derivative(y0 + dq, phic=cage_angle)
+            a_minus, _ = self.derivative(y0 - dq, phic=cage_angle)
+            stiff[:, i] = -(a_plus[6:] - a_minus[6:]) / 2e-10 * masses
+        stiff = 0.5 * (stiff + stiff.T)
+        m_half = np.diag(1.0 / np.sqrt(masses))
+        eig = np.linalg.eigvalsh(m_half @ stiff @ m_half)
+        return np.sort(np.sqrt(np.maximum(eig, 0.0)) / (2 * math.pi))

@@ -1,0 +1,274 @@
+"""The rig session: steps the model in blocks and measures it.
+
+A :class:`Session` owns the state of one virtual rig. ``advance(n)`` returns a
+:class:`Block` with time and every channel of every sensor; speed set-points
+and fault changes take effect at the next block boundary. Given the config
+(and its ``sensor.seed``) a session is deterministic, and the samples it
+produces do not depend on the block size.
+
+No ROS, no I/O, no clock reads.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .config import Config
+from .physics import kernel
+from .physics.defects import Defect
+from .physics.drive import SpeedRamp
+from .physics.kinematics import Frequencies, cage_ratio, characteristic_frequencies
+from .physics.model import RotorBearingModel
+from .physics.params import FaultParams, ParameterError
+from .physics.sensor import Accelerometer
+
+__all__ = ["Session", "Block", "GroundTruth", "FaultState", "SpeedCommandError",
+           "IntegratorError", "CHANNELS", "defects_from"]
+
+#: Channel name -> (kernel output columns, unit). ``<b>/accel`` is added by the sensor model.
+CHANNELS = {
+    "right/displacement": ((0, 1), "m"),
+    "disk/displacement": ((2, 3), "m"),
+    "left/displacement": ((4, 5), "m"),
+    "right/velocity": ((6, 7), "m/s"),
+    "disk/velocity": ((8, 9), "m/s"),
+    "left/velocity": ((10, 11), "m/s"),
+    "right/accel_true": ((12, 13), "m/s^2"),
+    "left/accel_true": ((16, 17), "m/s^2"),
+    "left/force": ((18, 19), "N"),
+    "right/force": ((20, 21), "N"),
+    "shaft/angle": ((22,), "rad"),
+    "shaft/speed": ((23,), "rad/s"),
+    "cage/angle": ((24,), "rad"),
+}
+BEARING_NAMES = ("left", "right")
+
+
+class SpeedCommandError(ValueError):
+    """A speed set-point is not finite or outside [0, speed.max]."""
+
+
+class IntegratorError(RuntimeError):
+    """The state became non-finite or left the physical range."""
+
+
+@dataclass(frozen=True)
+class Block:
+    """One block of samples.
+
+    Attributes:
+        seq: block counter from 0.
+        start: sample index of the first sample.
+        sample_rate: samples per second (Hz).
+        channels: name -> array (n,) or (n, 2), SI units (see ``CHANNELS``).
+    """
+
+    seq: int
+    start: int
+    sample_rate: int
+    channels: dict[str, np.ndarray]
+
+    @property
+    def n(self) -> int:
+        """Number of samples."""
+        return int(self.channels["shaft/speed"].shape[0])
+
+    @property
+    def t0(self) -> float:
+        """Simulation time of the first sample (s)."""
+        return self.start / self.sample_rate
+
+    @property
+    def t(self) -> np.ndarray:
+        """Simulation time of every sample (s)."""
+        return np.arange(self.start, self.start + self.n) / self.sample_rate
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.channels[name]
+
+
+@dataclass(frozen=True)
+class FaultState:
+    """A defect in the rig and when it appeared (ground truth)."""
+
+    defect: Defect
+    onset: float  # s
+
+
+@dataclass(frozen=True)
+class GroundTruth:
+    """What a diagnosis should find, at simulation time ``time``."""
+
+    time: float                 # s
+    speed: float                # rad/s
+    target_speed: float         # rad/s
+    frequencies: Frequencies    # Hz at ``speed``
+    faults: tuple[FaultState, ...] = field(default_factory=tuple)
+
+    @property
+    def healthy(self) -> bool:
+        return not self.faults
+
+
+def defects_from(fault: FaultParams) -> list[Defect]:
+    """The defects described by a ``fault`` parameter group (none for type ``none``)."""
+    if fault.type == "none":
+        return []
+    return [Defect(kind=fault.type, bearing=fault.bearing, diameter=fault.diameter,
+                   depth=fault.depth, angle_mode=fault.angle_mode,
+                   start_angle=fault.start_angle, ball_index=fault.ball_index)]
+
+
+class Session:
+    """One virtual rig, stepped block by block.
+
+    Args:
+        config: the validated configuration.
+    """
+
+    #: |displacement| beyond which the integration is declared unstable (m).
+    DISPLACEMENT_LIMIT = 1e-3
+
+    def __init__(self, config: Config):
+        self.config = config
+        self.sample_rate = config.sampling.rate
+        self.block_size = config.sampling.block_size
+        self.model = RotorBearingModel(config.rotor, config.bearing)
+        self._cage_ratio = cage_ratio(config.bearing.pitch_diameter,
+                                      config.bearing.ball_diameter,
+                                      config.bearing.contact_angle)
+        self.state = self.model.static_equilibrium(cage_angle=0.0)
+        self.angles = np.zeros(3)   # phi, phi_c (rad, wrapped), shaft revolutions
+        self.ramp = SpeedRamp(config.speed.initial, config.speed.max_acceleration,
+                              self.sample_rate)
+        self.sample = 0
+        self.seq = 0
+        self.steps = 0
+        self._faults: tuple[FaultState, ...] = tuple(
+            FaultState(d, 0.0) for d in defects_from(config.fault))
+        self._table = self.model.table([f.defect for f in self._faults])
+        self._rng = np.random.default_rng(config.sensor.seed)
+        self._accel = Accelerometer(config.sensor, 4, self._rng)
+
+    # -- commands (take effect at the next block) ---------------------------------------
+
+    @property
+    def time(self) -> float:
+        """Simulation time of the next sample (s)."""
+        return self.sample / self.sample_rate
+
+    @property
+    def speed(self) -> float:
+        """Shaft speed at the next sample (rad/s)."""
+        return self.ramp.speed_at(self.sample)
+
+    def set_speed(self, target: float) -> None:
+        """Ramp towards ``target`` (rad/s) at ``speed.max_acceleration``.
+
+        Raises:
+            SpeedCommandError: NaN, inf, negative or above ``speed.max``.
+        """
+        limit = self.config.speed.max
+        try:
+            value = float(target)
+        except (TypeError, ValueError):
+            raise SpeedCommandError(f"speed command {target!r}: must be a number in "
+                                    f"[0, {limit:g}] rad/s") from None
+        if not math.isfinite(value) or value < 0.0 or value > limit:
+            raise SpeedCommandError(f"speed command {value!r} rad/s: must be finite and in "
+                                    f"[0, {limit:g}] rad/s (speed.max)")
+        self.ramp.set_target(value, self.sample)
+
+    def set_faults(self, defects) -> None:
+        """Replace the rig's defects; defects already present keep their onset time."""
+        defects = list(defects)
+        table = self.model.table(defects)   # validates before anything changes
+        kept = {f.defect: f for f in self._faults}
+        self._faults = tuple(kept.get(d) or FaultState(d, self.time) for d in defects)
+        self._table = table
+
+    def set_fault(self, fault: FaultParams) -> None:
+        """Replace the rig's defects by the one a ``fault`` group describes."""
+        self.set_faults(defects_from(fault))
+
+    def set_eccentricity(self, eccentricity: float) -> None:
+        """Change the disk unbalance e (m) from the next block on."""
+        if not (math.isfinite(eccentricity) and 0.0 <= eccentricity <= 1e-3):
+            raise ParameterError(f"rotor.eccentricity = {eccentricity!r}: must be >= 0 and "
+                                 "<= 0.001 m")
+        self.model.set_eccentricity(eccentricity)
+
+    @property
+    def faults(self) -> tuple[FaultState, ...]:
+        return self._faults
+
+    def ground_truth(self) -> GroundTruth:
+        """Fault state and characteristic frequencies at the current speed."""
+        b = self.config.bearing
+        w = self.speed
+        return GroundTruth(
+            time=self.time, speed=w, target_speed=self.ramp.target,
+            frequencies=characteristic_frequencies(w, b.pitch_diameter, b.ball_diameter,
+                                                   b.ball_count, b.contact_angle),
+            faults=self._faults)
+
+    # -- stepping -----------------------------------------------------------------------
+
+    def advance(self, n_samples: int | None = None) -> Block:
+        """Simulate the next ``n_samples`` (default: one block) and return them."""
+        n = self.block_size if n_samples is None else int(n_samples)
+        if n < 1:
+            raise ValueError(f"n_samples = {n}: must be >= 1")
+        w, acc = self.ramp.profile(self.sample, n)
+        out = np.empty((n, kernel.N_OUT))
+        t = self._table
+        y_before = self.state.copy()
+        angles_before = self.angles.copy()
+        steps = kernel.advance(
+            self.state, self.angles, float(self.sample_rate), w, acc, w * self._cage_ratio,
+            acc * self._cage_ratio, self.model.params, self.model.ball_count,
+            self.model.ball_cos, self.model.ball_sin, t.bearing, t.ball, t.coef_shaft,
+            t.coef_cage, t.offset, t.coef_ball, t.period, t.width, t.drop,
+            self.config.sampling.max_step, out)
+        if not (np.all(np.isfinite(self.state))
+                and np.max(np.abs(self.state[:6])) < self.DISPLACEMENT_LIMIT):
+            self.state, self.angles = y_before, angles_before
+            raise IntegratorError(
+                f"integration diverged in the block starting at t = {self.time:.6f} s "
+                f"(|x| > {self.DISPLACEMENT_LIMIT} m or non-finite); state restored")
+        self.steps += steps
+        channels = {name: out[:, cols[0]] if len(cols) == 1 else out[:, list(cols)]
+                    for name, (cols, _) in CHANNELS.items()}
+        true_acc = np.concatenate([channels["left/accel_true"],
+                                   channels["right/accel_true"]], axis=1)
+        measured = self._accel.measure(true_acc)
+        channels["left/accel"] = measured[:, 0:2]
+        channels["right/accel"] = measured[:, 2:4]
+        block = Block(self.seq, self.sample, self.sample_rate, channels)
+        self.sample += n
+        self.seq += 1
+        return block
+
+    def run(self, duration: float, block_size: int | None = None):
+        """Yield blocks covering ``duration`` seconds (the last one may be short)."""
+        total = int(round(duration * self.sample_rate))
+        size = block_size or self.block_size
+        done = 0
+        while done < total:
+            n = min(size, total - done)
+            yield self.advance(n)
+            done += n
+
+
+def concatenate(blocks) -> dict[str, np.ndarray]:
+    """Join blocks into one dict of arrays, with ``t`` (s)."""
+    blocks = list(blocks)
+    if not blocks:
+        raise ValueError("no blocks to join")
+    out = {name: np.concatenate([b.channels[name] for b in blocks]) for name in
+           blocks[0].channels}
+    out["t"] = np.concatenate([b.t for b in blocks])
+    return out

@@ -1,0 +1,53 @@
+"""Shared fixtures: the paper's configuration and cached simulated runs."""
+
+from __future__ import annotations
+
+import os
+import random
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from bearing_sim_ros.config import load_config
+from bearing_sim_ros.simulation import Session, concatenate
+
+ROOT = Path(__file__).resolve().parents[1]
+PAPER = ROOT / "config" / "paper_jis6306.yaml"
+FS = 48000
+SETTLE = 0.3  # s, model.md: start from static equilibrium and discard 0.3 s
+
+# Every node a test starts stays on this machine, in a domain of its own.
+os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+os.environ.setdefault("ROS_DOMAIN_ID", str(random.Random(os.getpid()).randint(1, 100)))
+
+
+def paper_config(**overrides):
+    """The paper's configuration with dotted-key overrides (``fault__type`` -> ``fault.type``)."""
+    return load_config(PAPER, {k.replace("__", "."): v for k, v in overrides.items()})
+
+
+def simulate(config, duration: float, settle: float = SETTLE):
+    """Run ``duration`` s and return the channels after ``settle`` s (dict of arrays)."""
+    session = Session(config)
+    data = concatenate(session.run(duration))
+    keep = data["t"] >= settle - 0.5 / config.sampling.rate
+    return session, {k: v[keep] for k, v in data.items()}
+
+
+@pytest.fixture(scope="session")
+def paper_run():
+    """The paper case, 2.3 s: 2 s analysed after the 0.3 s transient."""
+    return simulate(paper_config(), 2.3)
+
+
+@pytest.fixture(scope="session")
+def healthy_run():
+    """The paper's rig with no defect, same span."""
+    return simulate(paper_config(fault__type="none"), 2.3)
+
+
+def rel_rms(a, b):
+    """RMS of a - b over the AC RMS of b (mean removed, so offsets cannot flatter)."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    return float(np.sqrt(np.mean((a - b) ** 2)) / np.std(b))

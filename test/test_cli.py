@@ -1,0 +1,101 @@
+"""The offline ``bearing-sim`` command."""
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from bearing_sim_ros import cli
+
+from conftest import PAPER
+
+
+def run_cli(*args):
+    return subprocess.run([sys.executable, "-m", "bearing_sim_ros.cli", *args],
+                          capture_output=True, text=True, timeout=300)
+
+
+def test_frequencies_prints_corrected_table():
+    res = run_cli("frequencies", "--config", str(PAPER))
+    assert res.returncode == 0, res.stderr
+    rows = {line.split()[0]: line.split() for line in res.stdout.splitlines() if line.strip()}
+    assert rows["BPFI"][1:3] == ["4.9154", "234.692"]
+    assert rows["BPFO"][1:3] == ["3.0846", "147.280"]
+    assert rows["FTF"][1:3] == ["0.3856", "18.410"]
+    assert rows["2xBSF"][2] == "197.713"
+
+
+def test_frequencies_follow_set_and_speed():
+    res = run_cli("frequencies", "--config", str(PAPER), "--set", "speed.initial=200")
+    assert "156.462" in res.stdout
+    res = run_cli("frequencies", "--config", str(PAPER), "--speed", "400")
+    assert "312.923" in res.stdout
+
+
+def test_simulate_writes_documented_npz_and_plot(tmp_path):
+    out, fig = tmp_path / "run.npz", tmp_path / "fig.png"
+    code = cli.main(["simulate", "--config", str(PAPER), "--duration", "0.5", "--quiet",
+                     "--set", "sensor.noise_stddev=0.1", "speed.initial=250",
+                     "--set", "sensor.seed=5", "--out", str(out), "--plot", str(fig)])
+    assert code == 0
+    with np.load(out) as z:
+        n = 24000
+        assert z["t"].shape == (n,) and z["t"][1] == pytest.approx(1 / 48000)
+        for b in ("left", "right"):
+            for ch in ("accel", "velocity", "displacement"):
+                assert z[f"{b}/{ch}"].shape == (n, 2)
+        assert z["shaft/speed"][0] == 250.0 and z["shaft/angle"].shape == (n,)
+        assert "noise_stddev: 0.1" in str(z["config"])
+    assert fig.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and fig.stat().st_size > 20000
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["fig.png", "run.npz"]
+
+
+def test_sample_rate_option(tmp_path):
+    out = tmp_path / "r.npz"
+    assert cli.main(["simulate", "--config", str(PAPER), "-d", "0.1", "-q",
+                     "--sample-rate", "96000", "--out", str(out)]) == 0
+    with np.load(out) as z:
+        assert z["t"].size == 9600
+
+
+@pytest.mark.parametrize("args,message", [
+    (["--set", "rotor.disk_mass=-3"], "rotor.disk_mass = -3"),
+    (["--set", "rotor.dsk_mass=3"], "did you mean 'rotor.disk_mass'"),
+    (["--set", "nonsense"], "expected key=value"),
+    (["--duration", "nan"], "--duration nan"),
+])
+def test_bad_input_exit_2_and_nothing_written(tmp_path, args, message):
+    out = tmp_path / "run.npz"
+    base = ["simulate", "--config", str(PAPER), "--out", str(out), "-q"]
+    if "--duration" not in args:
+        base += ["--duration", "0.1"]
+    res = run_cli(*base, *args)
+    assert res.returncode == 2
+    assert message in res.stderr and "Traceback" not in res.stderr
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_unwritable_output_is_refused_before_simulating(tmp_path):
+    res = run_cli("simulate", "--config", str(PAPER), "-d", "0.1", "-q",
+                  "--out", str(tmp_path / "no" / "such" / "dir" / "r.npz"))
+    assert res.returncode == 2 and "cannot write" in res.stderr
+
+
+def test_interrupt_leaves_no_partial_file(tmp_path, monkeypatch):
+    from bearing_sim_ros import simulation
+
+    real = simulation.Session.advance
+    calls = {"n": 0}
+
+    def interrupted(self, n=None):
+        calls["n"] += 1
+        if calls["n"] == 5:
+            raise KeyboardInterrupt
+        return real(self, n)
+
+    monkeypatch.setattr(simulation.Session, "advance", interrupted)
+    out = tmp_path / "run.npz"
+    assert cli.main(["simulate", "--config", str(PAPER), "-d", "1", "-q", "--out",
+                     str(out)]) == 130
+    assert list(tmp_path.iterdir()) == []

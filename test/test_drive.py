@@ -1,0 +1,67 @@
+"""Speed set-points: ramp-limited, continuous in speed and phase, validated."""
+
+import math
+
+import numpy as np
+import pytest
+
+from bearing_sim_ros.physics.drive import SpeedRamp
+from bearing_sim_ros.simulation import Session, SpeedCommandError, concatenate
+
+from conftest import paper_config
+
+
+def test_ramp_reaches_target_at_max_acceleration():
+    ramp = SpeedRamp(300.0, 100.0, 48000)
+    ramp.set_target(350.0, at_sample=0)
+    w, acc = ramp.profile(0, 48000)
+    assert w[0] == 300.0
+    assert np.max(np.abs(acc)) <= 100.0 * (1 + 1e-9)
+    reached = np.argmax(w >= 350.0)
+    assert reached / 48000 == pytest.approx(0.5, abs=1 / 48000)
+    assert np.all(w[reached:] == 350.0)
+    assert np.all(np.diff(w) >= 0)
+
+
+def test_speed_and_phase_continuous_through_changes():
+    cfg = paper_config(speed__max_acceleration=500.0)
+    session = Session(cfg)
+    blocks = [session.advance() for _ in range(10)]
+    session.set_speed(200.0)
+    blocks += [session.advance() for _ in range(20)]
+    session.set_speed(260.0)              # reversed mid-ramp
+    blocks += [session.advance() for _ in range(30)]
+    data = concatenate(blocks)
+    w, phi, t = data["shaft/speed"], data["shaft/angle"], data["t"]
+    assert np.max(np.abs(np.diff(w))) * cfg.sampling.rate <= 500.0 * (1 + 1e-9)
+    # The angle is the integral of speed: trapezoids of a piecewise-linear speed are exact.
+    integral = np.concatenate([[0.0], np.cumsum(0.5 * (w[1:] + w[:-1]) * np.diff(t))])
+    assert np.max(np.abs(phi - phi[0] - integral)) < 1e-9
+    assert w[-1] == pytest.approx(260.0)
+    assert session.ground_truth().frequencies.shaft == pytest.approx(260.0 / (2 * math.pi))
+
+
+@pytest.mark.parametrize("bad", [float("nan"), float("inf"), -1.0, 1000.5, "fast"])
+def test_bad_speed_commands_refused_and_state_kept(bad):
+    session = Session(paper_config())
+    session.advance()
+    with pytest.raises(SpeedCommandError) as err:
+        session.set_speed(bad)
+    assert "rad/s" in str(err.value) and "1000" in str(err.value)
+    assert session.ramp.target == 300.0
+    assert session.advance()["shaft/speed"][0] == 300.0
+
+
+def test_unbalance_follows_the_angle_during_a_ramp():
+    """At e > 0 the disk orbit turns with the shaft even while accelerating."""
+    cfg = paper_config(fault__type="none", speed__max_acceleration=2000.0,
+                       speed__initial=100.0)
+    session = Session(cfg)
+    session.set_speed(400.0)
+    data = concatenate(session.run(0.6))
+    assert data["shaft/speed"][-1] == 400.0
+    x = data["disk/displacement"][:, 0]
+    late = data["t"] > 0.35
+    spec = np.abs(np.fft.rfft((x[late] - x[late].mean()) * np.hanning(late.sum())))
+    freqs = np.fft.rfftfreq(late.sum(), 1 / cfg.sampling.rate)
+    assert freqs[np.argmax(spec)] == pytest.approx(400 / (2 * np.pi), abs=4)

@@ -1,0 +1,61 @@
+"""The compiled kernel against an independent numpy/solve_ivp transcription."""
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from bearing_sim_ros.physics.defects import compression_drop, window_angle
+from bearing_sim_ros.physics.reference import ReferenceModel
+
+from conftest import FS, paper_config, rel_rms, simulate
+
+SPAN = 0.04  # s
+
+
+def reference_run(cfg, y0, with_defect):
+    f = cfg.fault
+    b = cfg.bearing
+    beta = window_angle("inner", f.diameter, f.angle_mode, b.pitch_diameter, b.ball_diameter,
+                        b.contact_angle, b.inner_race_diameter) if with_defect else 0.0
+    ref = ReferenceModel(cfg.rotor, b, cfg.speed.initial, beta,
+                         compression_drop(f.diameter, f.depth, b.ball_diameter),
+                         f.bearing, f.start_angle)
+    t_eval = np.arange(int(SPAN * FS)) / FS
+    edges = np.concatenate([[0.0], ref.switching_times(0.0, t_eval[-1]), [t_eval[-1]]])
+    out = np.empty((t_eval.size, 12))
+    y = y0.copy()
+    for a, b_ in zip(edges[:-1], edges[1:]):
+        # Integrate each window-free piece with the drop frozen at its midpoint.
+        u = ref.drops(0.5 * (a + b_))
+        sel = (t_eval >= a) & (t_eval <= b_)
+        sol = solve_ivp(lambda t, s: ref.rhs(t, s, u), (a, b_), y, method="DOP853",
+                        rtol=1e-11, atol=1e-16, t_eval=t_eval[sel], max_step=2e-5)
+        out[sel] = sol.y.T
+        y = solve_ivp(lambda t, s: ref.rhs(t, s, u), (a, b_), y, method="DOP853",
+                      rtol=1e-11, atol=1e-16, max_step=2e-5).y[:, -1]
+    return out, edges.size - 2
+
+
+PAIRS = {"right/displacement": (0, 1), "left/displacement": (4, 5),
+         "disk/displacement": (2, 3), "right/velocity": (6, 7), "left/velocity": (10, 11)}
+
+
+def worst_error(with_defect, step_divisor):
+    cfg = paper_config(fault__type="inner" if with_defect else "none")
+    cfg = cfg.with_overrides({"sampling.max_step": cfg.sampling.max_step / step_divisor})
+    session, data = simulate(cfg, SPAN, settle=0.0)
+    ref, switches = reference_run(cfg, session.model.static_equilibrium(0.0), with_defect)
+    if with_defect:
+        assert switches >= 2 * 8      # the span covers several defect passages
+    return max(rel_rms(data[name][:, axis], ref[:, col])
+               for name, cols in PAIRS.items() for axis, col in enumerate(cols))
+
+
+@pytest.mark.parametrize("with_defect", [False, True], ids=["healthy", "inner"])
+def test_kernel_matches_reference_and_converges_at_fourth_order(with_defect):
+    default = worst_error(with_defect, 1)
+    halved = worst_error(with_defect, 2)
+    assert default < 1e-4                 # the design's accuracy bound, at the default step
+    # RK4 toward an independent DOP853 solution: ~16x per halving (8x allows for the
+    # reference's own 1e-7 floor).
+    assert halved < default / 8
