@@ -19,9 +19,22 @@ of a run is bit-identical to one long call.
 from __future__ import annotations
 
 import math
+import os
 
-import numpy as np
-from numba import njit
+
+def _cache_dir_fallback() -> None:
+    """Compiled code is cached beside this file; use a user cache if that is read-only."""
+    here = os.path.dirname(os.path.abspath(__file__))
+    if "NUMBA_CACHE_DIR" not in os.environ and not os.access(here, os.W_OK):
+        base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"),
+                                                                ".cache")
+        os.environ["NUMBA_CACHE_DIR"] = os.path.join(base, "bearing_sim_ros", "numba")
+
+
+_cache_dir_fallback()
+
+import numpy as np  # noqa: E402
+from numba import njit  # noqa: E402
 
 __all__ = ["advance", "rhs_forces", "N_OUT", "OUT", "P"]
 

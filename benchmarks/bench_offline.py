@@ -1,0 +1,121 @@
+"""Offline speed of the paper case, against a naive transcription, in one run.
+
+    .venv/bin/python benchmarks/bench_offline.py [--seconds 10]
+
+Prints:
+  * real-time factor of the paper case (48 kHz, all channels, one core);
+  * the same for scipy solve_ivp (RK45, numpy right-hand side, max_step 5 us)
+    over a shorter span, and the ratio of the two;
+  * the accuracy at the default step (relative RMS against half the step);
+  * process start-up to the first block, with a cold and a warm compile cache.
+Figures on a shared machine vary from run to run; compare the ratios.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from bearing_sim_ros.config import load_config  # noqa: E402
+from bearing_sim_ros.physics.defects import compression_drop, window_angle  # noqa: E402
+from bearing_sim_ros.physics.reference import ReferenceModel  # noqa: E402
+from bearing_sim_ros.simulation import Session, concatenate  # noqa: E402
+
+PAPER = ROOT / "config" / "paper_jis6306.yaml"
+
+
+def pin_one_core() -> None:
+    if hasattr(os, "sched_setaffinity"):
+        os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})
+
+
+def session_rtf(cfg, seconds: float) -> float:
+    session = Session(cfg)
+    session.advance()                       # compile / load the cache outside the timing
+    start = time.perf_counter()
+    for _ in session.run(seconds):
+        pass
+    return seconds / (time.perf_counter() - start)
+
+
+def naive_rtf(cfg, seconds: float) -> float:
+    from scipy.integrate import solve_ivp
+
+    f, b = cfg.fault, cfg.bearing
+    beta = window_angle("inner", f.diameter, f.angle_mode, b.pitch_diameter, b.ball_diameter,
+                        b.contact_angle, b.inner_race_diameter)
+    ref = ReferenceModel(cfg.rotor, b, cfg.speed.initial, beta,
+                         compression_drop(f.diameter, f.depth, b.ball_diameter), f.bearing,
+                         f.start_angle)
+    y0 = Session(cfg).state.copy()
+    t_eval = np.arange(int(seconds * cfg.sampling.rate)) / cfg.sampling.rate
+    start = time.perf_counter()
+    solve_ivp(ref.rhs, (0.0, t_eval[-1]), y0, method="RK45", max_step=5e-6, t_eval=t_eval)
+    return seconds / (time.perf_counter() - start)
+
+
+def accuracy(cfg) -> float:
+    runs = []
+    for step in (cfg.sampling.max_step, cfg.sampling.max_step / 2):
+        c = cfg.with_overrides({"sampling.max_step": step})
+        data = concatenate(Session(c).run(1.3))
+        runs.append({k: v[int(0.3 * c.sampling.rate):] for k, v in data.items()})
+    worst = 0.0
+    for ch in ("right/accel", "right/velocity", "right/displacement", "right/force"):
+        for ax in (0, 1):
+            a, b = runs[0][ch][:, ax], runs[1][ch][:, ax]
+            worst = max(worst, float(np.sqrt(np.mean((a - b) ** 2)) / np.std(b)))
+    return worst
+
+
+def startup(cache_dir: str | None) -> float:
+    env = dict(os.environ)
+    if cache_dir:
+        env["NUMBA_CACHE_DIR"] = cache_dir
+    code = ("import time; t=time.perf_counter(); from bearing_sim_ros.simulation import Session;"
+            "from bearing_sim_ros.config import load_config;"
+            f"Session(load_config({str(PAPER)!r})).advance(); print(time.perf_counter()-t)")
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                         check=True, cwd=ROOT)
+    return float(out.stdout.strip().splitlines()[-1])
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seconds", type=float, default=10.0, help="simulated span")
+    parser.add_argument("--naive-seconds", type=float, default=0.02)
+    parser.add_argument("--repeats", type=int, default=3)
+    args = parser.parse_args()
+    pin_one_core()
+    cfg = load_config(PAPER)
+    print(f"paper case: {cfg.sampling.rate} Hz, block {cfg.sampling.block_size}, "
+          f"max_step {cfg.sampling.max_step:g} s, one core")
+    rtfs = [session_rtf(cfg, args.seconds) for _ in range(args.repeats)]
+    rtf = statistics.median(rtfs)
+    print(f"  bearing_sim_ros  : {rtf:7.1f}x real time  (median of {args.repeats} x "
+          f"{args.seconds:g} s; runs {', '.join(f'{r:.1f}' for r in rtfs)})")
+    naive = naive_rtf(cfg, args.naive_seconds)
+    print(f"  naive solve_ivp  : {naive:9.3f}x real time  (RK45, numpy rhs, max_step 5 us, "
+          f"{args.naive_seconds:g} s)")
+    print(f"  speed-up         : {rtf / naive:7.0f}x")
+    print(f"  accuracy         : {accuracy(cfg):.2e} relative RMS vs half step "
+          "(worst of right accel/velocity/displacement/force)")
+    with tempfile.TemporaryDirectory() as cold:
+        t_cold = startup(cold)
+        t_warm = startup(cold)
+    print(f"  start-up to first block: {t_cold:.1f} s cold cache, {t_warm:.1f} s warm")
+
+
+if __name__ == "__main__":
+    main()
