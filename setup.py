@@ -40,6 +40,7 @@ setup(
     entry_points={
         "console_scripts": [
             "bearing-sim = bearing_sim_ros.cli:main",
+            "bearing_sim_node = bearing_sim_ros.ros.node:main",
         ],
     },
 )

@@ -60,6 +60,10 @@ class Config:
             raise ConfigError(
                 f"fault.diameter = {self.fault.diameter!r}: must be < bearing.ball_diameter = "
                 f"{self.bearing.ball_diameter!r} m (the ball must span the pit)")
+        imu, fs = self.rig.imu_rate, self.sampling.rate
+        if imu > 0 and (abs(fs / imu - round(fs / imu)) > 1e-9 * fs / imu or fs / imu < 4):
+            raise ConfigError(f"imu_rate = {imu!r}: must divide sampling.rate = {fs} Hz by a "
+                              "whole factor of 4 or more (e.g. 100, 200, 400, 1000), or be 0")
         if self.fault.type == "ball" and self.fault.ball_index >= self.bearing.ball_count:
             raise ConfigError(
                 f"fault.ball_index = {self.fault.ball_index}: must be < bearing.ball_count = "

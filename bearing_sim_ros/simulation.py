@@ -23,7 +23,7 @@ from .physics.drive import SpeedRamp
 from .physics.kinematics import Frequencies, cage_ratio, characteristic_frequencies
 from .physics.model import RotorBearingModel
 from .physics.params import FaultParams, ParameterError
-from .physics.sensor import Accelerometer
+from .physics.sensor import Accelerometer, streams
 
 __all__ = ["Session", "Block", "GroundTruth", "FaultState", "SpeedCommandError",
            "IntegratorError", "CHANNELS", "defects_from"]
@@ -122,6 +122,10 @@ def defects_from(fault: FaultParams) -> list[Defect]:
                    start_angle=fault.start_angle, ball_index=fault.ball_index)]
 
 
+def _identity(defect: Defect):
+    return (defect.kind, defect.bearing, defect.ball_index if defect.kind == "ball" else None)
+
+
 class Session:
     """One virtual rig, stepped block by block.
 
@@ -150,8 +154,8 @@ class Session:
         self._faults: tuple[FaultState, ...] = tuple(
             FaultState(d, 0.0) for d in defects_from(config.fault))
         self._table = self.model.table([f.defect for f in self._faults])
-        self._rng = np.random.default_rng(config.sensor.seed)
-        self._accel = Accelerometer(config.sensor, 4, self._rng)
+        self._rngs = streams(config.sensor.seed)
+        self._accel = Accelerometer(config.sensor, 4, self.sample_rate, self._rngs)
 
     # -- commands (take effect at the next block) ---------------------------------------
 
@@ -183,11 +187,17 @@ class Session:
         self.ramp.set_target(value, self.sample)
 
     def set_faults(self, defects) -> None:
-        """Replace the rig's defects; defects already present keep their onset time."""
+        """Replace the rig's defects.
+
+        A defect of the same kind at the same place (bearing, and ball for a
+        ball defect) keeps its onset time when only its size changes: that is
+        growth, not a new fault.
+        """
         defects = list(defects)
         table = self.model.table(defects)   # validates before anything changes
-        kept = {f.defect: f for f in self._faults}
-        self._faults = tuple(kept.get(d) or FaultState(d, self.time) for d in defects)
+        onsets = {_identity(f.defect): f.onset for f in self._faults}
+        self._faults = tuple(FaultState(d, onsets.get(_identity(d), self.time))
+                             for d in defects)
         self._table = table
 
     def set_fault(self, fault: FaultParams) -> None:
@@ -200,6 +210,16 @@ class Session:
             raise ParameterError(f"rotor.eccentricity = {eccentricity!r}: must be >= 0 and "
                                  "<= 0.001 m")
         self.model.set_eccentricity(eccentricity)
+
+    def set_sensor(self, sensor) -> None:
+        """Change the accelerometer model (SensorParams) from the next block on."""
+        self._accel.update(sensor)
+
+    def set_max_acceleration(self, value: float) -> None:
+        """Change the ramp rate limit (rad/s^2), keeping speed continuous."""
+        if not (math.isfinite(value) and value > 0):
+            raise ParameterError(f"speed.max_acceleration = {value!r}: must be > 0 rad/s^2")
+        self.ramp.set_max_acceleration(value, self.sample)
 
     @property
     def faults(self) -> tuple[FaultState, ...]:

@@ -255,12 +255,26 @@ class SamplingParams(Validated):
 
 @dataclass(frozen=True)
 class SensorParams(Validated):
-    """Accelerometer model applied to the `accel` channels (Gazebo-style IMU noise)."""
+    """Accelerometer model applied to the `accel` channels (Gazebo-style IMU noise).
+
+    measured = sensitivity * a + bias + drift(t) + noise, per channel, where
+    bias ~ N(bias_mean, bias_stddev) is drawn once and drift is a first-order
+    Gauss-Markov process (stddev, correlation time).
+    """
 
     GROUP = "sensor"
-    noise_stddev: float = spec(0.0, "m/s^2", "white noise standard deviation", ge=0)
+    noise_stddev: float = spec(0.0, "m/s^2", "white noise standard deviation", ge=0, le=1e4)
     seed: int = spec(0, "", "random seed of every stochastic part (noise, bias, slip)",
                      ge=0, le=2**63 - 1)
+    sensitivity: float = spec(1.0, "", "scale factor of the true acceleration (1 = ideal)",
+                              gt=0, le=100)
+    bias_mean: float = spec(0.0, "m/s^2", "mean of the constant bias", ge=-1e3, le=1e3)
+    bias_stddev: float = spec(0.0, "m/s^2", "spread of the constant bias, drawn once per "
+                              "channel", ge=0, le=1e3)
+    dynamic_bias_stddev: float = spec(0.0, "m/s^2", "steady-state stddev of the bias drift",
+                                      ge=0, le=1e3)
+    dynamic_bias_correlation_time: float = spec(100.0, "s", "correlation time of the bias "
+                                                "drift", gt=0, le=1e6)
 
 
 def describe(params_cls) -> list[tuple[str, Any, str, str, str]]:

@@ -1,0 +1,246 @@
+"""The rig's messages as plain field dicts: one source for the node and the recorder.
+
+``MessageStream`` turns each simulated block (and the session's ground truth)
+into the list of messages the live node publishes: topic, ROS type, log time
+and fields (nested dicts mirroring the ROS message, numpy arrays for the bulk
+data). The node converts them to rclpy messages; the offline recorder
+serialises them to CDR. Both therefore carry exactly the same content.
+
+No ROS imports here.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import signal
+
+from . import blocks
+from ..physics.kinematics import frequency_ratios
+
+__all__ = ["OutMessage", "MessageStream", "TOPICS", "GLOBAL_TOPICS", "FLOAT64_MULTI_ARRAY",
+           "IMU", "JOINT_STATE", "DIAGNOSTIC_ARRAY", "CLOCK", "stamp", "Decimator"]
+
+FLOAT64_MULTI_ARRAY = blocks.TYPE
+IMU = "sensor_msgs/msg/Imu"
+JOINT_STATE = "sensor_msgs/msg/JointState"
+DIAGNOSTIC_ARRAY = "diagnostic_msgs/msg/DiagnosticArray"
+CLOCK = "rosgraph_msgs/msg/Clock"
+
+BEARINGS = ("left", "right")
+#: Private topics (relative to the node, ``~/``) and their types. Binding.
+TOPICS = {
+    **{f"{b}/{kind}": FLOAT64_MULTI_ARRAY for b in BEARINGS
+       for kind in ("accel", "velocity", "displacement")},
+    **{f"{b}/imu": IMU for b in BEARINGS},
+    "shaft/joint_state": JOINT_STATE,
+    "ground_truth": DIAGNOSTIC_ARRAY,
+}
+#: Global topics.
+GLOBAL_TOPICS = {"/diagnostics": DIAGNOSTIC_ARRAY, "/clock": CLOCK}
+
+# diagnostic_msgs/DiagnosticStatus levels
+OK, WARN, ERROR = 0, 1, 2
+
+GT_PERIOD = 1.0        # s of simulation time between ground-truth messages at steady state
+GT_RAMP_PERIOD = 0.1   # s between them while the speed is changing
+
+
+def stamp(t: float) -> dict:
+    """builtin_interfaces/Time fields of a time in seconds."""
+    ns = int(round(t * 1e9))
+    return {"sec": ns // 1_000_000_000, "nanosec": ns % 1_000_000_000}
+
+
+@dataclass(frozen=True)
+class OutMessage:
+    """One message to publish or record."""
+
+    topic: str     # relative to the node ("right/accel") or absolute ("/clock")
+    type: str      # ROS type name, e.g. "std_msgs/msg/Float64MultiArray"
+    time: float    # simulation time the message belongs to (s): its log time
+    fields: dict
+
+
+class Decimator:
+    """Anti-aliased decimation of a multi-channel stream, state carried between blocks.
+
+    An 8th-order Butterworth low-pass at 0.4 x the output rate, then every
+    M-th sample by global sample index, so the output never depends on
+    block boundaries.
+    """
+
+    def __init__(self, sample_rate: int, out_rate: float, channels: int):
+        factor = sample_rate / out_rate
+        if abs(factor - round(factor)) > 1e-9 * factor or round(factor) < 1:
+            raise ValueError(f"imu_rate = {out_rate!r}: must divide sampling.rate = "
+                             f"{sample_rate} Hz into a whole decimation factor")
+        self.factor = int(round(factor))
+        self.out_rate = float(out_rate)
+        self.sos = signal.butter(8, 0.4 * out_rate, fs=sample_rate, output="sos")
+        self.zi = np.zeros((self.sos.shape[0], 2, channels))
+        impulse = signal.sosfilt(self.sos, np.r_[1.0, np.zeros(20 * self.factor + 2000)])
+        #: Variance gain for white noise through the filter (sum of h^2).
+        self.noise_gain = float(np.sum(impulse ** 2))
+
+    def process(self, start: int, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(global sample indices kept, filtered values there) for samples from ``start``."""
+        y, self.zi = signal.sosfilt(self.sos, x, axis=0, zi=self.zi)
+        first = (-start) % self.factor
+        keep = np.arange(first, x.shape[0], self.factor)
+        return start + keep, y[keep]
+
+
+class MessageStream:
+    """Blocks and ground truth in, the rig's messages out.
+
+    Args:
+        config: the rig's Config (geometry, sampling, sensor, imu_rate, publish_clock).
+        hardware_id: ``hardware_id`` of the diagnostic statuses (the node's name).
+    """
+
+    def __init__(self, config, hardware_id: str = "bearing_sim"):
+        self.config = config
+        self.hardware_id = hardware_id
+        self.publish_clock = config.rig.publish_clock
+        b = config.bearing
+        self._ratios = frequency_ratios(b.pitch_diameter, b.ball_diameter, b.ball_count,
+                                        b.contact_angle)
+        self._decimators: dict[str, Decimator] = {}
+        self.set_imu_rate(config.rig.imu_rate)
+        self._gt_signature = None
+        self._gt_last = -math.inf
+
+    # -- settings ----------------------------------------------------------------------
+
+    def set_imu_rate(self, rate: float) -> None:
+        """Change the Imu rate (Hz, 0 = off); filters restart."""
+        self.imu_rate = float(rate)
+        self._decimators = {} if rate == 0 else {
+            b: Decimator(self.config.sampling.rate, rate, 2) for b in BEARINGS}
+
+    def set_sensor(self, sensor) -> None:
+        """Use new sensor parameters for the Imu covariance."""
+        self.config = _replace_sensor(self.config, sensor)
+
+    # -- messages ----------------------------------------------------------------------
+
+    def block_messages(self, block, truth, dropped: int = 0) -> list[OutMessage]:
+        """Every message of one block, in publication order."""
+        t_end = block.t0 + block.n / block.sample_rate
+        out = []
+        if self.publish_clock:
+            out.append(OutMessage("/clock", CLOCK, t_end, {"clock": stamp(t_end)}))
+        for b in BEARINGS:
+            for kind in ("accel", "velocity", "displacement"):
+                fields = blocks.encode(block.t0, block.sample_rate, block.seq, dropped,
+                                       block.channels[f"{b}/{kind}"])
+                out.append(OutMessage(f"{b}/{kind}", FLOAT64_MULTI_ARRAY, t_end, fields))
+        for b, dec in self._decimators.items():
+            idx, values = dec.process(block.start, block.channels[f"{b}/accel"])
+            out.extend(self._imu(b, i / block.sample_rate, v, dec, t_end)
+                       for i, v in zip(idx, values))
+        out.append(OutMessage("shaft/joint_state", JOINT_STATE, t_end, {
+            "header": {"stamp": stamp(block.t0), "frame_id": ""},
+            "name": ["shaft"],
+            "position": [float(block.channels["shaft/angle"][0])],
+            "velocity": [float(block.channels["shaft/speed"][0])],
+            "effort": [],
+        }))
+        gt = self._maybe_ground_truth(truth, t_end)
+        if gt is not None:
+            out.append(gt)
+        return out
+
+    def _imu(self, bearing, t, accel, dec, log_time) -> OutMessage:
+        s = self.config.sensor
+        var = s.noise_stddev ** 2 * dec.noise_gain + s.dynamic_bias_stddev ** 2
+        cov = [var, 0.0, 0.0, 0.0, var, 0.0, 0.0, 0.0, 0.0]
+        g = self.config.rotor.gravity
+        # REP 145: the accelerometer reports specific force, gravity included (+g up, +y).
+        return OutMessage(f"{bearing}/imu", IMU, log_time, {
+            "header": {"stamp": stamp(t), "frame_id": f"{bearing}_bearing"},
+            "orientation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0},
+            "orientation_covariance": [-1.0] + [0.0] * 8,      # no orientation estimate
+            "angular_velocity": {"x": 0.0, "y": 0.0, "z": 0.0},
+            "angular_velocity_covariance": [-1.0] + [0.0] * 8,  # no gyroscope
+            "linear_acceleration": {"x": float(accel[0]), "y": float(accel[1]) + g, "z": 0.0},
+            "linear_acceleration_covariance": cov,
+        })
+
+    def _maybe_ground_truth(self, truth, t_end) -> OutMessage | None:
+        signature = (truth.faults, truth.target_speed)
+        ramping = truth.speed != truth.target_speed
+        due = GT_RAMP_PERIOD if ramping else GT_PERIOD
+        if signature == self._gt_signature and truth.time - self._gt_last < due - 1e-9:
+            return None
+        self._gt_signature = signature
+        self._gt_last = truth.time
+        return self.ground_truth_message(truth, t_end)
+
+    def ground_truth_message(self, truth, log_time: float | None = None) -> OutMessage:
+        """The ``~/ground_truth`` DiagnosticArray for a GroundTruth."""
+        f = truth.frequencies
+        values = {
+            "time_s": truth.time, "speed_rad_s": truth.speed,
+            "target_speed_rad_s": truth.target_speed,
+            "f_r_hz": f.shaft, "ftf_hz": f.ftf, "bpfo_hz": f.bpfo, "bpfi_hz": f.bpfi,
+            "bsf_hz": f.bsf, "two_bsf_hz": f.two_bsf, "fault_count": len(truth.faults),
+        }
+        first = truth.faults[0] if truth.faults else None
+        values.update({
+            "fault.type": first.defect.kind if first else "none",
+            "fault.bearing": first.defect.bearing if first else "",
+            "fault.diameter_m": first.defect.diameter if first else 0.0,
+            "fault.depth_m": first.defect.depth if first else 0.0,
+            "fault.onset_s": first.onset if first else -1.0,
+        })
+        if truth.faults:
+            summary = "; ".join(f"{x.defect.kind} fault on {x.defect.bearing} bearing, "
+                                f"{x.defect.diameter * 1e3:.3f} mm since {x.onset:.3f} s"
+                                for x in truth.faults)
+        else:
+            summary = "healthy"
+        statuses = [_status(WARN if truth.faults else OK, f"{self.hardware_id}: ground truth",
+                            summary, self.hardware_id, values)]
+        line_of = {"inner": ("BPFI", f.bpfi), "outer": ("BPFO", f.bpfo),
+                   "ball": ("2xBSF", f.two_bsf)}
+        for i, x in enumerate(truth.faults):
+            d = x.defect
+            name, hz = line_of[d.kind]
+            statuses.append(_status(WARN, f"{self.hardware_id}: fault {i}",
+                                    f"{d.kind} fault on {d.bearing} bearing", self.hardware_id, {
+                "type": d.kind, "bearing": d.bearing, "diameter_m": d.diameter,
+                "depth_m": d.depth, "onset_s": x.onset, "angle_mode": d.angle_mode,
+                "ball_index": d.ball_index if d.kind == "ball" else -1,
+                "expected_line": name, "expected_line_hz": hz,
+            }))
+        t = truth.time if log_time is None else log_time
+        return OutMessage("ground_truth", DIAGNOSTIC_ARRAY, t, {
+            "header": {"stamp": stamp(truth.time), "frame_id": ""}, "status": statuses})
+
+
+def _fmt(value) -> str:
+    if isinstance(value, float):
+        return repr(value)
+    return str(value)
+
+
+def _status(level: int, name: str, message: str, hardware_id: str, values: dict) -> dict:
+    return {"level": level, "name": name, "message": message, "hardware_id": hardware_id,
+            "values": [{"key": k, "value": _fmt(v)} for k, v in values.items()]}
+
+
+def diagnostics(hardware_id: str, time: float, statuses: list[tuple]) -> OutMessage:
+    """A ``/diagnostics`` message from (level, name, message, values) tuples."""
+    return OutMessage("/diagnostics", DIAGNOSTIC_ARRAY, time, {
+        "header": {"stamp": stamp(time), "frame_id": ""},
+        "status": [_status(level, name, message, hardware_id, values)
+                   for level, name, message, values in statuses]})
+
+
+def _replace_sensor(config, sensor):
+    import dataclasses
+    return dataclasses.replace(config, sensor=sensor)

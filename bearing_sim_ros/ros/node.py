@@ -1,0 +1,358 @@
+"""The rig node ``bearing_sim``: steps the session in real time and publishes it.
+
+    ros2 run bearing_sim_ros bearing_sim_node --ros-args --params-file config/paper_jis6306.yaml
+
+A steady-clock timer advances the simulation to match wall time x
+``real_time_factor``; every block goes out on the full-rate topics, the
+decimated Imu, the joint state and (when it changes) the ground truth.
+Falling behind is reported on ``/diagnostics`` and in the log, never hidden.
+"""
+
+from __future__ import annotations
+
+import collections
+import math
+import sys
+import time
+
+import numpy as np
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos_overriding_options import QoSOverridingOptions
+from rosgraph_msgs.msg import Clock as ClockMsg
+from std_msgs.msg import Float64
+
+from ..config import Config, ConfigError, KNOWN_KEYS, from_flat
+from ..io import messages
+from ..physics.params import ParameterError
+from ..simulation import IntegratorError, Session, SpeedCommandError
+from .convert import MSG_CLASSES, to_msg
+from .parameters import declare_all
+
+__all__ = ["BearingSimNode", "main", "PUBLISHER_QOS"]
+
+PUBLISHER_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE,
+                           history=HistoryPolicy.KEEP_LAST, depth=10)
+
+MAX_CATCH_UP = 5      # blocks per tick when behind
+MAX_LAG = 1.0         # wall seconds behind before pacing is re-anchored
+BURST = 0.02          # wall seconds of work per tick when real_time_factor is 0
+LATENCY_WINDOW = 3000  # blocks kept for latency percentiles
+
+
+class BearingSimNode(Node):
+    """The virtual rig.
+
+    Args:
+        sinks: extra consumers of every block (recorder, rerun): objects with
+            ``write(block, out_messages)`` and ``close()``. A sink that raises is
+            closed and dropped with an error in the log; the rig keeps streaming.
+        wall_clock: monotonic seconds, for pacing (tests may inject one).
+        **kwargs: passed to ``rclpy.node.Node`` (context, parameter_overrides, ...).
+    """
+
+    def __init__(self, *, sinks=(), wall_clock=time.monotonic, **kwargs):
+        super().__init__("bearing_sim", **kwargs)
+        values = declare_all(self, Config().flat())
+        self.config = from_flat(values)
+        self.session = Session(self.config)
+        self.stream = messages.MessageStream(self.config,
+                                             hardware_id=self.get_fully_qualified_name())
+        self.sinks = list(sinks)
+        self._wall = wall_clock
+
+        qos_opts = QoSOverridingOptions.with_default_policies
+        self._pubs = {topic: self.create_publisher(MSG_CLASSES[kind], f"~/{topic}", PUBLISHER_QOS,
+                                                   qos_overriding_options=qos_opts())
+                      for topic, kind in messages.TOPICS.items()}
+        self._pubs["/diagnostics"] = self.create_publisher(
+            DiagnosticArray, "/diagnostics", PUBLISHER_QOS, qos_overriding_options=qos_opts())
+        if self.config.rig.publish_clock:
+            self._pubs["/clock"] = self.create_publisher(
+                ClockMsg, "/clock", PUBLISHER_QOS, qos_overriding_options=qos_opts())
+        self.create_subscription(Float64, "~/speed_cmd", self._on_speed_cmd, PUBLISHER_QOS)
+        self.add_on_set_parameters_callback(self._validate_parameters)
+        self.add_post_set_parameters_callback(self._apply_parameters)
+
+        # Counters reported on /diagnostics.
+        self.blocks_published = 0
+        self.dropped = 0
+        self.overruns = 0
+        self.re_anchors = 0
+        self.rejected_commands = 0
+        self.integrator_error = ""
+        self._latency = collections.deque(maxlen=LATENCY_WINDOW)
+        self._window = (self._wall(), self.session.time)
+        self._behind_logged = 0.0
+
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._timer = None
+        self._anchor_wall = None      # set at the first tick: spinning may start much later
+        self._anchor_sample = 0
+        self._start_timer()
+        self._diag_timer = self.create_timer(1.0, self.publish_diagnostics, clock=self._steady)
+        c = self.config
+        fault = ", ".join(f"{f.defect.kind} {f.defect.diameter * 1e3:g} mm on {f.defect.bearing}"
+                          for f in self.session.faults) or "healthy"
+        self.get_logger().info(
+            f"rig up: {c.speed.initial:g} rad/s, {fault}; {c.sampling.rate} Hz in blocks of "
+            f"{c.sampling.block_size} at {c.sampling.block_rate:g} Hz, real_time_factor "
+            f"{c.rig.real_time_factor:g}; topics under {self.get_fully_qualified_name()}/")
+
+    # -- pacing -------------------------------------------------------------------------
+
+    @property
+    def real_time_factor(self) -> float:
+        return self.config.rig.real_time_factor
+
+    def _anchor(self) -> None:
+        """Tie the current simulation sample to the current wall time."""
+        self._anchor_wall = self._wall()
+        self._anchor_sample = self.session.sample
+
+    def _start_timer(self) -> None:
+        if self._timer is not None:
+            self.destroy_timer(self._timer)
+        if self.real_time_factor > 0:
+            period = 0.5 / (self.config.sampling.block_rate * self.real_time_factor)
+        else:
+            period = 0.001
+        self._timer = self.create_timer(max(period, 0.001), self.tick, clock=self._steady)
+
+    def _due_wall(self, sample: int) -> float:
+        """Wall time at which ``sample`` is due under the current anchor (s)."""
+        if self._anchor_wall is None:
+            self._anchor()
+        fs = self.config.sampling.rate
+        return self._anchor_wall + (sample - self._anchor_sample) / (fs * self.real_time_factor)
+
+    def tick(self) -> None:
+        """Timer callback: produce the blocks that are due."""
+        if self.integrator_error:
+            return
+        if self._anchor_wall is None:
+            self._anchor()
+        n = self.config.sampling.block_size
+        if self.real_time_factor == 0:
+            deadline = self._wall() + BURST
+            while self._wall() < deadline and self.step() is not None:
+                pass
+            return
+        produced = 0
+        while self._due_wall(self.session.sample + n) <= self._wall():
+            if produced == MAX_CATCH_UP:
+                break
+            if self.step() is None:
+                return
+            produced += 1
+        lag = self._wall() - self._due_wall(self.session.sample + n)
+        if lag > MAX_LAG:
+            self.re_anchors += 1
+            self.get_logger().warning(
+                f"{lag:.2f} s behind real time at real_time_factor {self.real_time_factor:g}; "
+                "re-anchoring pacing (the stream stays contiguous, simulation time falls "
+                "behind wall time)")
+            self._anchor()
+
+    def step(self):
+        """Advance one block and hand it to every publisher and sink; returns the block."""
+        try:
+            block = self.session.advance()
+        except IntegratorError as exc:
+            self.integrator_error = str(exc)
+            self.get_logger().error(f"{exc}; streaming stopped")
+            return None
+        truth = self.session.ground_truth()
+        out = self.stream.block_messages(block, truth, dropped=self.dropped)
+        failed = False
+        for msg in out:
+            pub = self._pubs.get(msg.topic)
+            if pub is None:
+                continue
+            try:
+                pub.publish(to_msg(msg))
+            except Exception as exc:  # noqa: BLE001 - a failed publish must not stop the rig
+                failed = True
+                self.get_logger().error(f"publishing {msg.topic} failed: {exc}")
+        if failed:
+            self.dropped += 1
+        for sink in list(self.sinks):
+            try:
+                sink.write(block, out)
+            except Exception as exc:  # noqa: BLE001
+                self.get_logger().error(f"{type(sink).__name__} failed and was closed: {exc}; "
+                                        "the rig keeps streaming")
+                self.sinks.remove(sink)
+                try:
+                    sink.close()
+                except Exception:  # noqa: BLE001
+                    pass
+        self.blocks_published += 1
+        if self.real_time_factor > 0:
+            late = self._wall() - self._due_wall(block.start + block.n)
+            self._latency.append(late)
+            if late > 1.0 / self.config.sampling.block_rate:
+                self.overruns += 1
+        return block
+
+    # -- commands -----------------------------------------------------------------------
+
+    def _on_speed_cmd(self, msg: Float64) -> None:
+        try:
+            self.session.set_speed(msg.data)
+        except SpeedCommandError as exc:
+            self.rejected_commands += 1
+            self.get_logger().warning(f"rejected: {exc}")
+            return
+        s = self.session
+        self.get_logger().info(f"speed command {msg.data:g} rad/s: ramping from "
+                               f"{s.speed:.2f} rad/s, {s.ramp.time_to_target(s.sample):.2f} s")
+
+    def _candidate(self, params) -> Config:
+        flat = self.config.flat()
+        for p in params:
+            if p.name in KNOWN_KEYS:
+                flat[p.name] = p.value
+        return from_flat(flat)
+
+    def _validate_parameters(self, params) -> SetParametersResult:
+        try:
+            self._candidate(params)
+        except ParameterError as exc:
+            self.get_logger().warning(f"parameter set refused: {exc}")
+            return SetParametersResult(successful=False, reason=str(exc))
+        return SetParametersResult(successful=True)
+
+    def _apply_parameters(self, params) -> None:
+        old, new = self.config, self._candidate(params)
+        self.config = new
+        if new.fault != old.fault:
+            self.session.set_fault(new.fault)
+            self.get_logger().info(f"fault now {new.fault.type}"
+                                   + (f" {new.fault.diameter * 1e3:g} mm on {new.fault.bearing}"
+                                      if new.fault.type != "none" else "")
+                                   + f" from t = {self.session.time:.3f} s")
+        if new.rotor.eccentricity != old.rotor.eccentricity:
+            self.session.set_eccentricity(new.rotor.eccentricity)
+        if new.speed.max_acceleration != old.speed.max_acceleration:
+            self.session.set_max_acceleration(new.speed.max_acceleration)
+        if new.sensor != old.sensor:
+            self.session.set_sensor(new.sensor)
+            self.stream.set_sensor(new.sensor)
+        if new.rig.imu_rate != old.rig.imu_rate:
+            self.stream.set_imu_rate(new.rig.imu_rate)
+        if new.rig.real_time_factor != old.rig.real_time_factor:
+            self._anchor()
+            self._start_timer()
+
+    # -- diagnostics --------------------------------------------------------------------
+
+    def latency_percentiles(self) -> tuple[float, float]:
+        """(p50, p99) of block latency over the recent window (s), NaN before any block."""
+        if not self._latency:
+            return math.nan, math.nan
+        arr = np.asarray(self._latency)
+        return float(np.percentile(arr, 50)), float(np.percentile(arr, 99))
+
+    def publish_diagnostics(self) -> None:
+        """The 1 Hz ``/diagnostics`` status: pacing, losses, rejections, integrator."""
+        now, sim = self._wall(), self.session.time
+        w0, s0 = self._window
+        achieved = (sim - s0) / (now - w0) if now > w0 else math.nan
+        self._window = (now, sim)
+        p50, p99 = self.latency_periods()
+        target = self.real_time_factor
+        lag = (now - self._due_wall(self.session.sample)
+               if target > 0 and self._anchor_wall is not None else 0.0)
+        behind = target > 0 and achieved < 0.95 * target
+        if self.integrator_error:
+            level, text = messages.ERROR, self.integrator_error
+        elif behind or lag > 2.0 / self.config.sampling.block_rate:
+            level, text = messages.WARN, (f"behind real time: achieved {achieved:.3f} of "
+                                          f"{target:g}, lag {lag:.3f} s")
+        else:
+            level, text = messages.OK, "streaming"
+        if level == messages.WARN and now - self._behind_logged > 10.0:
+            self._behind_logged = now
+            self.get_logger().warning(text)
+        hw = self.get_fully_qualified_name()
+        values = {
+            "real_time_factor_target": target, "real_time_factor_achieved": achieved,
+            "sim_time_s": sim, "lag_s": lag, "blocks_published": self.blocks_published,
+            "dropped_blocks": self.dropped, "overruns": self.overruns,
+            "re_anchors": self.re_anchors, "latency_p50_blocks": p50,
+            "latency_p99_blocks": p99, "rejected_speed_commands": self.rejected_commands,
+            "integrator_steps": self.session.steps,
+            "sinks": ",".join(type(s).__name__ for s in self.sinks) or "none",
+        }
+        out = messages.diagnostics(hw, sim, [(level, f"{hw}: rig", text, values)])
+        self._pubs["/diagnostics"].publish(to_msg(out))
+
+    def latency_periods(self) -> tuple[float, float]:
+        """(p50, p99) block latency in block periods."""
+        p50, p99 = self.latency_percentiles()
+        period = 1.0 / self.config.sampling.block_rate
+        return p50 / period, p99 / period
+
+    # -- shutdown -----------------------------------------------------------------------
+
+    def close(self) -> None:
+        """Finalise every sink (recordings are closed with their index)."""
+        for sink in self.sinks:
+            try:
+                sink.close()
+            except Exception as exc:  # noqa: BLE001
+                self.get_logger().error(f"closing {type(sink).__name__} failed: {exc}")
+        self.sinks = []
+
+
+def _check_params_files(argv) -> None:
+    """Parse every ``--params-file`` with the rig's loader first, for a precise message.
+
+    rcl reports a malformed file as "Error parsing a event near line N"; this
+    names the file, line, column and problem, and unknown or invalid keys too.
+    """
+    from ..config import load_config
+
+    argv = list(argv)
+    for i, arg in enumerate(argv[:-1]):
+        if arg == "--params-file":
+            load_config(argv[i + 1])
+
+
+def main(args=None) -> int:
+    """Console script ``bearing_sim_node``."""
+    try:
+        _check_params_files(sys.argv if args is None else args)
+    except (ParameterError, ConfigError) as exc:
+        print(f"bearing_sim: error: {exc}", file=sys.stderr)
+        return 2
+    try:
+        rclpy.init(args=args)
+    except Exception as exc:  # noqa: BLE001 - e.g. a malformed --params-file
+        print(f"bearing_sim: error: {exc}", file=sys.stderr)
+        return 2
+    try:
+        node = BearingSimNode()
+    except (ParameterError, ConfigError, ValueError) as exc:
+        print(f"bearing_sim: error: {exc}", file=sys.stderr)
+        rclpy.try_shutdown()
+        return 2
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.close()
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

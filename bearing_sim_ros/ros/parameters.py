@@ -1,0 +1,83 @@
+"""Every ROS parameter of the rig, declared in one place from the config schema.
+
+Each parameter carries a description with its unit and allowed range
+(``ros2 param describe``), a numeric range where both bounds exist, and
+``read_only`` unless it may change while the rig runs.
+"""
+
+from __future__ import annotations
+
+import difflib
+
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
+                                ParameterType)
+
+from ..config import KNOWN_KEYS
+from ..physics.params import ParameterError, allowed, check, coerce
+
+__all__ = ["RUNTIME", "declare_all", "descriptor", "check_unknown_overrides"]
+
+#: Parameters that may be set while the rig runs; all others are read-only.
+RUNTIME = frozenset({
+    "fault.type", "fault.bearing", "fault.diameter", "fault.depth", "fault.angle_mode",
+    "fault.start_angle", "fault.ball_index",
+    "rotor.eccentricity", "speed.max_acceleration",
+    "sensor.noise_stddev", "sensor.sensitivity", "sensor.bias_mean", "sensor.bias_stddev",
+    "sensor.dynamic_bias_stddev", "sensor.dynamic_bias_correlation_time",
+    "real_time_factor", "imu_rate",
+})
+
+#: Parameters that rclpy or the ROS tooling declare themselves.
+FOREIGN_PREFIXES = ("qos_overrides.", "use_sim_time", "start_type_description_service")
+
+_TYPES = {float: ParameterType.PARAMETER_DOUBLE, int: ParameterType.PARAMETER_INTEGER,
+          bool: ParameterType.PARAMETER_BOOL, str: ParameterType.PARAMETER_STRING}
+
+
+def descriptor(name: str, meta: dict) -> ParameterDescriptor:
+    unit = f" [{meta['unit']}]" if meta["unit"] else ""
+    d = ParameterDescriptor(
+        name=name, type=_TYPES[meta["kind"]], description=f"{meta['doc']}{unit}",
+        additional_constraints=allowed(meta), read_only=name not in RUNTIME)
+    lo = meta["ge"] if meta["ge"] is not None else meta["gt"]
+    hi = meta["le"] if meta["le"] is not None else meta["lt"]
+    if lo is not None and hi is not None:
+        if meta["kind"] is float:
+            d.floating_point_range = [FloatingPointRange(from_value=float(lo),
+                                                         to_value=float(hi), step=0.0)]
+        elif meta["kind"] is int:
+            d.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=1)]
+    return d
+
+
+def check_unknown_overrides(names) -> None:
+    """Raise ParameterError for a params-file key the rig does not know."""
+    for name in names:
+        if name in KNOWN_KEYS or name.startswith(FOREIGN_PREFIXES):
+            continue
+        close = difflib.get_close_matches(name, list(KNOWN_KEYS), n=1, cutoff=0.6)
+        hint = f"; did you mean {close[0]!r}?" if close else ""
+        raise ParameterError(f"unknown parameter {name!r}{hint}")
+
+
+def declare_all(node, defaults: dict) -> dict:
+    """Declare every rig parameter on ``node``; returns name -> value (schema-coerced).
+
+    Overrides from ``--params-file`` or ``-p`` are coerced through the schema
+    first, so ``eccentricity: 0`` (an integer) works for a double parameter.
+
+    Raises:
+        ParameterError: an override has the wrong type or is out of range.
+    """
+    overrides = getattr(node, "_parameter_overrides", {})
+    check_unknown_overrides(overrides)
+    values = {}
+    for name, meta in KNOWN_KEYS.items():
+        value = defaults[name]
+        if name in overrides:
+            value = coerce(name, overrides[name].value, meta)
+            check(name, value, meta)
+        param = node.declare_parameter(name, value, descriptor(name, meta),
+                                       ignore_override=True)
+        values[name] = param.value
+    return values

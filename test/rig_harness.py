@@ -1,0 +1,117 @@
+"""Helpers for tests that start the rig: in-process nodes and subprocesses."""
+
+from __future__ import annotations
+
+import collections
+import os
+import signal
+import subprocess
+import sys
+import time
+from contextlib import contextmanager
+from pathlib import Path
+
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from bearing_sim_ros.config import load_config
+from bearing_sim_ros.io import messages
+from bearing_sim_ros.ros.convert import MSG_CLASSES
+
+ROOT = Path(__file__).resolve().parents[1]
+PAPER = ROOT / "config" / "paper_jis6306.yaml"
+BIN = Path(sys.executable).parent
+
+# Deep and reliable, so a test never loses what the rig sent in a burst.
+DEEP = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
+                  depth=5000)
+
+
+def overrides_from(path=PAPER, depth=None, **extra):
+    """parameter_overrides for a node: a config file plus dotted-key extras.
+
+    ``depth`` raises the publishers' history through the standard
+    ``qos_overrides`` parameters: at real_time_factor 0 the rig bursts faster
+    than KeepLast(10) can hold until a reader takes the samples.
+    """
+    flat = load_config(path, {k.replace("__", "."): v for k, v in extra.items()}).flat()
+    params = [Parameter(k, value=v) for k, v in flat.items()]
+    if depth:
+        for topic in messages.TOPICS:
+            params.append(Parameter(f"qos_overrides./bearing_sim/{topic}.publisher.depth",
+                                    value=depth))
+    return params
+
+
+class Recorder:
+    """Subscribes to the rig's topics and keeps every message, in order."""
+
+    def __init__(self, node: Node, prefix: str = "/bearing_sim", qos=DEEP):
+        self.messages = collections.defaultdict(list)
+        topics = {f"{prefix}/{t}": ty for t, ty in messages.TOPICS.items()}
+        topics.update(messages.GLOBAL_TOPICS)
+        for topic, kind in topics.items():
+            node.create_subscription(MSG_CLASSES[kind], topic,
+                                     lambda m, t=topic: self.messages[t].append(m), qos)
+
+    def __getitem__(self, topic):
+        return self.messages[topic]
+
+
+@contextmanager
+def in_process_rig(**overrides):
+    """(rig node, probe node, recorder, spin(cond, timeout)) in an isolated context."""
+    from bearing_sim_ros.ros.node import BearingSimNode
+
+    ctx = Context()
+    rclpy.init(context=ctx)
+    overrides.setdefault("depth", 2000)
+    rig = BearingSimNode(context=ctx, parameter_overrides=overrides_from(**overrides))
+    probe = Node("probe", context=ctx)
+    rec = Recorder(probe)
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(rig)
+    ex.add_node(probe)
+
+    def spin(cond, timeout=30.0):
+        end = time.monotonic() + timeout
+        while not cond():
+            if time.monotonic() > end:
+                raise TimeoutError("condition not met within %.0f s" % timeout)
+            ex.spin_once(timeout_sec=0.05)
+
+    try:
+        yield rig, probe, rec, spin
+    finally:
+        ex.shutdown()
+        rig.close()
+        rig.destroy_node()
+        probe.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+
+
+def start_node(*ros_args, executable="bearing_sim_node", args=()):
+    """Start a console script as a subprocess (stdout and stderr captured)."""
+    env = dict(os.environ)
+    env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    cmd = [str(BIN / executable), *args]
+    if ros_args:
+        cmd += ["--ros-args", *ros_args]
+    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, env=env,
+                            text=True)
+
+
+def stop(proc, sig=signal.SIGINT, timeout=20.0):
+    """Signal a subprocess and return (exit code, output)."""
+    if proc.poll() is None:
+        proc.send_signal(sig)
+    try:
+        out, _ = proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        out, _ = proc.communicate()
+    return proc.returncode, out

@@ -1,0 +1,170 @@
+"""The rig node: topics, block contiguity, speed commands, runtime faults, bad input."""
+
+import math
+
+import numpy as np
+import pytest
+from rclpy.parameter import Parameter
+from rclpy.parameter_client import AsyncParameterClient
+from std_msgs.msg import Float64
+
+from bearing_sim_ros import analysis
+from bearing_sim_ros.io.blocks import decode
+from bearing_sim_ros.ros.convert import diagnostic_values
+
+from rig_harness import in_process_rig
+
+pytestmark = pytest.mark.ros
+NS = "/bearing_sim"
+FULL_RATE = [f"{NS}/{b}/{k}" for b in ("left", "right") for k in ("accel", "velocity",
+                                                                   "displacement")]
+
+
+def truth_values(msg):
+    return diagnostic_values(msg.status[0])
+
+
+def set_params(probe, spin, params):
+    client = AsyncParameterClient(probe, NS)
+    spin(lambda: client.services_are_ready(), timeout=10)
+    future = client.set_parameters(params)
+    spin(future.done, timeout=10)
+    return future.result().results
+
+
+def test_every_topic_contiguous_blocks_and_message_contents():
+    with in_process_rig(real_time_factor=5.0, publish_clock=True, imu_rate=200.0) as (
+            rig, probe, rec, spin):
+        spin(lambda: len(rec[f"{NS}/right/accel"]) >= 60 and rec["/diagnostics"])
+        for topic in FULL_RATE:
+            blocks = [decode(m) for m in rec[topic]]
+            seqs = [b.seq for b in blocks]
+            assert seqs == list(range(len(seqs))), topic
+            for a, b in zip(blocks, blocks[1:]):
+                assert b.t0 == pytest.approx(a.t_end, abs=1e-12)
+            assert {b.dropped for b in blocks} == {0}
+            assert {b.samples.shape for b in blocks} == {(960, 2)}
+            assert {b.sample_rate for b in blocks} == {48000.0}
+        imu = rec[f"{NS}/right/imu"]
+        stamps = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in imu])
+        assert np.allclose(np.diff(stamps), 1 / 200, atol=1e-9)
+        assert {m.header.frame_id for m in imu} == {"right_bearing"}
+        assert imu[0].orientation_covariance[0] == -1.0
+        assert np.mean([m.linear_acceleration.y for m in imu]) == pytest.approx(9.81, abs=0.5)
+        joint = rec[f"{NS}/shaft/joint_state"]
+        assert joint[0].name == ["shaft"] and joint[0].velocity[0] == 300.0
+        truth = truth_values(rec[f"{NS}/ground_truth"][0])
+        assert truth["fault.type"] == "inner" and truth["fault.bearing"] == "right"
+        assert float(truth["bpfi_hz"]) == pytest.approx(234.692, abs=1e-3)
+        clocks = [m.clock.sec + 1e-9 * m.clock.nanosec for m in rec["/clock"]]
+        assert np.all(np.diff(clocks) > 0)
+        diag = diagnostic_values(rec["/diagnostics"][-1].status[0])
+        assert int(diag["dropped_blocks"]) == 0 and diag["real_time_factor_target"] == "5.0"
+
+
+def test_speed_command_moves_the_bpfi_line():
+    with in_process_rig(real_time_factor=5.0, speed__max_acceleration=500.0) as (
+            rig, probe, rec, spin):
+        pub = probe.create_publisher(Float64, f"{NS}/speed_cmd", 10)
+        spin(lambda: len(rec[f"{NS}/right/accel"]) >= 5)
+        pub.publish(Float64(data=400.0))
+        spin(lambda: any(m.velocity[0] == 400.0 for m in rec[f"{NS}/shaft/joint_state"]))
+        reached = next(m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec
+                       for m in rec[f"{NS}/shaft/joint_state"] if m.velocity[0] == 400.0)
+
+        def settled_blocks():
+            return [b for b in map(decode, rec[f"{NS}/right/accel"]) if b.t0 >= reached + 0.3]
+
+        spin(lambda: len(settled_blocks()) >= 70, timeout=60)
+        x = np.concatenate([b.samples[:, 1] for b in settled_blocks()[:70]])
+        truth = [truth_values(m) for m in rec[f"{NS}/ground_truth"]]
+        bpfi = 400.0 / (2 * math.pi) * 4.91538
+        assert float(truth[-1]["bpfi_hz"]) == pytest.approx(bpfi, rel=1e-4)
+        spec = analysis.envelope_spectrum(x, 48000)
+        assert analysis.line_frequency(spec, bpfi, tol=5) == pytest.approx(bpfi, abs=0.5)
+        assert analysis.line_snr(spec, bpfi) >= 20
+        # While ramping, the ground truth followed the actual speed.
+        speeds = [float(t["speed_rad_s"]) for t in truth]
+        assert any(300.0 < s < 400.0 for s in speeds)
+
+
+def test_fault_injected_at_runtime_appears_with_onset():
+    with in_process_rig(real_time_factor=5.0, fault__type="none") as (rig, probe, rec, spin):
+        spin(lambda: len(rec[f"{NS}/right/accel"]) >= 65)
+        results = set_params(probe, spin, [Parameter("fault.type", value="inner"),
+                                           Parameter("fault.diameter", value=5e-4)])
+        assert all(r.successful for r in results), [r.reason for r in results]
+        def inner_truth():
+            return [m for m in rec[f"{NS}/ground_truth"]
+                    if truth_values(m)["fault.type"] == "inner"]
+
+        spin(lambda: inner_truth())
+        onset = float(truth_values(inner_truth()[0])["fault.onset_s"])
+        blocks = [decode(m) for m in rec[f"{NS}/right/accel"]]
+        before = [b for b in blocks if b.t_end <= onset and b.t0 >= 0.3][-65:]
+        spin(lambda: len([m for m in rec[f"{NS}/right/accel"] if decode(m).t0 >= onset])
+             >= 65, timeout=60)
+        after = [b for b in map(decode, rec[f"{NS}/right/accel"]) if b.t0 >= onset][:65]
+        assert after[0].t0 == pytest.approx(onset)      # applied at the next block boundary
+        f = 234.692
+        spec_before = analysis.envelope_spectrum(
+            np.concatenate([b.samples[:, 1] for b in before]), 48000)
+        spec_after = analysis.envelope_spectrum(
+            np.concatenate([b.samples[:, 1] for b in after]), 48000)
+        assert analysis.line_snr(spec_after, f) >= 20
+        assert analysis.line_amplitude(spec_after, f) > 10 * analysis.line_amplitude(
+            spec_before, f)
+        seqs = [b.seq for b in map(decode, rec[f"{NS}/right/accel"])]
+        assert seqs == list(range(len(seqs)))           # no reset, no gap
+
+
+def test_bad_commands_and_parameters_refused_while_streaming():
+    with in_process_rig(real_time_factor=5.0) as (rig, probe, rec, spin):
+        pub = probe.create_publisher(Float64, f"{NS}/speed_cmd", 10)
+        spin(lambda: len(rec[f"{NS}/right/accel"]) >= 3)
+        for bad in (float("nan"), float("inf"), -5.0, 5000.0):
+            pub.publish(Float64(data=bad))
+        spin(lambda: rig.rejected_commands == 4)
+        assert rig.session.ramp.target == 300.0
+        results = set_params(probe, spin, [
+            Parameter("fault.diameter", value=0.02),
+            Parameter("fault.type", value="crack"),
+            Parameter("rotor.disk_mass", value=10.0),
+            Parameter("speed.max_acceleration", value=-1.0),
+        ])
+        reasons = [r.reason for r in results]
+        assert not any(r.successful for r in results)
+        assert "fault.diameter = 0.02: must be < bearing.ball_diameter" in reasons[0]
+        assert "fault.type = 'crack': one of none, inner, outer, ball" in reasons[1]
+        assert "read-only" in reasons[2]
+        # rclpy's descriptor range check answers first; it names key, value and range too.
+        assert "speed.max_acceleration" in reasons[3] and "-1.0" in reasons[3]
+        assert "Min: 0.0" in reasons[3]
+        assert rig.config.fault.diameter == 5e-4 and rig.config.rotor.disk_mass == 32.1
+        n = len(rec[f"{NS}/right/accel"])
+        spin(lambda: len(rec[f"{NS}/right/accel"]) >= n + 10)   # still streaming
+        rig.publish_diagnostics()
+        spin(lambda: rec["/diagnostics"] and diagnostic_values(
+            rec["/diagnostics"][-1].status[0])["rejected_speed_commands"] == "4")
+
+
+def test_runtime_sensor_and_imu_changes_apply():
+    with in_process_rig(real_time_factor=5.0, imu_rate=200.0) as (rig, probe, rec, spin):
+        spin(lambda: len(rec[f"{NS}/right/accel"]) >= 2)
+        results = set_params(probe, spin, [Parameter("sensor.noise_stddev", value=2.0),
+                                           Parameter("imu_rate", value=1000.0)])
+        assert all(r.successful for r in results)
+        start = rig.session.time
+        spin(lambda: len([m for m in rec[f"{NS}/right/accel"] if decode(m).t0 >= start]) >= 5)
+        late = [decode(m) for m in rec[f"{NS}/right/accel"] if decode(m).t0 >= start]
+        assert np.std(late[-1].samples[:, 0]) > 1.5          # noise now on accel
+
+        def new_imu():
+            return [m for m in rec[f"{NS}/right/imu"]
+                    if m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec >= start + 0.01]
+
+        spin(lambda: len(new_imu()) >= 50)
+        imu = new_imu()
+        stamps = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in imu])
+        assert np.allclose(np.diff(stamps), 1e-3, atol=1e-9)
+        assert imu[-1].linear_acceleration_covariance[0] > 0

@@ -1,0 +1,98 @@
+"""The real ``bearing_sim_node`` executable, as a user starts it."""
+
+import signal
+import time
+
+import pytest
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+
+from bearing_sim_ros.io.blocks import decode
+
+from rig_harness import PAPER, Recorder, start_node, stop
+
+pytestmark = pytest.mark.ros
+
+
+@pytest.fixture
+def probe():
+    ctx = Context()
+    rclpy.init(context=ctx)
+    node = Node("probe", context=ctx)
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(node)
+
+    def spin(cond, timeout=40.0):
+        end = time.monotonic() + timeout
+        while not cond():
+            if time.monotonic() > end:
+                raise TimeoutError
+            ex.spin_once(timeout_sec=0.05)
+
+    yield node, spin
+    ex.shutdown()
+    node.destroy_node()
+    rclpy.try_shutdown(context=ctx)
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_executable_streams_in_namespace_and_exits_cleanly(probe, sig):
+    node, spin = probe
+    rec = Recorder(node, prefix="/rig2/bearing_sim")
+    proc = start_node("--params-file", str(PAPER), "-r", "__ns:=/rig2", "-p",
+                      "publish_clock:=true")
+    try:
+        spin(lambda: len(rec["/rig2/bearing_sim/right/accel"]) >= 100
+             and rec["/rig2/bearing_sim/ground_truth"] and rec["/diagnostics"])
+        wall = time.monotonic()
+        first = decode(rec["/rig2/bearing_sim/right/accel"][-1]).t0
+        spin(lambda: decode(rec["/rig2/bearing_sim/right/accel"][-1]).t0 >= first + 2.0)
+        rate = 2.0 / (time.monotonic() - wall)
+    finally:
+        code, out = stop(proc, sig)
+    assert code == 0, out
+    for topic in ("left/accel", "left/velocity", "left/displacement", "right/velocity",
+                  "right/displacement", "left/imu", "right/imu", "shaft/joint_state"):
+        assert rec[f"/rig2/bearing_sim/{topic}"], topic
+    assert rec["/clock"]
+    seqs = [decode(m).seq for m in rec["/rig2/bearing_sim/right/accel"]]
+    assert seqs == list(range(seqs[0], seqs[0] + len(seqs)))
+    # Paced in real time (loose: the test machine is shared).
+    assert 0.5 < rate < 1.5
+    assert "Traceback" not in out
+
+
+@pytest.mark.parametrize("text,message", [
+    ("/**:\n  ros__parameters:\n    rotor:\n      disk_mas: 3.0\n",
+     "unknown parameter 'rotor.disk_mas'; did you mean 'rotor.disk_mass'"),
+    ("/**:\n  ros__parameters:\n    bearing:\n      clearance: -1.0e-6\n",
+     "bearing.clearance = -1e-06: must be >= 0 m"),
+    ("/**:\n  ros__parameters:\n    fault:\n      type: crack\n",
+     "fault.type = 'crack': one of none, inner, outer, ball"),
+    ("/**:\n  ros__parameters:\n    rotor: {disk_mass: 3\n", "bearing_sim: error:"),
+])
+def test_bad_params_file_exits_2_with_message(tmp_path, text, message):
+    p = tmp_path / "bad.yaml"
+    p.write_text(text)
+    proc = start_node("--params-file", str(p))
+    out, _ = proc.communicate(timeout=60)
+    assert proc.returncode == 2, out
+    assert message in out
+    assert "Traceback" not in out
+
+
+def test_integer_for_double_in_params_file_is_accepted(tmp_path, probe):
+    node, spin = probe
+    rec = Recorder(node)
+    p = tmp_path / "ints.yaml"
+    p.write_text("/**:\n  ros__parameters:\n    rotor: {eccentricity: 0, disk_mass: 32}\n"
+                 "    speed: {initial: 250}\n")
+    proc = start_node("--params-file", str(p))
+    try:
+        spin(lambda: rec["/bearing_sim/shaft/joint_state"])
+    finally:
+        code, out = stop(proc)
+    assert code == 0, out
+    assert rec["/bearing_sim/shaft/joint_state"][0].velocity[0] == 250.0
