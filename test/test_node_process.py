@@ -66,7 +66,7 @@ def test_executable_streams_in_namespace_and_exits_cleanly(probe, sig):
 
 @pytest.mark.parametrize("text,message", [
     ("/**:\n  ros__parameters:\n    rotor:\n      disk_mas: 3.0\n",
-     "unknown parameter 'rotor.disk_mas'; did you mean 'rotor.disk_mass'"),
+     "unknown key 'rotor.disk_mas'; did you mean 'rotor.disk_mass'"),
     ("/**:\n  ros__parameters:\n    bearing:\n      clearance: -1.0e-6\n",
      "bearing.clearance = -1e-06: must be >= 0 m"),
     ("/**:\n  ros__parameters:\n    fault:\n      type: crack\n",
