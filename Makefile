@@ -33,8 +33,7 @@ $(STAMP): requirements.txt requirements-ros.txt setup.py
 	@touch $@
 
 run: $(STAMP)
-	$(BIN)/bearing-sim frequencies --config $(CONFIG)
-	$(BIN)/bearing-sim simulate --config $(CONFIG) --duration 1.5 --out run.npz --plot fig.png $(ARGS)
+	$(BIN)/bearing_sim_node --ros-args --params-file $(CONFIG) $(ARGS)
 
 test: $(STAMP)
 	$(BIN)/python -m pytest $(PYTEST_ARGS)

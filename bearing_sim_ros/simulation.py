@@ -237,6 +237,21 @@ class Session:
 
     # -- stepping -----------------------------------------------------------------------
 
+    def warm_up(self) -> float:
+        """Compile (or load from cache) the kernel without touching the state; seconds taken."""
+        import time
+
+        start = time.perf_counter()
+        t = self._table
+        w = np.array([self.speed])
+        kernel.advance(self.state.copy(), self.angles.copy(), float(self.sample_rate), w,
+                       np.zeros(1), w * self._cage_ratio, np.zeros(1), self.model.params,
+                       self.model.ball_count, self.model.ball_cos, self.model.ball_sin,
+                       t.bearing, t.ball, t.coef_shaft, t.coef_cage, t.offset, t.coef_ball,
+                       t.period, t.width, t.drop, self.config.sampling.max_step,
+                       np.empty((1, kernel.N_OUT)))
+        return time.perf_counter() - start
+
     def advance(self, n_samples: int | None = None) -> Block:
         """Simulate the next ``n_samples`` (default: one block) and return them."""
         n = self.block_size if n_samples is None else int(n_samples)

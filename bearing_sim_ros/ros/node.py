@@ -61,6 +61,10 @@ class BearingSimNode(Node):
         values = declare_all(self, Config().flat())
         self.config = from_flat(values)
         self.session = Session(self.config)
+        compile_time = self.session.warm_up()
+        if compile_time > 1.0:
+            self.get_logger().info(f"compiled the stepping kernel in {compile_time:.1f} s "
+                                   "(cached for later starts)")
         self.stream = messages.MessageStream(self.config,
                                              hardware_id=self.get_fully_qualified_name())
         self.sinks = list(sinks)

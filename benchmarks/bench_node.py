@@ -1,0 +1,136 @@
+"""Live node: CPU use, block latency and losses at 48 kHz in real time.
+
+    .venv/bin/python benchmarks/bench_node.py [--seconds 60] [-- EXTRA ROS ARGS]
+
+Starts ``bearing_sim_node`` on the paper's case as a subprocess (real time,
+every topic), subscribes to every topic from this process, and reports:
+
+* the node's CPU use (user + system time over wall time, % of one core);
+* block latency p50 / p99 seen by the subscriber: arrival time minus the
+  time the block's last sample was due, relative to the best block (the
+  clocks of the two processes are the same monotonic clock, but the node's
+  pacing anchor is not known here, so the smallest observed delay is taken
+  as zero);
+* the node's own p50 / p99 publication lateness and overruns (/diagnostics);
+* lost blocks (gaps in ``seq``) and the ``dropped`` counter.
+
+Extra arguments after ``--`` go to the node, e.g. ``-- -p record_path:=/tmp/bag``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "test"))
+
+os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+os.environ.setdefault("ROS_DOMAIN_ID", str(100 + os.getpid() % 100))
+
+import rclpy  # noqa: E402
+from rclpy.node import Node  # noqa: E402
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
+
+from bearing_sim_ros.io import messages  # noqa: E402
+from bearing_sim_ros.io.blocks import decode  # noqa: E402
+from bearing_sim_ros.ros.convert import MSG_CLASSES, diagnostic_values  # noqa: E402
+
+PAPER = ROOT / "config" / "paper_jis6306.yaml"
+
+
+def cpu_seconds(pid: int) -> float:
+    """user + system CPU seconds of a process and its threads."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seconds", type=float, default=60.0)
+    parser.add_argument("--warmup", type=float, default=5.0)
+    parser.add_argument("node_args", nargs="*")
+    args = parser.parse_args()
+
+    exe = Path(sys.executable).parent / "bearing_sim_node"
+    proc = subprocess.Popen([str(exe), "--ros-args", "--params-file", str(PAPER),
+                             *args.node_args], stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)
+    rclpy.init()
+    node = Node("bench_probe")
+    qos = QoSProfile(reliability=ReliabilityPolicy.RELIABLE,
+                     history=HistoryPolicy.KEEP_LAST, depth=100)
+    arrivals, diags = [], []
+    counts = {}
+
+    def on_block(msg):
+        arrivals.append((time.monotonic(), decode(msg)))
+
+    for topic, kind in messages.TOPICS.items():
+        name = f"/bearing_sim/{topic}"
+        counts[name] = 0
+        if topic == "right/accel":
+            node.create_subscription(MSG_CLASSES[kind], name, on_block, qos)
+        else:
+            node.create_subscription(MSG_CLASSES[kind], name,
+                                     lambda m, n=name: counts.__setitem__(n, counts[n] + 1), qos)
+    node.create_subscription(MSG_CLASSES[messages.DIAGNOSTIC_ARRAY], "/diagnostics",
+                             lambda m: diags.append(diagnostic_values(m.status[0])), qos)
+    try:
+        while not arrivals:
+            rclpy.spin_once(node, timeout_sec=0.1)
+        end_warm = time.monotonic() + args.warmup
+        while time.monotonic() < end_warm:
+            rclpy.spin_once(node, timeout_sec=0.05)
+        first = len(arrivals)
+        cpu0, wall0 = cpu_seconds(proc.pid), time.monotonic()
+        end = wall0 + args.seconds
+        while time.monotonic() < end:
+            rclpy.spin_once(node, timeout_sec=0.05)
+        cpu1, wall1 = cpu_seconds(proc.pid), time.monotonic()
+        last = len(arrivals)
+        deadline = time.monotonic() + 1.5
+        while time.monotonic() < deadline:        # one more /diagnostics
+            rclpy.spin_once(node, timeout_sec=0.05)
+    finally:
+        proc.send_signal(signal.SIGINT)
+        out, _ = proc.communicate(timeout=30)
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+    window = arrivals[first:last]
+    recv = np.array([t for t, _ in window])
+    t_end = np.array([b.t_end for _, b in window])
+    delay = recv - t_end
+    latency = delay - delay.min()
+    period = 1.0 / 50.0
+    seqs = np.array([b.seq for _, b in window])
+    gaps = int(np.sum(np.diff(seqs) - 1))
+    d = diags[-1] if diags else {}
+    print(f"node: paper case, 48 kHz, every topic, real time, {args.seconds:g} s measured "
+          f"after {args.warmup:g} s warm-up; node args {args.node_args or 'none'}")
+    print(f"  CPU (node process)   : {100 * (cpu1 - cpu0) / (wall1 - wall0):5.1f} % of one core")
+    print(f"  blocks received      : {len(window)} ({len(window) / (wall1 - wall0):.2f}/s), "
+          f"lost {gaps}, dropped field max {max(b.dropped for _, b in window)}")
+    print(f"  latency at subscriber: p50 {np.percentile(latency, 50) * 1e3:.2f} ms, "
+          f"p99 {np.percentile(latency, 99) * 1e3:.2f} ms "
+          f"({np.percentile(latency, 99) / period:.2f} block periods), above the best block")
+    if d:
+        print(f"  node /diagnostics    : achieved RTF {float(d['real_time_factor_achieved']):.4f},"
+              f" lateness p50 {float(d['latency_p50_blocks']):.2f} / p99 "
+              f"{float(d['latency_p99_blocks']):.2f} block periods, overruns {d['overruns']}, "
+              f"dropped {d['dropped_blocks']}, re-anchors {d['re_anchors']}")
+    if proc.returncode != 0:
+        print(f"  node exited with {proc.returncode}:\n{out}")
+
+
+if __name__ == "__main__":
+    main()
