@@ -41,6 +41,7 @@ setup(
         "console_scripts": [
             "bearing-sim = bearing_sim_ros.cli:main",
             "bearing_sim_node = bearing_sim_ros.ros.node:main",
+            "bag_replay = bearing_sim_ros.ros.replay:main",
         ],
     },
 )

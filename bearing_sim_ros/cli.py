@@ -80,38 +80,88 @@ def _write_atomic(path: Path, write) -> None:
             tmp.unlink()
 
 
+def _open_recorder(path, cfg, source, node="/bearing_sim", start_sample=0):
+    from .io.recorder import BagRecorder, RecorderError, RecordingSink, recording_metadata
+
+    c = cfg.rig
+    try:
+        recorder = BagRecorder(path, recording_metadata(cfg, source=source, node=node,
+                                                        start_sample=start_sample),
+                               chunk_size=c.record_chunk_size, compression=c.record_compression,
+                               max_bytes=c.record_max_bytes, max_duration=c.record_max_duration)
+    except RecorderError as exc:
+        raise CliError(str(exc)) from None
+    return RecordingSink(recorder, node=node)
+
+
 def cmd_simulate(args) -> int:
-    from .simulation import Session
+    from .io.recorder import RecorderError, check_record_path
+    from .rig import Rig
 
     cfg = _config(args)
     if not (math.isfinite(args.duration) and args.duration > 0):
         raise CliError(f"--duration {args.duration!r}: must be a time > 0 s")
-    if args.out is None and args.plot is None:
-        raise CliError("nothing to write: give --out run.npz and/or --plot fig.png")
+    if args.out is None and args.plot is None and args.record is None:
+        raise CliError("nothing to write: give --out run.npz, --plot fig.png and/or "
+                       "--record BAG_DIR")
     for target in (args.out, args.plot):
         if target is not None and not Path(target).resolve().parent.is_dir():
             raise CliError(f"cannot write {target!r}: its directory does not exist")
-    session = Session(cfg)
-    total = int(round(args.duration * cfg.sampling.rate))
-    if total < 1:
-        raise CliError(f"--duration {args.duration!r}: shorter than one sample")
+    if args.record:
+        try:
+            check_record_path(args.record)
+        except RecorderError as exc:
+            raise CliError(str(exc)) from None
+    rig = Rig(cfg)
+    session = rig.session
+    # Whole blocks, as the live node streams them, so a recording matches it message for
+    # message.
+    n = cfg.sampling.block_size
+    n_blocks = max(1, math.ceil(round(args.duration * cfg.sampling.rate, 6) / n))
+    sink = _open_recorder(args.record, cfg, "cli") if args.record else None
     from tqdm import tqdm
 
     parts: dict[str, list[np.ndarray]] = {}
+    keep = args.out is not None or args.plot is not None
     started = time.perf_counter()
-    with tqdm(total=total, unit_scale=1.0 / cfg.sampling.rate, disable=args.quiet,
-              bar_format="{l_bar}{bar}| {n:.2f}/{total:.2f} s simulated "
-                         "[{elapsed}<{remaining}]", file=sys.stderr) as bar:
-        for block in session.run(args.duration):
-            for name, arr in block.channels.items():
-                parts.setdefault(name, []).append(arr)
-            parts.setdefault("t", []).append(block.t)
-            bar.update(block.n)
+    try:
+        with tqdm(total=n_blocks * n, unit_scale=1.0 / cfg.sampling.rate, disable=args.quiet,
+                  bar_format="{l_bar}{bar}| {n:.2f}/{total:.2f} s simulated "
+                             "[{elapsed}<{remaining}]", file=sys.stderr) as bar:
+            for _ in range(n_blocks):
+                block, messages = rig.step()
+                if sink is not None:
+                    sink.write(block, messages)
+                if keep:
+                    for name, arr in block.channels.items():
+                        parts.setdefault(name, []).append(arr)
+                    parts.setdefault("t", []).append(block.t)
+                bar.update(block.n)
+    except KeyboardInterrupt:
+        if sink is not None:
+            sink.close()
+            print(f"bearing-sim: interrupted; recording {args.record} finalised with the "
+                  f"{session.time:.2f} s simulated", file=sys.stderr)
+        raise
+    except RecorderError as exc:
+        raise CliError(str(exc)) from None
     wall = time.perf_counter() - started
-    data = {name: np.concatenate(arrs) for name, arrs in parts.items()}
+    simulated = n_blocks * n / cfg.sampling.rate
+    if sink is not None:
+        try:
+            sink.close()
+        except RecorderError as exc:
+            raise CliError(str(exc)) from None
     if not args.quiet:
-        print(f"simulated {args.duration:g} s in {wall:.2f} s "
-              f"({args.duration / wall:.1f}x real time)", file=sys.stderr)
+        print(f"simulated {simulated:g} s in {wall:.2f} s ({simulated / wall:.1f}x real time)",
+              file=sys.stderr)
+        if sink is not None:
+            size = sum(p.stat().st_size for p in Path(args.record).iterdir())
+            print(f"wrote {args.record} ({sum(sink.recorder.counts.values())} messages, "
+                  f"{size / 1e6:.1f} MB)", file=sys.stderr)
+    if not keep:
+        return 0
+    data = {name: np.concatenate(arrs) for name, arrs in parts.items()}
     if args.out:
         config_yaml = cfg.to_yaml()
 
@@ -128,6 +178,56 @@ def cmd_simulate(args) -> int:
         _write_atomic(Path(args.plot), lambda tmp: figure3(data, cfg, session.ground_truth(),
                                                            tmp))
         print(f"wrote {args.plot}", file=sys.stderr)
+    return 0
+
+
+def cmd_regenerate(args) -> int:
+    """Re-run a recording from its embedded config and events into a new bag."""
+    from .config import loads
+    from .io.bag import BagError, open_bag
+    from .io.recorder import RecorderError, check_record_path
+    from .rig import Rig, replay
+
+    try:
+        bag = open_bag(args.bag)
+        first_topic = None
+        blocks = 0          # blocks recorded: messages on the first full-rate topic
+        for m in bag.messages():
+            if m.type == "std_msgs/msg/Float64MultiArray":
+                first_topic = first_topic or m.topic
+                blocks += m.topic == first_topic
+    except BagError as exc:
+        raise CliError(str(exc)) from None
+    meta = bag.metadata
+    if "config" not in meta:
+        raise CliError(f"{args.bag}: no bearing_sim metadata record; not a recording of this rig")
+    cfg = loads(meta["config"], source=f"{args.bag} (embedded config)")
+    if meta.get("version") != __version__:
+        print(f"bearing-sim: warning: recorded with bearing_sim_ros {meta.get('version')}, "
+              f"regenerating with {__version__}", file=sys.stderr)
+    if bag.cut:
+        print(f"bearing-sim: warning: {bag.cut}; regenerating the {blocks} complete blocks",
+              file=sys.stderr)
+    start = int(meta.get("start_sample", "0"))
+    n = cfg.sampling.block_size
+    total = start // n + blocks
+    try:
+        check_record_path(args.out)
+    except RecorderError as exc:
+        raise CliError(str(exc)) from None
+    node = meta.get("node", "/bearing_sim")
+    rig = Rig(cfg, hardware_id=node)
+    sink = _open_recorder(args.out, cfg, "regenerate", node=node, start_sample=start)
+    rig.listeners.append(sink.on_event)
+
+    def on_block(block, messages):
+        if block.start >= start:
+            sink.write(block, messages)
+
+    replay(rig, bag.events, total, on_block)
+    sink.close()
+    print(f"regenerated {blocks} blocks ({blocks * n / cfg.sampling.rate:g} s) from "
+          f"{args.bag} into {args.out}", file=sys.stderr)
     return 0
 
 
@@ -158,8 +258,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", "-o", metavar="run.npz", help="write all channels to NPZ")
     p.add_argument("--plot", metavar="fig.png",
                    help="the paper's Fig. 3 analogue with the envelope spectrum")
+    p.add_argument("--record", metavar="BAG_DIR",
+                   help="record every topic of the live node into a new rosbag2 directory")
     p.add_argument("--quiet", "-q", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_simulate)
+
+    p = sub.add_parser("regenerate", help="re-run a recording from its embedded config")
+    p.add_argument("bag", metavar="DIR", help="a recording of this rig")
+    p.add_argument("out", metavar="OUT", help="the new bag directory")
+    p.set_defaults(func=cmd_regenerate)
     return parser
 
 

@@ -26,7 +26,7 @@ from .physics.params import (BearingParams, FaultParams, ParameterError, RotorPa
                              SamplingParams, SensorParams, SpeedParams, coerce, check)
 from .rig_params import RigParams
 
-__all__ = ["Config", "ConfigError", "load_config", "parse_overrides", "GROUPS"]
+__all__ = ["Config", "ConfigError", "load_config", "loads", "parse_overrides", "GROUPS"]
 
 # Group name -> dataclass, in the order they are written out.
 GROUPS = {
@@ -202,6 +202,21 @@ def parse_overrides(items: Iterable[str]) -> dict[str, Any]:
             raise ConfigError(f"--set {item!r}: value must be a scalar")
         out[key] = value
     return out
+
+
+def loads(text: str, source: str = "<config>",
+          overrides: Mapping[str, Any] | None = None) -> Config:
+    """A Config from YAML text (e.g. the copy embedded in a recording)."""
+    try:
+        doc = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{source}: malformed YAML: {exc}") from None
+    flat = _flatten(_unwrap(doc, source))
+    flat.update(overrides or {})
+    try:
+        return from_flat(flat)
+    except ParameterError as exc:
+        raise ConfigError(f"{source}: {exc}") from None
 
 
 def load_config(path: str | Path | None = None,

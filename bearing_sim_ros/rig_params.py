@@ -10,9 +10,10 @@ from dataclasses import dataclass
 
 from .physics.params import Validated, spec
 
-__all__ = ["RigParams", "RERUN_MODES"]
+__all__ = ["RigParams", "RERUN_MODES", "COMPRESSIONS"]
 
 RERUN_MODES = ("off", "serve", "save", "connect")
+COMPRESSIONS = ("zstd", "lz4", "none")
 
 
 @dataclass(frozen=True)
@@ -25,3 +26,12 @@ class RigParams(Validated):
     publish_clock: bool = spec(False, "", "publish simulation time on /clock")
     real_time_factor: float = spec(1.0, "", "simulated seconds per wall second "
                                    "(0 = as fast as possible)", ge=0, le=1000)
+    record_path: str = spec("", "", "record every topic to this new rosbag2 directory "
+                            "('' = off; settable at runtime to start or stop)")
+    record_max_bytes: int = spec(0, "B", "start a new .mcap file after this size (0 = never)",
+                                 ge=0, le=2**62)
+    record_max_duration: float = spec(0.0, "s", "start a new .mcap file after this span of "
+                                      "simulation time (0 = never)", ge=0, le=1e7)
+    record_compression: str = spec("zstd", "", "MCAP chunk compression", choices=COMPRESSIONS)
+    record_chunk_size: int = spec(1048576, "B", "MCAP chunk size: at most this much is lost "
+                                  "if the process is killed", ge=4096, le=1 << 30)

@@ -21,6 +21,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.qos_overriding_options import QoSOverridingOptions
@@ -29,12 +30,17 @@ from std_msgs.msg import Float64
 
 from ..config import Config, ConfigError, KNOWN_KEYS, from_flat
 from ..io import messages
+from ..io.recorder import (BagRecorder, RecorderError, RecordingSink, check_record_path,
+                           recording_metadata)
 from ..physics.params import ParameterError
-from ..simulation import IntegratorError, Session, SpeedCommandError
+from ..rig import Rig
+from ..simulation import IntegratorError, SpeedCommandError
 from .convert import MSG_CLASSES, to_msg
 from .parameters import declare_all
 
 __all__ = ["BearingSimNode", "main", "PUBLISHER_QOS"]
+
+RCLError = _rclpy.RCLError
 
 PUBLISHER_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE,
                            history=HistoryPolicy.KEEP_LAST, depth=10)
@@ -59,16 +65,17 @@ class BearingSimNode(Node):
     def __init__(self, *, sinks=(), wall_clock=time.monotonic, **kwargs):
         super().__init__("bearing_sim", **kwargs)
         values = declare_all(self, Config().flat())
-        self.config = from_flat(values)
-        self.session = Session(self.config)
+        self.rig = Rig(from_flat(values), hardware_id=self.get_fully_qualified_name())
+        self.session = self.rig.session
         compile_time = self.session.warm_up()
         if compile_time > 1.0:
             self.get_logger().info(f"compiled the stepping kernel in {compile_time:.1f} s "
                                    "(cached for later starts)")
-        self.stream = messages.MessageStream(self.config,
-                                             hardware_id=self.get_fully_qualified_name())
         self.sinks = list(sinks)
+        self.rig.listeners.append(self._on_rig_event)
         self._wall = wall_clock
+        self.recording: RecordingSink | None = None
+        self.recording_error = ""
 
         qos_opts = QoSOverridingOptions.with_default_policies
         self._pubs = {topic: self.create_publisher(MSG_CLASSES[kind], f"~/{topic}", PUBLISHER_QOS,
@@ -100,6 +107,8 @@ class BearingSimNode(Node):
         self._anchor_sample = 0
         self._start_timer()
         self._diag_timer = self.create_timer(1.0, self.publish_diagnostics, clock=self._steady)
+        if self.config.rig.record_path:
+            self.start_recording(self.config.rig.record_path)
         c = self.config
         fault = ", ".join(f"{f.defect.kind} {f.defect.diameter * 1e3:g} mm on {f.defect.bearing}"
                           for f in self.session.faults) or "healthy"
@@ -109,6 +118,10 @@ class BearingSimNode(Node):
             f"{c.rig.real_time_factor:g}; topics under {self.get_fully_qualified_name()}/")
 
     # -- pacing -------------------------------------------------------------------------
+
+    @property
+    def config(self) -> Config:
+        return self.rig.config
 
     @property
     def real_time_factor(self) -> float:
@@ -171,8 +184,8 @@ class BearingSimNode(Node):
             self.integrator_error = str(exc)
             self.get_logger().error(f"{exc}; streaming stopped")
             return None
-        truth = self.session.ground_truth()
-        out = self.stream.block_messages(block, truth, dropped=self.dropped)
+        out = self.rig.stream.block_messages(block, self.session.ground_truth(),
+                                             dropped=self.dropped)
         failed = False
         for msg in out:
             pub = self._pubs.get(msg.topic)
@@ -192,6 +205,9 @@ class BearingSimNode(Node):
                 self.get_logger().error(f"{type(sink).__name__} failed and was closed: {exc}; "
                                         "the rig keeps streaming")
                 self.sinks.remove(sink)
+                if sink is self.recording:
+                    self.recording = None
+                    self.recording_error = str(exc)
                 try:
                     sink.close()
                 except Exception:  # noqa: BLE001
@@ -206,9 +222,18 @@ class BearingSimNode(Node):
 
     # -- commands -----------------------------------------------------------------------
 
+    def _on_rig_event(self, event: dict) -> None:
+        for sink in self.sinks:
+            handler = getattr(sink, "on_event", None)
+            if handler is not None:
+                try:
+                    handler(event)
+                except Exception as exc:  # noqa: BLE001
+                    self.get_logger().error(f"{type(sink).__name__} could not log an event: {exc}")
+
     def _on_speed_cmd(self, msg: Float64) -> None:
         try:
-            self.session.set_speed(msg.data)
+            self.rig.set_speed(msg.data)
         except SpeedCommandError as exc:
             self.rejected_commands += 1
             self.get_logger().warning(f"rejected: {exc}")
@@ -218,41 +243,80 @@ class BearingSimNode(Node):
                                f"{s.speed:.2f} rad/s, {s.ramp.time_to_target(s.sample):.2f} s")
 
     def _candidate(self, params) -> Config:
-        flat = self.config.flat()
-        for p in params:
-            if p.name in KNOWN_KEYS:
-                flat[p.name] = p.value
-        return from_flat(flat)
+        return self.rig.candidate({p.name: p.value for p in params if p.name in KNOWN_KEYS})
 
     def _validate_parameters(self, params) -> SetParametersResult:
         try:
-            self._candidate(params)
-        except ParameterError as exc:
+            new = self._candidate(params)
+            path = new.rig.record_path
+            if path and path != self.config.rig.record_path:
+                check_record_path(path)
+        except (ParameterError, RecorderError) as exc:
             self.get_logger().warning(f"parameter set refused: {exc}")
             return SetParametersResult(successful=False, reason=str(exc))
         return SetParametersResult(successful=True)
 
     def _apply_parameters(self, params) -> None:
-        old, new = self.config, self._candidate(params)
-        self.config = new
+        old = self.config
+        new = self._candidate(params)
+        self.rig.apply(new)
         if new.fault != old.fault:
-            self.session.set_fault(new.fault)
             self.get_logger().info(f"fault now {new.fault.type}"
                                    + (f" {new.fault.diameter * 1e3:g} mm on {new.fault.bearing}"
                                       if new.fault.type != "none" else "")
                                    + f" from t = {self.session.time:.3f} s")
-        if new.rotor.eccentricity != old.rotor.eccentricity:
-            self.session.set_eccentricity(new.rotor.eccentricity)
-        if new.speed.max_acceleration != old.speed.max_acceleration:
-            self.session.set_max_acceleration(new.speed.max_acceleration)
-        if new.sensor != old.sensor:
-            self.session.set_sensor(new.sensor)
-            self.stream.set_sensor(new.sensor)
-        if new.rig.imu_rate != old.rig.imu_rate:
-            self.stream.set_imu_rate(new.rig.imu_rate)
         if new.rig.real_time_factor != old.rig.real_time_factor:
             self._anchor()
             self._start_timer()
+        if new.rig.record_path != old.rig.record_path:
+            self.stop_recording()
+            if new.rig.record_path:
+                self.start_recording(new.rig.record_path)
+
+    # -- recording ----------------------------------------------------------------------
+
+    def start_recording(self, path: str) -> bool:
+        """Record every rig topic from the next block into a new bag at ``path``.
+
+        A path that cannot be written is logged with the reason; the rig keeps
+        streaming either way. Returns whether recording started.
+        """
+        c = self.config.rig
+        fqn = self.get_fully_qualified_name()
+        try:
+            recorder = BagRecorder(
+                path, recording_metadata(self.config, source="node", node=fqn,
+                                         start_sample=self.session.sample),
+                chunk_size=c.record_chunk_size, compression=c.record_compression,
+                max_bytes=c.record_max_bytes, max_duration=c.record_max_duration)
+        except RecorderError as exc:
+            self.recording_error = str(exc)
+            self.get_logger().error(f"{exc}; streaming goes on without recording")
+            return False
+        for event in self.rig.events:       # what happened before the recording began
+            recorder.add_event(event)
+        self.recording = RecordingSink(recorder, node=fqn)
+        self.sinks.append(self.recording)
+        self.recording_error = ""
+        rate = 6 * self.config.sampling.rate * 2 * 8 / 1e6
+        self.get_logger().info(f"recording to {path} (about {rate:.1f} MB/s before "
+                               "compression) until record_path is cleared or the node stops")
+        return True
+
+    def stop_recording(self) -> None:
+        """Finalise the current recording, if any."""
+        if self.recording is None:
+            return
+        sink, self.recording = self.recording, None
+        if sink in self.sinks:
+            self.sinks.remove(sink)
+        try:
+            sink.close()
+            self.get_logger().info(f"recording {sink.recorder.path} finalised "
+                                   f"({sum(sink.recorder.counts.values())} messages)")
+        except RecorderError as exc:
+            self.recording_error = str(exc)
+            self.get_logger().error(str(exc))
 
     # -- diagnostics --------------------------------------------------------------------
 
@@ -276,6 +340,8 @@ class BearingSimNode(Node):
         behind = target > 0 and achieved < 0.95 * target
         if self.integrator_error:
             level, text = messages.ERROR, self.integrator_error
+        elif self.recording_error:
+            level, text = messages.WARN, f"recording failed: {self.recording_error}"
         elif behind or lag > 2.0 / self.config.sampling.block_rate:
             level, text = messages.WARN, (f"behind real time: achieved {achieved:.3f} of "
                                           f"{target:g}, lag {lag:.3f} s")
@@ -293,6 +359,8 @@ class BearingSimNode(Node):
             "latency_p99_blocks": p99, "rejected_speed_commands": self.rejected_commands,
             "integrator_steps": self.session.steps,
             "sinks": ",".join(type(s).__name__ for s in self.sinks) or "none",
+            "recording": (str(self.recording.recorder.path) if self.recording else
+                          (f"failed: {self.recording_error}" if self.recording_error else "off")),
         }
         out = messages.diagnostics(hw, sim, [(level, f"{hw}: rig", text, values)])
         self._pubs["/diagnostics"].publish(to_msg(out))
@@ -307,6 +375,7 @@ class BearingSimNode(Node):
 
     def close(self) -> None:
         """Finalise every sink (recordings are closed with their index)."""
+        self.stop_recording()
         for sink in self.sinks:
             try:
                 sink.close()
@@ -351,6 +420,11 @@ def main(args=None) -> int:
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RCLError:
+        # A signal that lands while the executor builds its wait set surfaces as
+        # "context is not valid" rather than ExternalShutdownException.
+        if rclpy.ok():
+            raise
     finally:
         node.close()
         node.destroy_node()

@@ -13,19 +13,13 @@ from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescr
                                 ParameterType)
 
 from ..config import KNOWN_KEYS
+from ..rig import RUNTIME_KEYS
 from ..physics.params import ParameterError, allowed, check, coerce
 
 __all__ = ["RUNTIME", "declare_all", "descriptor", "check_unknown_overrides"]
 
 #: Parameters that may be set while the rig runs; all others are read-only.
-RUNTIME = frozenset({
-    "fault.type", "fault.bearing", "fault.diameter", "fault.depth", "fault.angle_mode",
-    "fault.start_angle", "fault.ball_index",
-    "rotor.eccentricity", "speed.max_acceleration",
-    "sensor.noise_stddev", "sensor.sensitivity", "sensor.bias_mean", "sensor.bias_stddev",
-    "sensor.dynamic_bias_stddev", "sensor.dynamic_bias_correlation_time",
-    "real_time_factor", "imu_rate",
-})
+RUNTIME = RUNTIME_KEYS
 
 #: Parameters that rclpy or the ROS tooling declare themselves.
 FOREIGN_PREFIXES = ("qos_overrides.", "use_sim_time", "start_type_description_service")

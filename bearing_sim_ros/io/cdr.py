@@ -1,0 +1,143 @@
+"""CDR (XCDR1, little endian) encoders for the rig's five message types.
+
+The generic serializer of mcap_ros2 walks every float in Python (about
+0.75 ms for one 1,920-sample block), and rclpy's needs a ROS install. These
+encoders write the bulk float64 data with one numpy ``tobytes``. Tests pin
+their output byte for byte to rclpy's ``serialize_message`` and to
+mcap_ros2's serializer.
+
+>>> encode("rosgraph_msgs/msg/Clock", {"clock": {"sec": 1, "nanosec": 5}}).hex()
+'000100000100000005000000'
+"""
+
+from __future__ import annotations
+
+import struct
+
+import numpy as np
+
+__all__ = ["encode", "ENCODERS"]
+
+_HEADER = b"\x00\x01\x00\x00"   # CDR_LE encapsulation, options 0
+_U32 = struct.Struct("<I")
+_I32U32 = struct.Struct("<iI")
+_F64 = struct.Struct("<d")
+_F64x3 = struct.Struct("<3d")
+_F64x4 = struct.Struct("<4d")
+_F64x9 = struct.Struct("<9d")
+
+
+class _Writer:
+    """Append-only CDR buffer; alignment is relative to the end of the encapsulation header."""
+
+    __slots__ = ("buf",)
+
+    def __init__(self):
+        self.buf = bytearray(_HEADER)
+
+    def align(self, n: int) -> None:
+        pad = -(len(self.buf) - 4) % n
+        if pad:
+            self.buf += b"\x00" * pad
+
+    def u8(self, v: int) -> None:
+        self.buf.append(v)
+
+    def u32(self, v: int) -> None:
+        self.align(4)
+        self.buf += _U32.pack(v)
+
+    def time(self, t: dict) -> None:
+        self.align(4)
+        self.buf += _I32U32.pack(t["sec"], t["nanosec"])
+
+    def string(self, s: str) -> None:
+        data = s.encode("utf-8")
+        self.u32(len(data) + 1)
+        self.buf += data
+        self.buf.append(0)
+
+    def f64_fixed(self, st: struct.Struct, values) -> None:
+        self.align(8)
+        self.buf += st.pack(*values)
+
+    def f64_seq(self, values) -> None:
+        arr = np.ascontiguousarray(values, dtype="<f8")
+        self.u32(arr.size)
+        if arr.size:
+            self.align(8)
+            self.buf += arr.tobytes()
+
+    def header(self, h: dict) -> None:
+        self.time(h["stamp"])
+        self.string(h["frame_id"])
+
+
+def _float64_multi_array(f: dict, w: _Writer) -> None:
+    dims = f["layout"]["dim"]
+    w.u32(len(dims))
+    for d in dims:
+        w.string(d["label"])
+        w.u32(d["size"])
+        w.u32(d["stride"])
+    w.u32(f["layout"]["data_offset"])
+    w.f64_seq(f["data"])
+
+
+def _vec3(v: dict) -> tuple:
+    return v["x"], v["y"], v["z"]
+
+
+def _imu(f: dict, w: _Writer) -> None:
+    w.header(f["header"])
+    o = f["orientation"]
+    w.f64_fixed(_F64x4, (o["x"], o["y"], o["z"], o["w"]))
+    w.f64_fixed(_F64x9, f["orientation_covariance"])
+    w.f64_fixed(_F64x3, _vec3(f["angular_velocity"]))
+    w.f64_fixed(_F64x9, f["angular_velocity_covariance"])
+    w.f64_fixed(_F64x3, _vec3(f["linear_acceleration"]))
+    w.f64_fixed(_F64x9, f["linear_acceleration_covariance"])
+
+
+def _joint_state(f: dict, w: _Writer) -> None:
+    w.header(f["header"])
+    w.u32(len(f["name"]))
+    for name in f["name"]:
+        w.string(name)
+    w.f64_seq(f["position"])
+    w.f64_seq(f["velocity"])
+    w.f64_seq(f["effort"])
+
+
+def _diagnostic_array(f: dict, w: _Writer) -> None:
+    w.header(f["header"])
+    w.u32(len(f["status"]))
+    for s in f["status"]:
+        w.u8(s["level"])
+        w.string(s["name"])
+        w.string(s["message"])
+        w.string(s["hardware_id"])
+        w.u32(len(s["values"]))
+        for kv in s["values"]:
+            w.string(kv["key"])
+            w.string(kv["value"])
+
+
+def _clock(f: dict, w: _Writer) -> None:
+    w.time(f["clock"])
+
+
+ENCODERS = {
+    "std_msgs/msg/Float64MultiArray": _float64_multi_array,
+    "sensor_msgs/msg/Imu": _imu,
+    "sensor_msgs/msg/JointState": _joint_state,
+    "diagnostic_msgs/msg/DiagnosticArray": _diagnostic_array,
+    "rosgraph_msgs/msg/Clock": _clock,
+}
+
+
+def encode(type_name: str, fields: dict) -> bytes:
+    """CDR bytes of a message given as ``io.messages`` field dicts."""
+    w = _Writer()
+    ENCODERS[type_name](fields, w)
+    return bytes(w.buf)

@@ -1,0 +1,425 @@
+"""rosbag2-compatible MCAP recording that survives being killed.
+
+A recording is a rosbag2 directory (``metadata.yaml`` version 9,
+``storage_identifier: mcap``) around one or more ``.mcap`` files: ``ros2``
+profile, ``ros2msg`` schemas, ``cdr`` messages, and a metadata record named
+``bearing_sim`` holding the resolved config, the package version and the
+seed. Runtime changes (speed commands, parameter sets) are metadata records
+named ``bearing_sim.event``, so ``bearing-sim regenerate`` can re-run the
+recording bit for bit.
+
+**Crash safety.** The mcap library's Writer formats every record and the
+final summary. It writes into :class:`_CommitFile`, which keeps the bytes
+in memory. When a chunk is complete, the file receives them together with a
+provisional ``DataEnd`` + ``Footer`` trailer, in one ``pwrite`` that
+overwrites the previous trailer. The space is reserved first
+(``posix_fallocate``), so a full disk fails before anything is overwritten.
+A process killed at any instant therefore leaves a valid, unindexed MCAP
+holding every chunk but the one in progress. A clean close writes the
+summary and index, like any MCAP writer. ``metadata.yaml`` is rewritten
+atomically as the recording grows.
+"""
+
+from __future__ import annotations
+
+import errno
+import os
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import yaml
+from mcap.data_stream import RecordBuilder
+from mcap.records import DataEnd, Footer
+from mcap.well_known import MessageEncoding, SchemaEncoding
+from mcap.writer import CompressionType, Writer
+
+from .. import __version__
+from .ros_types import QOS_YAML, SCHEMAS, TYPE_HASHES, qos_profiles
+
+__all__ = ["BagRecorder", "RecorderError", "RecordingSink", "COMPRESSIONS", "check_record_path",
+           "recording_metadata", "resolve_topic"]
+
+MAGIC = b"\x89MCAP0\r\n"
+COMPRESSIONS = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4,
+                "none": CompressionType.NONE}
+METADATA_PERIOD = 1.0   # s of wall time between metadata.yaml refreshes
+
+
+class RecorderError(OSError):
+    """The recording cannot be created or written; the message names the path."""
+
+
+def _trailer() -> bytes:
+    b = RecordBuilder()
+    DataEnd(data_section_crc=0).write(b)
+    Footer(summary_start=0, summary_offset_start=0, summary_crc=0).write(b)
+    return b.end() + MAGIC
+
+
+TRAILER = _trailer()
+
+
+class _CommitFile:
+    """Write target for ``mcap.writer.Writer`` that commits whole chunks atomically."""
+
+    def __init__(self, path: Path):
+        self.path = path
+        self.fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
+        self.committed = 0      # bytes of real content on disk
+        self.size = 0           # file size (content + trailer)
+        self.pending = bytearray()
+
+    def write(self, data) -> int:
+        self.pending += data
+        return len(data)
+
+    def tell(self) -> int:
+        return self.committed + len(self.pending)
+
+    def flush(self) -> None:
+        pass
+
+    def commit(self, final: bool = False) -> None:
+        """Write pending bytes (plus a provisional trailer unless ``final``)."""
+        if not self.pending and not final:
+            return
+        data = bytes(self.pending) + (b"" if final else TRAILER)
+        end = self.committed + len(data)
+        if end > self.size:
+            try:
+                os.posix_fallocate(self.fd, self.size, end - self.size)
+            except OSError as exc:
+                if exc.errno not in (errno.EOPNOTSUPP, errno.EINVAL):
+                    raise
+        view = memoryview(data)
+        offset = self.committed
+        while view:
+            n = os.pwrite(self.fd, view, offset)
+            view = view[n:]
+            offset += n
+        self.committed += len(self.pending)
+        self.pending.clear()
+        self.size = max(self.size, end)
+        if final:
+            os.ftruncate(self.fd, self.committed)
+            self.size = self.committed
+
+    def close(self) -> None:
+        os.close(self.fd)
+
+
+@dataclass
+class _File:
+    name: str
+    stream: _CommitFile
+    writer: Writer
+    channels: dict = field(default_factory=dict)   # topic -> channel id
+    schemas: dict = field(default_factory=dict)    # type -> schema id
+    start: int | None = None                       # first log time (ns)
+    end: int = 0
+    count: int = 0
+
+
+def check_record_path(path) -> None:
+    """Raise RecorderError unless ``path`` could become a new bag directory."""
+    p = Path(path)
+    parent = p.parent if str(p.parent) else Path(".")
+    if p.exists() and (not p.is_dir() or any(p.iterdir())):
+        raise RecorderError(errno.EEXIST, f"cannot record to {str(p)!r}: it exists and is not "
+                            "an empty directory (recordings are never overwritten)")
+    if not p.exists():
+        if not parent.is_dir():
+            raise RecorderError(errno.ENOENT, f"cannot record to {str(p)!r}: parent directory "
+                                f"{str(parent)!r} does not exist")
+        if not os.access(parent, os.W_OK | os.X_OK):
+            raise RecorderError(errno.EACCES, f"cannot record to {str(p)!r}: parent directory "
+                                f"{str(parent)!r} is not writable")
+
+
+class BagRecorder:
+    """Writes one rosbag2 directory.
+
+    Args:
+        path: the bag directory; it must not exist yet (or be empty), and its
+            parent must be a writable directory.
+        metadata: the ``bearing_sim`` metadata record (str -> str).
+        chunk_size: uncompressed bytes per MCAP chunk: at most this much is
+            lost if the process is killed.
+        compression: ``zstd``, ``lz4`` or ``none`` (per chunk).
+        max_bytes: start a new file after this many bytes (0 = never).
+        max_duration: start a new file after this span of log time in s (0 = never).
+        qos_depth: the publishers' history depth, for ``offered_qos_profiles``.
+
+    Raises:
+        RecorderError: the directory cannot be created or is not empty.
+    """
+
+    def __init__(self, path, metadata: dict, *, chunk_size: int = 1 << 20,
+                 compression: str = "zstd", max_bytes: int = 0, max_duration: float = 0.0,
+                 qos_depth: int = 10):
+        self.path = Path(path)
+        if compression not in COMPRESSIONS:
+            raise ValueError(f"record compression {compression!r}: one of "
+                             f"{', '.join(COMPRESSIONS)}")
+        self.metadata = {k: str(v) for k, v in metadata.items()}
+        self.chunk_size = int(chunk_size)
+        self.compression = compression
+        self.max_bytes = int(max_bytes)
+        self.max_duration_ns = int(max_duration * 1e9)
+        self.qos_depth = qos_depth
+        self.events: list[dict] = []
+        self.files: list[_File] = []
+        self.topics: dict[str, str] = {}       # topic -> type, in first-seen order
+        self.counts: dict[str, int] = {}
+        self.closed = False
+        self._yaml_written = 0.0
+        self._new_topics = False
+        self._prepare_dir()
+        self._open_file()
+        self._write_metadata_yaml("recording")
+
+    # -- set-up -------------------------------------------------------------------------
+
+    def _prepare_dir(self) -> None:
+        p = self.path
+        parent = p.parent if str(p.parent) else Path(".")
+        if p.exists():
+            if not p.is_dir():
+                raise RecorderError(errno.EEXIST, f"cannot record to {str(p)!r}: a file of that "
+                                    "name exists")
+            if any(p.iterdir()):
+                raise RecorderError(errno.EEXIST, f"cannot record to {str(p)!r}: the directory "
+                                    "exists and is not empty (recordings are never overwritten)")
+        elif not parent.is_dir():
+            raise RecorderError(errno.ENOENT, f"cannot record to {str(p)!r}: parent directory "
+                                f"{str(parent)!r} does not exist")
+        try:
+            p.mkdir(exist_ok=True)
+            probe = p / ".write_test"
+            probe.write_bytes(b"")
+            probe.unlink()
+        except OSError as exc:
+            raise RecorderError(exc.errno or errno.EACCES,
+                                f"cannot record to {str(p)!r}: {exc.strerror or exc}") from None
+
+    def _open_file(self) -> None:
+        name = f"{self.path.name}_{len(self.files)}.mcap"
+        try:
+            stream = _CommitFile(self.path / name)
+        except OSError as exc:
+            raise RecorderError(exc.errno or errno.EIO, f"cannot create "
+                                f"{str(self.path / name)!r}: {exc.strerror or exc}") from None
+        writer = Writer(stream, chunk_size=self.chunk_size,
+                        compression=COMPRESSIONS[self.compression])
+        writer.start(profile="ros2", library=f"bearing_sim_ros {__version__}")
+        f = _File(name, stream, writer)
+        self.files.append(f)
+        writer.add_metadata("bearing_sim", dict(self.metadata, file_index=str(len(self.files) - 1)))
+        for event in self.events:           # every file can be regenerated on its own
+            writer.add_metadata("bearing_sim.event", event)
+        self._commit(f)
+
+    # -- writing ------------------------------------------------------------------------
+
+    @property
+    def current(self) -> _File:
+        return self.files[-1]
+
+    def _channel(self, f: _File, topic: str, type_name: str) -> int:
+        cid = f.channels.get(topic)
+        if cid is None:
+            sid = f.schemas.get(type_name)
+            if sid is None:
+                sid = f.writer.register_schema(type_name, SchemaEncoding.ROS2,
+                                               SCHEMAS[type_name].encode())
+                f.schemas[type_name] = sid
+            cid = f.writer.register_channel(topic, MessageEncoding.CDR, sid, {
+                "offered_qos_profiles": QOS_YAML, "topic_type_hash": TYPE_HASHES[type_name]})
+            f.channels[topic] = cid
+        if topic not in self.topics:
+            self.topics[topic] = type_name
+            self.counts[topic] = 0
+            self._new_topics = True     # readers list topics from metadata.yaml
+        return cid
+
+    def write(self, topic: str, type_name: str, log_time: float, data: bytes) -> None:
+        """Add one serialized message; ``log_time`` is simulation time (s).
+
+        Raises:
+            RecorderError: writing failed (e.g. disk full). Everything committed
+                before stays readable; the recorder is closed.
+        """
+        if self.closed:
+            raise RecorderError(errno.EBADF, f"recording {str(self.path)!r} is closed")
+        f = self.current
+        ns = int(round(log_time * 1e9))
+        cid = self._channel(f, topic, type_name)
+        f.writer.add_message(cid, log_time=ns, data=data, publish_time=ns,
+                             sequence=self.counts[topic])
+        if f.start is None:
+            f.start = ns
+        f.end = max(f.end, ns)
+        f.count += 1
+        self.counts[topic] += 1
+        if f.stream.pending:               # the writer just finished a chunk
+            self._commit(f)
+            if self._rotation_due(f):
+                self._rotate()
+
+    def add_event(self, event: dict) -> None:
+        """Record a runtime change (kept for every later file too)."""
+        event = {k: str(v) for k, v in event.items()}
+        self.events.append(event)
+        f = self.current
+        f.writer.add_metadata("bearing_sim.event", event)
+        self._commit(f)
+
+    def _rotation_due(self, f: _File) -> bool:
+        if self.max_bytes and f.stream.committed >= self.max_bytes:
+            return True
+        return bool(self.max_duration_ns and f.start is not None
+                    and f.end - f.start >= self.max_duration_ns)
+
+    def _rotate(self) -> None:
+        self._finish(self.current)
+        self._open_file()
+        self._write_metadata_yaml("recording")
+
+    def _commit(self, f: _File) -> None:
+        try:
+            f.stream.commit()
+        except OSError as exc:
+            self._fail(exc)
+        if self._new_topics or time.monotonic() - self._yaml_written > METADATA_PERIOD:
+            self._new_topics = False
+            self._write_metadata_yaml("recording")
+
+    def _fail(self, exc: OSError):
+        self.closed = True
+        for f in self.files:
+            try:
+                f.stream.close()
+            except OSError:
+                pass
+        kept = sum(f.count for f in self.files)
+        what = "disk full" if exc.errno == errno.ENOSPC else (exc.strerror or str(exc))
+        raise RecorderError(exc.errno or errno.EIO,
+                            f"recording to {str(self.path)!r} stopped: {what}; what was "
+                            f"written before (up to {kept} messages) stays readable") from None
+
+    def _finish(self, f: _File) -> None:
+        try:
+            f.writer.finish()
+            f.stream.commit(final=True)
+        except OSError as exc:
+            self._fail(exc)
+        f.stream.close()
+
+    def close(self) -> None:
+        """Finalise: index and summary in the last file, metadata.yaml complete."""
+        if self.closed:
+            return
+        self._finish(self.current)
+        self.closed = True
+        self._write_metadata_yaml("complete")
+
+    # -- metadata.yaml ------------------------------------------------------------------
+
+    def _write_metadata_yaml(self, state: str) -> None:
+        self._yaml_written = time.monotonic()
+        starts = [f.start for f in self.files if f.start is not None]
+        start = min(starts) if starts else 0
+        end = max((f.end for f in self.files), default=0)
+        info = {
+            "version": 9,
+            "storage_identifier": "mcap",
+            "duration": {"nanoseconds": max(0, end - start)},
+            "starting_time": {"nanoseconds_since_epoch": start},
+            "message_count": sum(self.counts.values()),
+            "topics_with_message_count": [{
+                "topic_metadata": {
+                    "name": topic, "type": kind, "serialization_format": "cdr",
+                    "offered_qos_profiles": qos_profiles(self.qos_depth),
+                    "type_description_hash": TYPE_HASHES[kind],
+                },
+                "message_count": self.counts[topic],
+            } for topic, kind in self.topics.items()],
+            "compression_format": "",
+            "compression_mode": "",
+            "relative_file_paths": [f.name for f in self.files],
+            "files": [{
+                "path": f.name,
+                "starting_time": {"nanoseconds_since_epoch": f.start or 0},
+                "duration": {"nanoseconds": max(0, f.end - (f.start or 0))},
+                "message_count": f.count,
+            } for f in self.files],
+            "custom_data": {"bearing_sim.state": state, "bearing_sim.version": __version__},
+            "ros_distro": "jazzy",
+        }
+        text = yaml.safe_dump({"rosbag2_bagfile_information": info}, sort_keys=False)
+        tmp = self.path / ".metadata.yaml.tmp"
+        try:
+            tmp.write_text(text)
+            os.replace(tmp, self.path / "metadata.yaml")
+        except OSError:
+            # A full disk must not take the recording with it: the previous
+            # metadata.yaml stays, and the MCAP files are authoritative.
+            if tmp.exists():
+                tmp.unlink()
+
+
+def recording_metadata(config, *, source: str, node: str, start_sample: int = 0) -> dict:
+    """The ``bearing_sim`` metadata record: enough to regenerate the recording."""
+    import datetime
+
+    return {
+        "config": config.to_yaml(),
+        "version": __version__,
+        "seed": str(config.sensor.seed),
+        "sample_rate": str(config.sampling.rate),
+        "block_size": str(config.sampling.block_size),
+        "start_sample": str(start_sample),
+        "node": node,
+        "source": source,
+        "created_utc": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+    }
+
+
+def resolve_topic(topic: str, node: str) -> str:
+    """Absolute name of a rig topic: ``right/accel`` -> ``/bearing_sim/right/accel``."""
+    return topic if topic.startswith("/") else f"{node.rstrip('/')}/{topic}"
+
+
+class RecordingSink:
+    """Feeds a rig's messages and events into a :class:`BagRecorder`.
+
+    Args:
+        recorder: an open BagRecorder.
+        node: fully qualified node name, to resolve private topics.
+        skip: absolute topic names not to record.
+    """
+
+    def __init__(self, recorder: BagRecorder, node: str = "/bearing_sim", skip=()):
+        from . import cdr
+
+        self.recorder = recorder
+        self.node = node
+        self.skip = set(skip)
+        self._encode = cdr.encode
+        self._names: dict[str, str] = {}
+
+    def write(self, block, messages) -> None:
+        for m in messages:
+            name = self._names.get(m.topic)
+            if name is None:
+                name = self._names[m.topic] = resolve_topic(m.topic, self.node)
+            if name in self.skip:
+                continue
+            self.recorder.write(name, m.type, m.time, self._encode(m.type, m.fields))
+
+    def on_event(self, event: dict) -> None:
+        self.recorder.add_event(event)
+
+    def close(self) -> None:
+        self.recorder.close()

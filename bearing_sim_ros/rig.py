@@ -1,0 +1,136 @@
+"""The rig: a session, its message stream and the log of what changed at runtime.
+
+The node, the offline CLI and ``bearing-sim regenerate`` all drive a
+:class:`Rig`, so they produce the same blocks and the same messages. Every
+runtime change (a speed command, a parameter set) becomes an event stamped
+with the sample at which it took effect. Sinks (the recorder, rerun) listen
+to the events, and a recording can be re-run bit for bit from its config and
+its events.
+
+No ROS imports here.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from typing import Callable
+
+from .config import Config, from_flat
+from .io.messages import MessageStream, OutMessage
+from .simulation import Block, Session
+
+__all__ = ["Rig", "RUNTIME_KEYS", "replay"]
+
+#: Keys that may change while the rig runs (all else is fixed at start).
+RUNTIME_KEYS = frozenset({
+    "fault.type", "fault.bearing", "fault.diameter", "fault.depth", "fault.angle_mode",
+    "fault.start_angle", "fault.ball_index",
+    "rotor.eccentricity", "speed.max_acceleration",
+    "sensor.noise_stddev", "sensor.sensitivity", "sensor.bias_mean", "sensor.bias_stddev",
+    "sensor.dynamic_bias_stddev", "sensor.dynamic_bias_correlation_time",
+    "real_time_factor", "imu_rate",
+    "record_path", "record_max_bytes", "record_max_duration", "record_compression",
+    "rerun", "rerun_target", "rerun_decimation",
+})
+
+#: Keys whose change alters the simulated data (and so must be recorded as events).
+DATA_KEYS = frozenset(k for k in RUNTIME_KEYS if k.split(".")[0] in
+                      ("fault", "rotor", "speed", "sensor") or k == "imu_rate")
+
+
+class Rig:
+    """One virtual rig and everything that drives it.
+
+    Args:
+        config: the starting configuration.
+        hardware_id: node name used in diagnostic statuses (``/bearing_sim``).
+    """
+
+    def __init__(self, config: Config, hardware_id: str = "/bearing_sim"):
+        self.config = config
+        self.hardware_id = hardware_id
+        self.session = Session(config)
+        self.stream = MessageStream(config, hardware_id=hardware_id)
+        self.events: list[dict] = []
+        self.listeners: list[Callable[[dict], None]] = []
+
+    def step(self, n_samples: int | None = None) -> tuple[Block, list[OutMessage]]:
+        """Advance one block; returns it with every message it produces."""
+        block = self.session.advance(n_samples)
+        return block, self.stream.block_messages(block, self.session.ground_truth())
+
+    # -- runtime changes ----------------------------------------------------------------
+
+    def _event(self, kind: str, **data) -> dict:
+        event = {"sample": str(self.session.sample), "time": repr(self.session.time),
+                 "kind": kind, **{k: str(v) for k, v in data.items()}}
+        self.events.append(event)
+        for listener in list(self.listeners):
+            listener(event)
+        return event
+
+    def set_speed(self, target: float) -> None:
+        """Ramp to ``target`` rad/s from the next block (raises SpeedCommandError)."""
+        self.session.set_speed(target)
+        self._event("speed", value=repr(float(target)))
+
+    def candidate(self, changes: dict) -> Config:
+        """The config with ``changes`` applied (validated, raises ParameterError)."""
+        flat = self.config.flat()
+        flat.update(changes)
+        return from_flat(flat)
+
+    def apply(self, new: Config) -> list[str]:
+        """Switch to ``new`` at the next block, without resetting the state.
+
+        Returns the dotted keys that changed. Only keys in ``RUNTIME_KEYS`` may
+        differ; the caller validates that (the node marks the rest read-only).
+        """
+        old = self.config
+        before, after = old.flat(), new.flat()
+        changed = [k for k in after if after[k] != before[k]]
+        fixed = [k for k in changed if k not in RUNTIME_KEYS]
+        if fixed:
+            raise ValueError(f"cannot change {', '.join(fixed)} while the rig runs")
+        self.config = new
+        if new.fault != old.fault:
+            self.session.set_fault(new.fault)
+        if new.rotor.eccentricity != old.rotor.eccentricity:
+            self.session.set_eccentricity(new.rotor.eccentricity)
+        if new.speed.max_acceleration != old.speed.max_acceleration:
+            self.session.set_max_acceleration(new.speed.max_acceleration)
+        if new.sensor != old.sensor:
+            self.session.set_sensor(new.sensor)
+            self.stream.set_sensor(new.sensor)
+        if new.rig.imu_rate != old.rig.imu_rate:
+            self.stream.set_imu_rate(new.rig.imu_rate)
+        data_changes = {k: after[k] for k in changed if k in DATA_KEYS}
+        if data_changes:
+            self._event("config", changes=json.dumps(data_changes, sort_keys=True))
+        return changed
+
+    def apply_event(self, event: dict) -> None:
+        """Re-apply a recorded event (for regeneration)."""
+        if event["kind"] == "speed":
+            self.set_speed(float(event["value"]))
+        elif event["kind"] == "config":
+            self.apply(self.candidate(json.loads(event["changes"])))
+        else:
+            raise ValueError(f"unknown event kind {event['kind']!r}")
+
+
+def replay(rig: Rig, events: list[dict], n_blocks: int, on_block=None) -> None:
+    """Run ``n_blocks`` blocks, applying each event at the sample it was recorded at."""
+    pending = sorted(events, key=lambda e: int(e["sample"]))
+    for _ in range(n_blocks):
+        while pending and int(pending[0]["sample"]) <= rig.session.sample:
+            rig.apply_event(pending.pop(0))
+        block, messages = rig.step()
+        if on_block is not None:
+            on_block(block, messages)
+
+
+def replace_rig(config: Config, **changes) -> Config:
+    """``config`` with top-level rig settings changed."""
+    return dataclasses.replace(config, rig=dataclasses.replace(config.rig, **changes))

@@ -1,0 +1,185 @@
+"""Recording: rosbag2 layout, independent readers, CDR bytes, rotation, regeneration."""
+
+import array
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from bearing_sim_ros import cli
+from bearing_sim_ros.io import cdr, messages as m
+from bearing_sim_ros.io.bag import open_bag
+from bearing_sim_ros.io.ros_types import SCHEMAS, TYPE_HASHES
+from bearing_sim_ros.simulation import Session, concatenate
+
+from bag_helpers import block_arrays, mcap_messages, rosbags_messages
+from conftest import PAPER, paper_config
+
+RIG_TOPICS = {f"/bearing_sim/{t}": ty for t, ty in m.TOPICS.items()}
+
+
+def record(tmp_path, duration="1", *sets, name="bag"):
+    out = tmp_path / name
+    args = ["simulate", "--config", str(PAPER), "-d", duration, "-q", "--record", str(out)]
+    if sets:
+        args += ["--set", *sets]
+    assert cli.main(args) == 0
+    return out
+
+
+def sample_stream(**overrides):
+    cfg = paper_config(**overrides)
+    session, stream = Session(cfg), m.MessageStream(cfg, "/bearing_sim")
+    out = []
+    for _ in range(3):
+        block = session.advance()
+        out += stream.block_messages(block, session.ground_truth())
+    out.append(m.diagnostics("/bearing_sim", 1.0, [(1, "rig", "text", {"x": 1.5})]))
+    out.append(m.OutMessage("shaft/joint_state", m.JOINT_STATE, 0.0, {
+        "header": {"stamp": {"sec": 3, "nanosec": 9}, "frame_id": "ab"}, "name": ["a", "bcd"],
+        "position": [], "velocity": [1.5], "effort": [2.0, 3.0]}))
+    return out
+
+
+def test_cdr_bytes_equal_mcap_ros2_and_round_trip_through_rclpy():
+    from mcap_ros2._dynamic import serialize_dynamic
+    from rclpy.serialization import deserialize_message
+
+    from bearing_sim_ros.ros.convert import MSG_CLASSES, to_msg
+
+    encoders = {t: serialize_dynamic(t, SCHEMAS[t])[t] for t in SCHEMAS}
+    msgs = sample_stream(publish_clock=True, sensor__noise_stddev=0.3)
+    assert {x.type for x in msgs} == set(SCHEMAS)
+    for x in msgs:
+        ours = cdr.encode(x.type, x.fields)
+        fields = dict(x.fields)
+        if x.type == m.FLOAT64_MULTI_ARRAY:
+            fields["data"] = array.array("d", x.fields["data"].tobytes())
+        assert ours == bytes(encoders[x.type](fields)), x.topic
+        # rclpy leaves CDR padding uninitialised, so compare it by round trip.
+        assert deserialize_message(ours, MSG_CLASSES[x.type]) == to_msg(x), x.topic
+
+
+def test_schemas_and_hashes_match_installed_jazzy_interfaces():
+    share = Path(sys.prefix) / "share"
+    for type_name, text in SCHEMAS.items():
+        pkg, _, name = type_name.split("/")
+        msg_file = share / pkg / "msg" / f"{name}.msg"
+        fields = [line.split("#")[0].split() for line in msg_file.read_text().splitlines()]
+        fields = [f for f in fields if f]
+        ours = [line.split() for line in text.split("=" * 80)[0].splitlines() if line.strip()]
+        assert ours == fields, type_name
+        doc = json.loads((share / pkg / "msg" / f"{name}.json").read_text())
+        hashes = {h["type_name"]: h["hash_string"] for h in doc["type_hashes"]}
+        assert TYPE_HASHES[type_name] == hashes[type_name]
+
+
+def test_bag_layout_metadata_and_readers(tmp_path):
+    bag = record(tmp_path, "1", "publish_clock=true", "sensor.noise_stddev=0.2",
+                 "sensor.seed=11")
+    files = sorted(p.name for p in bag.iterdir())
+    assert files == ["bag_0.mcap", "metadata.yaml"]
+    info = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert info["version"] == 9 and info["storage_identifier"] == "mcap"
+    assert info["relative_file_paths"] == ["bag_0.mcap"]
+    assert info["custom_data"]["bearing_sim.state"] == "complete"
+    topics = {t["topic_metadata"]["name"]: t for t in info["topics_with_message_count"]}
+    assert set(topics) == set(RIG_TOPICS) | {"/clock"}
+    for name, t in topics.items():
+        meta = t["topic_metadata"]
+        assert meta["serialization_format"] == "cdr"
+        assert meta["offered_qos_profiles"][0]["reliability"] == "reliable"
+        assert meta["type_description_hash"] == TYPE_HASHES[meta["type"]]
+    assert topics["/bearing_sim/right/accel"]["message_count"] == 50
+    assert topics["/bearing_sim/right/imu"]["message_count"] == 200
+    assert info["message_count"] == sum(t["message_count"] for t in topics.values())
+
+    via_rosbags = rosbags_messages(bag)
+    via_mcap = mcap_messages(bag)
+    assert len(via_rosbags) == len(via_mcap) == info["message_count"]
+    counts = {}
+    for topic, kind, _, _ in via_rosbags:
+        counts[topic] = counts.get(topic, 0) + 1
+        assert kind == (RIG_TOPICS.get(topic) or "rosgraph_msgs/msg/Clock")
+    assert counts == {n: t["message_count"] for n, t in topics.items()}
+
+    # Decoded samples equal the session's own arrays.
+    session = Session(paper_config(publish_clock=True, sensor__noise_stddev=0.2,
+                                   sensor__seed=11))
+    truth = concatenate(session.run(1.0))
+    for source in (via_rosbags, via_mcap):
+        for channel in ("right/accel", "left/velocity", "right/displacement"):
+            t0, seq, samples = block_arrays(source, f"/bearing_sim/{channel}")
+            assert np.array_equal(samples, truth[channel])
+            assert np.array_equal(seq, np.arange(50))
+            assert np.allclose(np.diff(t0), 960 / 48000, rtol=0, atol=1e-12)
+    log_times = [t for topic, _, t, _ in via_mcap if topic == "/bearing_sim/right/accel"]
+    assert log_times == [int(round((k + 1) * 0.02 * 1e9)) for k in range(50)]
+
+
+def test_metadata_record_regenerates_the_config(tmp_path):
+    from bearing_sim_ros.config import loads
+    bag = record(tmp_path, "0.2", "fault.diameter=7e-4", "sensor.seed=4")
+    b = open_bag(bag)
+    b.scan()
+    assert b.cut == ""
+    cfg = loads(b.metadata["config"])
+    assert cfg == paper_config(fault__diameter=7e-4, sensor__seed=4)
+    assert b.metadata["seed"] == "4" and b.metadata["version"] == cli.__version__
+
+
+def test_rerun_mcap_check_accepts_the_file(tmp_path):
+    rerun = Path(sys.executable).parent / "rerun"
+    if not rerun.exists():
+        rerun = shutil.which("rerun")
+    assert rerun, "the rerun CLI ships in rerun-sdk, which make installs"
+    bag = record(tmp_path, "0.5")
+    res = subprocess.run([str(rerun), "mcap", "check", str(bag / "bag_0.mcap")],
+                         capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stdout + res.stderr
+    assert "/bearing_sim/right/accel" in res.stdout
+
+
+def test_rotation_by_size_and_duration(tmp_path):
+    bag = record(tmp_path, "2", "record_max_bytes=3000000", name="bysize")
+    info = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    names = info["relative_file_paths"]
+    assert len(names) >= 3 and names == [f"bysize_{i}.mcap" for i in range(len(names))]
+    assert sum(f["message_count"] for f in info["files"]) == info["message_count"]
+    msgs = rosbags_messages(bag)
+    assert len(msgs) == info["message_count"]
+    t0, seq, _ = block_arrays(msgs, "/bearing_sim/left/accel")
+    assert np.array_equal(seq, np.arange(100))        # nothing lost at the seams
+    bag2 = record(tmp_path, "2", "record_max_duration=0.5", name="bytime")
+    info2 = yaml.safe_load((bag2 / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert len(info2["files"]) >= 3
+    for f in info2["files"][:-1]:
+        assert f["duration"]["nanoseconds"] >= 0.5e9
+    # Each file carries the config, so each can be regenerated on its own.
+    assert all(b"bearing_sim" in (bag2 / f["path"]).read_bytes()[:4096] for f in info2["files"])
+
+
+def test_regenerate_is_bit_identical(tmp_path):
+    bag = record(tmp_path, "0.6", "sensor.noise_stddev=0.5", "publish_clock=true")
+    out = tmp_path / "again"
+    assert cli.main(["regenerate", str(bag), str(out)]) == 0
+    a, b = list(open_bag(bag).messages()), list(open_bag(out).messages())
+    assert [(x.topic, x.log_time, x.data) for x in a] == [(x.topic, x.log_time, x.data)
+                                                         for x in b]
+
+
+def test_recording_refuses_existing_or_impossible_paths(tmp_path):
+    (tmp_path / "full").mkdir()
+    (tmp_path / "full" / "x").write_text("keep me")
+    for target, message in ((tmp_path / "full", "exists and is not"),
+                            (tmp_path / "no" / "such", "does not exist")):
+        res = subprocess.run([sys.executable, "-m", "bearing_sim_ros.cli", "simulate",
+                              "--config", str(PAPER), "-d", "0.1", "-q", "--record",
+                              str(target)], capture_output=True, text=True, timeout=120)
+        assert res.returncode == 2 and message in res.stderr and str(target) in res.stderr
+    assert (tmp_path / "full" / "x").read_text() == "keep me"
