@@ -32,6 +32,8 @@ class RigParams(Validated):
                                  ge=0, le=2**62)
     record_max_duration: float = spec(0.0, "s", "start a new .mcap file after this span of "
                                       "simulation time (0 = never)", ge=0, le=1e7)
-    record_compression: str = spec("zstd", "", "MCAP chunk compression", choices=COMPRESSIONS)
+    record_compression: str = spec("none", "", "MCAP chunk compression (zstd saves about 7 % "
+                                   "on these float signals, at about a third of the speed)",
+                                   choices=COMPRESSIONS)
     record_chunk_size: int = spec(1048576, "B", "MCAP chunk size: at most this much is lost "
                                   "if the process is killed", ge=4096, le=1 << 30)

@@ -14,7 +14,9 @@ every topic), subscribes to every topic from this process, and reports:
 * the node's own p50 / p99 publication lateness and overruns (/diagnostics);
 * lost blocks (gaps in ``seq``) and the ``dropped`` counter.
 
-Extra arguments after ``--`` go to the node, e.g. ``-- -p record_path:=/tmp/bag``.
+Extra arguments after ``--`` go to the node, e.g. ``-- -p imu_rate:=1000.0``.
+``--record`` measures twice in one run, without and with ``record_path``, and
+prints the recording overhead.
 """
 
 from __future__ import annotations
@@ -57,14 +59,32 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=60.0)
     parser.add_argument("--warmup", type=float, default=5.0)
+    parser.add_argument("--record", action="store_true",
+                        help="also measure with recording on, and print the overhead")
     parser.add_argument("node_args", nargs="*")
     args = parser.parse_args()
+    rclpy.init()
+    try:
+        base = measure(args, args.node_args)
+        if args.record:
+            import tempfile
+            with tempfile.TemporaryDirectory() as tmp:
+                bag = Path(tmp) / "bag"
+                rec = measure(args, [*args.node_args, "-p", f"record_path:={bag}"])
+                size = sum(p.stat().st_size for p in bag.iterdir())
+            print(f"  recording overhead   : {rec - base:+.1f} % of one core "
+                  f"({base:.1f} % -> {rec:.1f} %); bag {size / 1e6:.0f} MB, "
+                  f"{size / 1e6 / (args.seconds + args.warmup):.2f} MB/s")
+    finally:
+        rclpy.try_shutdown()
 
+
+def measure(args, node_args) -> float:
+    """Run the node once with ``node_args``; print the figures; return CPU %."""
     exe = Path(sys.executable).parent / "bearing_sim_node"
     proc = subprocess.Popen([str(exe), "--ros-args", "--params-file", str(PAPER),
-                             *args.node_args], stdout=subprocess.PIPE,
+                             *node_args], stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, text=True)
-    rclpy.init()
     node = Node("bench_probe")
     qos = QoSProfile(reliability=ReliabilityPolicy.RELIABLE,
                      history=HistoryPolicy.KEEP_LAST, depth=100)
@@ -104,7 +124,6 @@ def main() -> None:
         proc.send_signal(signal.SIGINT)
         out, _ = proc.communicate(timeout=30)
         node.destroy_node()
-        rclpy.try_shutdown()
 
     window = arrivals[first:last]
     recv = np.array([t for t, _ in window])
@@ -115,9 +134,10 @@ def main() -> None:
     seqs = np.array([b.seq for _, b in window])
     gaps = int(np.sum(np.diff(seqs) - 1))
     d = diags[-1] if diags else {}
+    cpu = 100 * (cpu1 - cpu0) / (wall1 - wall0)
     print(f"node: paper case, 48 kHz, every topic, real time, {args.seconds:g} s measured "
-          f"after {args.warmup:g} s warm-up; node args {args.node_args or 'none'}")
-    print(f"  CPU (node process)   : {100 * (cpu1 - cpu0) / (wall1 - wall0):5.1f} % of one core")
+          f"after {args.warmup:g} s warm-up; node args {' '.join(node_args) or 'none'}")
+    print(f"  CPU (node process)   : {cpu:5.1f} % of one core")
     print(f"  blocks received      : {len(window)} ({len(window) / (wall1 - wall0):.2f}/s), "
           f"lost {gaps}, dropped field max {max(b.dropped for _, b in window)}")
     print(f"  latency at subscriber: p50 {np.percentile(latency, 50) * 1e3:.2f} ms, "
@@ -130,6 +150,7 @@ def main() -> None:
               f"dropped {d['dropped_blocks']}, re-anchors {d['re_anchors']}")
     if proc.returncode != 0:
         print(f"  node exited with {proc.returncode}:\n{out}")
+    return cpu
 
 
 if __name__ == "__main__":

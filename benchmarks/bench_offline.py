@@ -49,6 +49,28 @@ def session_rtf(cfg, seconds: float) -> float:
     return seconds / (time.perf_counter() - start)
 
 
+def recording_rate(cfg, seconds: float) -> tuple[float, float]:
+    """(simulated s per wall s, MB per simulated s) of the CLI's --record path."""
+    from bearing_sim_ros.io.recorder import BagRecorder, RecordingSink, recording_metadata
+    from bearing_sim_ros.rig import Rig
+
+    with tempfile.TemporaryDirectory() as tmp:
+        rig = Rig(cfg)
+        rig.session.advance()
+        sink = RecordingSink(BagRecorder(Path(tmp) / "bag", recording_metadata(
+            cfg, source="bench", node="/bearing_sim"), compression=cfg.rig.record_compression,
+            chunk_size=cfg.rig.record_chunk_size))
+        n = int(seconds * cfg.sampling.block_rate)
+        start = time.perf_counter()
+        for _ in range(n):
+            block, messages = rig.step()
+            sink.write(block, messages)
+        sink.close()
+        wall = time.perf_counter() - start
+        size = sum(p.stat().st_size for p in (Path(tmp) / "bag").iterdir())
+    return n / cfg.sampling.block_rate / wall, size / 1e6 / (n / cfg.sampling.block_rate)
+
+
 def naive_rtf(cfg, seconds: float) -> float:
     from scipy.integrate import solve_ivp
 
@@ -109,6 +131,9 @@ def main() -> None:
     print(f"  naive solve_ivp  : {naive:9.3f}x real time  (RK45, numpy rhs, max_step 5 us, "
           f"{args.naive_seconds:g} s)")
     print(f"  speed-up         : {rtf / naive:7.0f}x")
+    rec_rate, mb = recording_rate(cfg, args.seconds)
+    print(f"  with --record    : {rec_rate:7.1f}x real time  ({rec_rate / rtf:.2f} of the plain "
+          f"rate; {mb:.2f} MB per simulated s, compression {cfg.rig.record_compression})")
     print(f"  accuracy         : {accuracy(cfg):.2e} relative RMS vs half step "
           "(worst of right accel/velocity/displacement/force)")
     with tempfile.TemporaryDirectory() as cold:

@@ -149,10 +149,12 @@ def test_bad_commands_and_parameters_refused_while_streaming():
 
 
 def test_runtime_sensor_and_imu_changes_apply():
-    with in_process_rig(real_time_factor=5.0, imu_rate=200.0) as (rig, probe, rec, spin):
+    # Real time: 2 x 400 Imu messages a second stay within what one Python process takes
+    # losslessly (environment.md: about 3000/s); at 5x and 1 kHz the probe falls behind.
+    with in_process_rig(real_time_factor=1.0, imu_rate=200.0) as (rig, probe, rec, spin):
         spin(lambda: len(rec[f"{NS}/right/accel"]) >= 2)
         results = set_params(probe, spin, [Parameter("sensor.noise_stddev", value=2.0),
-                                           Parameter("imu_rate", value=1000.0)])
+                                           Parameter("imu_rate", value=400.0)])
         assert all(r.successful for r in results)
         start = rig.session.time
         spin(lambda: len([m for m in rec[f"{NS}/right/accel"] if decode(m).t0 >= start]) >= 5)
@@ -166,5 +168,5 @@ def test_runtime_sensor_and_imu_changes_apply():
         spin(lambda: len(new_imu()) >= 50)
         imu = new_imu()
         stamps = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in imu])
-        assert np.allclose(np.diff(stamps), 1e-3, atol=1e-9)
+        assert np.allclose(np.diff(stamps), 1 / 400, atol=1e-9)
         assert imu[-1].linear_acceleration_covariance[0] > 0

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from scipy import signal
@@ -62,6 +63,12 @@ class OutMessage:
     type: str      # ROS type name, e.g. "std_msgs/msg/Float64MultiArray"
     time: float    # simulation time the message belongs to (s): its log time
     fields: dict
+
+    @cached_property
+    def cdr(self) -> bytes:
+        """The serialized message, computed once for the publisher and every recorder."""
+        from .cdr import encode
+        return encode(self.type, self.fields)
 
 
 class Decimator:

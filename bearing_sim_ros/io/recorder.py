@@ -146,7 +146,7 @@ class BagRecorder:
         metadata: the ``bearing_sim`` metadata record (str -> str).
         chunk_size: uncompressed bytes per MCAP chunk: at most this much is
             lost if the process is killed.
-        compression: ``zstd``, ``lz4`` or ``none`` (per chunk).
+        compression: ``none`` (default), ``zstd`` or ``lz4``, per chunk.
         max_bytes: start a new file after this many bytes (0 = never).
         max_duration: start a new file after this span of log time in s (0 = never).
         qos_depth: the publishers' history depth, for ``offered_qos_profiles``.
@@ -156,7 +156,7 @@ class BagRecorder:
     """
 
     def __init__(self, path, metadata: dict, *, chunk_size: int = 1 << 20,
-                 compression: str = "zstd", max_bytes: int = 0, max_duration: float = 0.0,
+                 compression: str = "none", max_bytes: int = 0, max_duration: float = 0.0,
                  qos_depth: int = 10):
         self.path = Path(path)
         if compression not in COMPRESSIONS:
@@ -401,12 +401,9 @@ class RecordingSink:
     """
 
     def __init__(self, recorder: BagRecorder, node: str = "/bearing_sim", skip=()):
-        from . import cdr
-
         self.recorder = recorder
         self.node = node
         self.skip = set(skip)
-        self._encode = cdr.encode
         self._names: dict[str, str] = {}
 
     def write(self, block, messages) -> None:
@@ -416,7 +413,7 @@ class RecordingSink:
                 name = self._names[m.topic] = resolve_topic(m.topic, self.node)
             if name in self.skip:
                 continue
-            self.recorder.write(name, m.type, m.time, self._encode(m.type, m.fields))
+            self.recorder.write(name, m.type, m.time, m.cdr)
 
     def on_event(self, event: dict) -> None:
         self.recorder.add_event(event)

@@ -192,7 +192,7 @@ class BearingSimNode(Node):
             if pub is None:
                 continue
             try:
-                pub.publish(to_msg(msg))
+                pub.publish(msg.cdr)        # serialized once, shared with the recorder
             except Exception as exc:  # noqa: BLE001 - a failed publish must not stop the rig
                 failed = True
                 self.get_logger().error(f"publishing {msg.topic} failed: {exc}")
