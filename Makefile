@@ -32,8 +32,12 @@ $(STAMP): requirements.txt requirements-ros.txt setup.py
 	@$(BIN)/rerun analytics disable >/dev/null 2>&1 || true
 	@touch $@
 
+RERUN_PORT ?= 9876
+RERUN_WEB_PORT ?= 9090
+
 run: $(STAMP)
-	$(BIN)/bearing_sim_node --ros-args --params-file $(CONFIG) $(ARGS)
+	$(BIN)/bearing_sim_node --ros-args --params-file $(CONFIG) \
+	    -p rerun:=serve -p rerun_port:=$(RERUN_PORT) -p rerun_web_port:=$(RERUN_WEB_PORT) $(ARGS)
 
 test: $(STAMP)
 	$(BIN)/python -m pytest $(PYTEST_ARGS)

@@ -101,10 +101,11 @@ def cmd_simulate(args) -> int:
     cfg = _config(args)
     if not (math.isfinite(args.duration) and args.duration > 0):
         raise CliError(f"--duration {args.duration!r}: must be a time > 0 s")
-    if args.out is None and args.plot is None and args.record is None:
-        raise CliError("nothing to write: give --out run.npz, --plot fig.png and/or "
-                       "--record BAG_DIR")
-    for target in (args.out, args.plot):
+    if args.out is None and args.plot is None and args.record is None and \
+            args.rrd is None and args.rerun is None:
+        raise CliError("nothing to write: give --out run.npz, --plot fig.png, --record BAG_DIR,"
+                       " --rrd FILE and/or --rerun serve")
+    for target in (args.out, args.plot, args.rrd):
         if target is not None and not Path(target).resolve().parent.is_dir():
             raise CliError(f"cannot write {target!r}: its directory does not exist")
     if args.record:
@@ -119,6 +120,9 @@ def cmd_simulate(args) -> int:
     n = cfg.sampling.block_size
     n_blocks = max(1, math.ceil(round(args.duration * cfg.sampling.rate, 6) / n))
     sink = _open_recorder(args.record, cfg, "cli") if args.record else None
+    viewers = _open_rerun(args, cfg)
+    for v in viewers:
+        rig.listeners.append(v.on_event)
     from tqdm import tqdm
 
     parts: dict[str, list[np.ndarray]] = {}
@@ -132,12 +136,17 @@ def cmd_simulate(args) -> int:
                 block, messages = rig.step()
                 if sink is not None:
                     sink.write(block, messages)
+                for v in viewers:
+                    v.set_truth(session.ground_truth())
+                    v.write(block, messages)
                 if keep:
                     for name, arr in block.channels.items():
                         parts.setdefault(name, []).append(arr)
                     parts.setdefault("t", []).append(block.t)
                 bar.update(block.n)
     except KeyboardInterrupt:
+        for v in viewers:
+            v.close()
         if sink is not None:
             sink.close()
             print(f"bearing-sim: interrupted; recording {args.record} finalised with the "
@@ -159,8 +168,56 @@ def cmd_simulate(args) -> int:
             size = sum(p.stat().st_size for p in Path(args.record).iterdir())
             print(f"wrote {args.record} ({sum(sink.recorder.counts.values())} messages, "
                   f"{size / 1e6:.1f} MB)", file=sys.stderr)
-    if not keep:
-        return 0
+    for v in viewers:
+        v.flush()
+        if v.mode != "serve":
+            v.close()
+            if v.mode == "save":
+                print(f"wrote {v.path}", file=sys.stderr)
+    served = [v for v in viewers if v.mode == "serve"]
+    if keep:
+        _write_outputs(args, cfg, session, parts)
+    if served:
+        _serve_until_interrupted(served)
+    return 0
+
+
+def _open_rerun(args, cfg):
+    from .io.rerun_sink import RerunError, RerunSink
+
+    viewers = []
+    try:
+        if args.rrd:
+            viewers.append(RerunSink(cfg, "save", args.rrd, decimation=args.rerun_decimation))
+        if args.rerun:
+            viewers.append(RerunSink(cfg, args.rerun, args.rerun_target or "",
+                                     port=args.rerun_port, web_port=args.rerun_web_port,
+                                     decimation=args.rerun_decimation))
+    except RerunError as exc:
+        for v in viewers:
+            v.close()
+        raise CliError(str(exc)) from None
+    for v in viewers:
+        if v.mode == "serve":
+            print(f"rerun: serving on {v.url} (bound to 127.0.0.1); view with "
+                  f"`rerun --connect {v.url}`" + (f" or open {v.web_url}" if v.web_url else ""),
+                  file=sys.stderr)
+    return viewers
+
+
+def _serve_until_interrupted(viewers) -> None:
+    print("rerun: simulation done; still serving, Ctrl-C to stop", file=sys.stderr)
+    try:
+        while True:
+            time.sleep(0.5)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        for v in viewers:
+            v.close()
+
+
+def _write_outputs(args, cfg, session, parts) -> None:
     data = {name: np.concatenate(arrs) for name, arrs in parts.items()}
     if args.out:
         config_yaml = cfg.to_yaml()
@@ -178,7 +235,6 @@ def cmd_simulate(args) -> int:
         _write_atomic(Path(args.plot), lambda tmp: figure3(data, cfg, session.ground_truth(),
                                                            tmp))
         print(f"wrote {args.plot}", file=sys.stderr)
-    return 0
 
 
 def cmd_regenerate(args) -> int:
@@ -260,6 +316,16 @@ def build_parser() -> argparse.ArgumentParser:
                    help="the paper's Fig. 3 analogue with the envelope spectrum")
     p.add_argument("--record", metavar="BAG_DIR",
                    help="record every topic of the live node into a new rosbag2 directory")
+    p.add_argument("--rrd", metavar="FILE", help="save the rerun dashboard to an .rrd file")
+    p.add_argument("--rerun", choices=("serve", "connect"),
+                   help="serve the dashboard on 127.0.0.1 (kept up after the run until "
+                        "Ctrl-C), or push it to a running viewer")
+    p.add_argument("--rerun-target", metavar="URL", help="viewer URL for --rerun connect")
+    p.add_argument("--rerun-port", type=int, default=9876, metavar="PORT")
+    p.add_argument("--rerun-web-port", type=int, default=0, metavar="PORT",
+                   help="with --rerun serve: also serve the web viewer on 127.0.0.1:PORT")
+    p.add_argument("--rerun-decimation", type=int, default=8, metavar="N",
+                   help="send every N-th sample to rerun after anti-aliasing (1 = full rate)")
     p.add_argument("--quiet", "-q", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_simulate)
 

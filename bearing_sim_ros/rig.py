@@ -31,7 +31,7 @@ RUNTIME_KEYS = frozenset({
     "sensor.dynamic_bias_stddev", "sensor.dynamic_bias_correlation_time",
     "real_time_factor", "imu_rate",
     "record_path", "record_max_bytes", "record_max_duration", "record_compression",
-    "rerun", "rerun_target", "rerun_decimation",
+    "rerun", "rerun_target", "rerun_port", "rerun_web_port", "rerun_decimation",
 })
 
 #: Keys whose change alters the simulated data (and so must be recorded as events).

@@ -37,3 +37,14 @@ class RigParams(Validated):
                                    choices=COMPRESSIONS)
     record_chunk_size: int = spec(1048576, "B", "MCAP chunk size: at most this much is lost "
                                   "if the process is killed", ge=4096, le=1 << 30)
+    rerun: str = spec("off", "", "rerun dashboard: off, save (to rerun_target .rrd), serve "
+                      "(on 127.0.0.1:rerun_port), connect (to the viewer at rerun_target)",
+                      choices=RERUN_MODES)
+    rerun_target: str = spec("", "", "save: .rrd path; connect: viewer URL "
+                             "(default rerun+http://127.0.0.1:<rerun_port>/proxy)")
+    rerun_port: int = spec(9876, "", "gRPC port on 127.0.0.1 for rerun serve/connect",
+                           ge=1, le=65535)
+    rerun_web_port: int = spec(0, "", "serve also a web viewer on 127.0.0.1 at this port "
+                               "(0 = none)", ge=0, le=65535)
+    rerun_decimation: int = spec(8, "", "send every n-th full-rate sample to rerun, after an "
+                                 "anti-alias filter (1 = full rate)", ge=1, le=1000)

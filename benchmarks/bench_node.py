@@ -61,13 +61,15 @@ def main() -> None:
     parser.add_argument("--warmup", type=float, default=5.0)
     parser.add_argument("--record", action="store_true",
                         help="also measure with recording on, and print the overhead")
+    parser.add_argument("--full", action="store_true",
+                        help="measure plain, + recording, + recording and rerun serve")
     parser.add_argument("node_args", nargs="*")
     args = parser.parse_args()
     rclpy.init()
+    import tempfile
     try:
         base = measure(args, args.node_args)
-        if args.record:
-            import tempfile
+        if args.record or args.full:
             with tempfile.TemporaryDirectory() as tmp:
                 bag = Path(tmp) / "bag"
                 rec = measure(args, [*args.node_args, "-p", f"record_path:={bag}"])
@@ -75,6 +77,14 @@ def main() -> None:
             print(f"  recording overhead   : {rec - base:+.1f} % of one core "
                   f"({base:.1f} % -> {rec:.1f} %); bag {size / 1e6:.0f} MB, "
                   f"{size / 1e6 / (args.seconds + args.warmup):.2f} MB/s")
+        if args.full:
+            with tempfile.TemporaryDirectory() as tmp:
+                bag = Path(tmp) / "bag"
+                full = measure(args, [*args.node_args, "-p", f"record_path:={bag}",
+                                      "-p", "rerun:=serve", "-p", "rerun_port:=9899"])
+            print(f"  every topic + MCAP + rerun serve: {full:.1f} % of one core "
+                  f"(rerun adds {full - rec:+.1f} %; the rerun server is a separate process, "
+                  "not counted)")
     finally:
         rclpy.try_shutdown()
 

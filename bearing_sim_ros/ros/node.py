@@ -76,6 +76,8 @@ class BearingSimNode(Node):
         self._wall = wall_clock
         self.recording: RecordingSink | None = None
         self.recording_error = ""
+        self.viewer = None
+        self.viewer_error = ""
 
         qos_opts = QoSOverridingOptions.with_default_policies
         self._pubs = {topic: self.create_publisher(MSG_CLASSES[kind], f"~/{topic}", PUBLISHER_QOS,
@@ -109,6 +111,8 @@ class BearingSimNode(Node):
         self._diag_timer = self.create_timer(1.0, self.publish_diagnostics, clock=self._steady)
         if self.config.rig.record_path:
             self.start_recording(self.config.rig.record_path)
+        if self.config.rig.rerun != "off":
+            self.start_rerun()
         c = self.config
         fault = ", ".join(f"{f.defect.kind} {f.defect.diameter * 1e3:g} mm on {f.defect.bearing}"
                           for f in self.session.faults) or "healthy"
@@ -129,8 +133,18 @@ class BearingSimNode(Node):
 
     def _anchor(self) -> None:
         """Tie the current simulation sample to the current wall time."""
+        first = self._anchor_wall is None
         self._anchor_wall = self._wall()
         self._anchor_sample = self.session.sample
+        if first:    # the achieved rate is measured from the first block on
+            self._window = (self._anchor_wall, self.session.time)
+
+    def _say(self, level: str, text: str) -> None:
+        """Log through ROS while the context lives, to stderr after shutdown."""
+        if self.context.ok():
+            getattr(self.get_logger(), level)(text)
+        else:
+            print(f"[{level.upper()}] [bearing_sim]: {text}", file=sys.stderr)
 
     def _start_timer(self) -> None:
         if self._timer is not None:
@@ -184,10 +198,12 @@ class BearingSimNode(Node):
             self.integrator_error = str(exc)
             self.get_logger().error(f"{exc}; streaming stopped")
             return None
-        out = self.rig.stream.block_messages(block, self.session.ground_truth(),
-                                             dropped=self.dropped)
+        truth = self.session.ground_truth()
+        out = self.rig.stream.block_messages(block, truth, dropped=self.dropped)
         failed = False
         for msg in out:
+            if not self.context.ok():       # shutting down mid-block: nothing to report
+                return None
             pub = self._pubs.get(msg.topic)
             if pub is None:
                 continue
@@ -200,6 +216,8 @@ class BearingSimNode(Node):
             self.dropped += 1
         for sink in list(self.sinks):
             try:
+                if hasattr(sink, "set_truth"):
+                    sink.set_truth(truth)
                 sink.write(block, out)
             except Exception as exc:  # noqa: BLE001
                 self.get_logger().error(f"{type(sink).__name__} failed and was closed: {exc}; "
@@ -208,6 +226,9 @@ class BearingSimNode(Node):
                 if sink is self.recording:
                     self.recording = None
                     self.recording_error = str(exc)
+                if sink is self.viewer:
+                    self.viewer = None
+                    self.viewer_error = str(exc)
                 try:
                     sink.close()
                 except Exception:  # noqa: BLE001
@@ -272,6 +293,12 @@ class BearingSimNode(Node):
             self.stop_recording()
             if new.rig.record_path:
                 self.start_recording(new.rig.record_path)
+        rerun_keys = ("rerun", "rerun_target", "rerun_port", "rerun_web_port",
+                      "rerun_decimation")
+        if any(getattr(new.rig, k) != getattr(old.rig, k) for k in rerun_keys):
+            self.stop_rerun()
+            if new.rig.rerun != "off":
+                self.start_rerun()
 
     # -- recording ----------------------------------------------------------------------
 
@@ -303,6 +330,40 @@ class BearingSimNode(Node):
                                "compression) until record_path is cleared or the node stops")
         return True
 
+    def start_rerun(self) -> bool:
+        """Open the rerun dashboard from the ``rerun*`` parameters; a failure only warns."""
+        from ..io.rerun_sink import RerunError, RerunSink
+
+        c = self.config.rig
+        try:
+            self.viewer = RerunSink(self.config, c.rerun, c.rerun_target, port=c.rerun_port,
+                                    web_port=c.rerun_web_port, decimation=c.rerun_decimation)
+        except (RerunError, OSError, RuntimeError) as exc:
+            self.viewer = None
+            self.viewer_error = str(exc)
+            self.get_logger().warning(f"rerun {c.rerun} failed: {exc}; the rig goes on "
+                                      "without it")
+            return False
+        self.viewer_error = ""
+        self.sinks.append(self.viewer)
+        where = {"save": self.viewer.path, "connect": self.viewer.url}.get(c.rerun)
+        if c.rerun == "serve":
+            where = (f"{self.viewer.url} (127.0.0.1 only): `rerun --connect {self.viewer.url}`"
+                     + (f", or open {self.viewer.web_url}" if self.viewer.web_url else ""))
+        self.get_logger().info(f"rerun {c.rerun}: {where}")
+        return True
+
+    def stop_rerun(self) -> None:
+        if self.viewer is None:
+            return
+        viewer, self.viewer = self.viewer, None
+        if viewer in self.sinks:
+            self.sinks.remove(viewer)
+        try:
+            viewer.close()
+        except Exception as exc:  # noqa: BLE001
+            self._say("warning", f"closing rerun: {exc}")
+
     def stop_recording(self) -> None:
         """Finalise the current recording, if any."""
         if self.recording is None:
@@ -312,11 +373,11 @@ class BearingSimNode(Node):
             self.sinks.remove(sink)
         try:
             sink.close()
-            self.get_logger().info(f"recording {sink.recorder.path} finalised "
-                                   f"({sum(sink.recorder.counts.values())} messages)")
+            self._say("info", f"recording {sink.recorder.path} finalised "
+                              f"({sum(sink.recorder.counts.values())} messages)")
         except RecorderError as exc:
             self.recording_error = str(exc)
-            self.get_logger().error(str(exc))
+            self._say("error", str(exc))
 
     # -- diagnostics --------------------------------------------------------------------
 
@@ -331,13 +392,15 @@ class BearingSimNode(Node):
         """The 1 Hz ``/diagnostics`` status: pacing, losses, rejections, integrator."""
         now, sim = self._wall(), self.session.time
         w0, s0 = self._window
-        achieved = (sim - s0) / (now - w0) if now > w0 else math.nan
-        self._window = (now, sim)
+        achieved = math.nan
+        if self._anchor_wall is not None and now - w0 >= 0.5:   # too short a window is noise
+            achieved = (sim - s0) / (now - w0)
+            self._window = (now, sim)
         p50, p99 = self.latency_periods()
         target = self.real_time_factor
         lag = (now - self._due_wall(self.session.sample)
                if target > 0 and self._anchor_wall is not None else 0.0)
-        behind = target > 0 and achieved < 0.95 * target
+        behind = target > 0 and math.isfinite(achieved) and achieved < 0.95 * target
         if self.integrator_error:
             level, text = messages.ERROR, self.integrator_error
         elif self.recording_error:
@@ -361,6 +424,8 @@ class BearingSimNode(Node):
             "sinks": ",".join(type(s).__name__ for s in self.sinks) or "none",
             "recording": (str(self.recording.recorder.path) if self.recording else
                           (f"failed: {self.recording_error}" if self.recording_error else "off")),
+            "rerun": (self.config.rig.rerun if self.viewer else
+                      (f"failed: {self.viewer_error}" if self.viewer_error else "off")),
         }
         out = messages.diagnostics(hw, sim, [(level, f"{hw}: rig", text, values)])
         self._pubs["/diagnostics"].publish(to_msg(out))
@@ -376,11 +441,12 @@ class BearingSimNode(Node):
     def close(self) -> None:
         """Finalise every sink (recordings are closed with their index)."""
         self.stop_recording()
+        self.stop_rerun()
         for sink in self.sinks:
             try:
                 sink.close()
             except Exception as exc:  # noqa: BLE001
-                self.get_logger().error(f"closing {type(sink).__name__} failed: {exc}")
+                self._say("error", f"closing {type(sink).__name__} failed: {exc}")
         self.sinks = []
 
 

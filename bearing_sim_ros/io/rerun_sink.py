@@ -1,0 +1,487 @@
+"""The rig in rerun: a dashboard a vibration engineer would want.
+
+One :class:`RerunSink` serves the node (parameter ``rerun``) and the CLI
+(``--rrd FILE``, ``--rerun serve``). It has four modes:
+
+* ``off``: nothing (tests, headless batch runs);
+* ``save``: stream to an ``.rrd`` file;
+* ``serve``: start a ``rerun --serve-grpc`` server bound to 127.0.0.1 (the
+  SDK's own server binds every interface) and push to it; add a web viewer
+  on 127.0.0.1 with ``web_port``;
+* ``connect``: push to a running viewer at a URL.
+
+What it shows, on the timeline ``sim_time``:
+
+* ``signals/<b>/{accel,velocity,displacement,force}``: x, y per bearing,
+  anti-alias decimated by ``decimation`` (full rate at 1);
+* ``orbits/{left,disk,right}``: journal and disk orbits over the last revolutions;
+* ``spectrum/right_accel``: envelope spectrum of the right accelerometer (y),
+  about once a second, with marker bars at f_R, FTF, BPFO, BPFI and 2xBSF;
+* ``shaft/speed`` and ``shaft/target``; ``bearing/<b>``: a 2-D bearing with
+  balls, cage and defect (orbits and bearing at 5 Hz of simulation time);
+  ``events``: ground-truth events as a text log.
+
+Every batch goes out through ``send_columns`` (one call per entity for
+several blocks at once), never one log call per sample. A viewer that is
+missing or fails is a warning: the sink switches itself off and the rig goes
+on. rerun is imported only when a sink is created.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import shutil
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .. import analysis
+from ..physics.kinematics import characteristic_frequencies
+from .messages import Decimator
+
+__all__ = ["RerunSink", "RerunError", "MODES", "ENTITIES"]
+
+log = logging.getLogger("bearing_sim_ros.rerun")
+
+MODES = ("off", "save", "serve", "connect")
+BEARINGS = ("left", "right")
+TIMELINE = "sim_time"
+
+# entity -> (channel, display scale, unit)
+SIGNALS = {
+    f"signals/{b}/{kind}": (f"{b}/{ch}", scale, unit)
+    for b in BEARINGS
+    for kind, ch, scale, unit in (("accel", "accel", 1.0, "m/s²"),
+                                  ("velocity", "velocity", 1e3, "mm/s"),
+                                  ("displacement", "displacement", 1e6, "µm"),
+                                  ("force", "force", 1.0, "N"))
+}
+ENTITIES = (list(SIGNALS) + ["orbits/left", "orbits/disk", "orbits/right",
+                             "spectrum/right_accel", "spectrum/markers", "shaft/speed",
+                             "shaft/target", "bearing/right", "bearing/left", "events"])
+MARKERS = (("f_R", "shaft", (46, 160, 67)), ("FTF", "ftf", (148, 103, 189)),
+           ("BPFO", "bpfo", (31, 119, 180)), ("BPFI", "bpfi", (214, 39, 40)),
+           ("2xBSF", "two_bsf", (255, 127, 14)))
+XY_COLORS = [(31, 119, 180), (255, 127, 14)]
+
+
+class RerunError(RuntimeError):
+    """The sink could not be set up (bad mode, target or port)."""
+
+
+def _port_free(port: int) -> bool:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            s.bind(("127.0.0.1", port))
+        except OSError:
+            return False
+    return True
+
+
+def _wait_listening(port: int, proc, timeout: float = 20.0) -> None:
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if proc.poll() is not None:
+            raise RerunError(f"the rerun server exited with status {proc.returncode}")
+        with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+            if s.connect_ex(("127.0.0.1", port)) == 0:
+                return
+        time.sleep(0.05)
+    raise RerunError(f"the rerun server did not listen on 127.0.0.1:{port} within {timeout:g} s")
+
+
+def _check_reachable(url: str, timeout: float = 1.0) -> None:
+    """Raise RerunError unless something listens at the host:port of a rerun+http URL."""
+    from urllib.parse import urlparse
+
+    parsed = urlparse(url.replace("rerun+http", "http", 1).replace("rerun+https", "https", 1))
+    host, port = parsed.hostname, parsed.port or 9876
+    if not host:
+        raise RerunError(f"rerun_target {url!r}: expected rerun+http://HOST:PORT/proxy")
+    try:
+        with socket.create_connection((host, port), timeout=timeout):
+            pass
+    except OSError as exc:
+        raise RerunError(f"no rerun viewer at {url} ({exc.strerror or exc}); start one with "
+                         f"`rerun --port {port}` or use rerun serve") from None
+
+
+def _die_with_parent() -> None:
+    """In the child: get SIGTERM when the rig's process dies, however it dies (Linux)."""
+    try:
+        import ctypes
+        import signal as _signal
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, _signal.SIGTERM)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass
+
+
+def rerun_cli() -> str | None:
+    """Path of the ``rerun`` binary that ships with rerun-sdk.
+
+    The binary itself, not the ``bin/rerun`` Python wrapper: the wrapper runs
+    the binary as a child of its own, which terminate() and the parent-death
+    signal would not reach.
+    """
+    import os
+
+    if os.environ.get("RERUN_CLI_PATH"):
+        return os.environ["RERUN_CLI_PATH"]
+    try:
+        import rerun_cli
+        binary = Path(rerun_cli.__file__).parent / "rerun"
+        if binary.exists():
+            return str(binary)
+    except ImportError:
+        pass
+    beside = Path(sys.executable).parent / "rerun"
+    return str(beside) if beside.exists() else shutil.which("rerun")
+
+
+class RerunSink:
+    """Logs the rig to rerun.
+
+    Args:
+        config: the rig's Config.
+        mode: ``save``, ``serve`` or ``connect`` (``off`` is not a sink: make none).
+        target: ``.rrd`` path (save) or viewer URL (connect; default
+            ``rerun+http://127.0.0.1:9876/proxy``).
+        port: gRPC port of the served stream (serve).
+        web_port: also serve the web viewer on 127.0.0.1 at this port (serve; 0 = no).
+        decimation: keep every n-th sample of the full-rate signals after an
+            anti-alias filter (1 = full rate).
+        batch: blocks sent per ``send_columns`` call.
+        recording_id: ties several processes' data into one recording.
+        memory_limit: server buffer for late viewers (serve).
+    """
+
+    def __init__(self, config, mode: str, target: str = "", *, port: int = 9876,
+                 web_port: int = 0, decimation: int = 8, batch: int = 10,
+                 recording_id: str | None = None, memory_limit: str = "512MiB",
+                 application_id: str = "bearing_sim"):
+        if mode not in MODES or mode == "off":
+            raise RerunError(f"rerun = {mode!r}: one of save, serve, connect (or off for none)")
+        if decimation < 1:
+            raise RerunError(f"rerun_decimation = {decimation!r}: must be >= 1")
+        import rerun as rr
+        import rerun.blueprint as rrb
+
+        self.rr = rr
+        self.config = config
+        self.mode = mode
+        self.fs = config.sampling.rate
+        self.decimation = int(decimation)
+        self.batch = max(1, int(batch))
+        self._server = None
+        self.url = ""
+        self.path = ""
+        self.rec = rr.RecordingStream(application_id, recording_id=recording_id)
+        blueprint = self.blueprint(rrb)
+        if mode == "save":
+            if not target:
+                raise RerunError("rerun save mode needs a target .rrd path (rerun_target)")
+            parent = Path(target).resolve().parent
+            if not parent.is_dir():
+                raise RerunError(f"cannot write {target!r}: directory {str(parent)!r} does not "
+                                 "exist")
+            self.path = str(target)
+            self.rec.save(self.path, default_blueprint=blueprint)
+        elif mode == "connect":
+            self.url = target or f"rerun+http://127.0.0.1:{port}/proxy"
+            _check_reachable(self.url)
+            self.rec.connect_grpc(self.url, default_blueprint=blueprint)
+        else:
+            self._start_server(port, web_port, memory_limit)
+            self.rec.connect_grpc(self.url, default_blueprint=blueprint)
+        self._setup_static()
+        # One filter over all signals stacked side by side: one call per block, not eight.
+        self._channels = [ch for ch, _, _ in SIGNALS.values()]
+        self._scales = np.repeat([sc for _, sc, _ in SIGNALS.values()], 2)
+        self._decimator = (Decimator(self.fs, self.fs / self.decimation, 2 * len(SIGNALS))
+                           if self.decimation > 1 else None)
+        self._pending: list[np.ndarray] = []
+        self._pending_t: list[np.ndarray] = []
+        self._pending_block_t: list[float] = []
+        self._pending_speed: list[float] = []
+        self._pending_target: list[float] = []
+        self._blocks = 0
+        rev_samples = int(3 * self.fs / max(config.speed.initial / (2 * math.pi), 5.0))
+        self._orbit_len = max(rev_samples // self.decimation, 16)
+        self._orbit = np.full((self._orbit_len, 6), np.nan)       # ring: left, disk, right x/y
+        self._orbit_pos = 0
+        self._spectrum_buf = np.zeros(int(self.fs))                # ring: 1 s of right accel y
+        self._spectrum_pos = 0
+        self._spectrum_filled = 0
+
+    # -- set-up -------------------------------------------------------------------------
+
+    def _start_server(self, port: int, web_port: int, memory_limit: str) -> None:
+        exe = rerun_cli()
+        if exe is None:
+            raise RerunError("the rerun executable (from rerun-sdk) was not found")
+        for p in (port, web_port):
+            if p and not _port_free(p):
+                raise RerunError(f"port {p} on 127.0.0.1 is in use (rerun_port / "
+                                 "rerun_web_port)")
+        cmd = [exe, "--bind", "127.0.0.1", "--port", str(port), "--server-memory-limit",
+               memory_limit]
+        cmd += ["--serve-web", "--web-viewer-port", str(web_port)] if web_port else \
+            ["--serve-grpc"]
+        # Its own session: a Ctrl-C at the terminal must not kill the server before the
+        # sink has flushed into it; close() stops it.
+        self._server = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                                        stderr=subprocess.DEVNULL, start_new_session=True,
+                                        preexec_fn=_die_with_parent)
+        _wait_listening(port, self._server)
+        self.url = f"rerun+http://127.0.0.1:{port}/proxy"
+        self.web_url = (f"http://127.0.0.1:{web_port}/?url=rerun%2Bhttp://127.0.0.1:{port}/proxy"
+                        if web_port else "")
+
+    def blueprint(self, rrb):
+        """Dashboard layout: signals, orbits and bearing, spectrum, speed, events."""
+        def window(seconds):
+            # Follow the time cursor, so a long live run does not squeeze into a smear.
+            return rrb.VisibleTimeRange(
+                TIMELINE, start=rrb.TimeRangeBoundary.cursor_relative(seconds=-seconds),
+                end=rrb.TimeRangeBoundary.cursor_relative())
+
+        def series(kind, title):
+            return rrb.Horizontal(*[rrb.TimeSeriesView(origin=f"signals/{b}/{kind}",
+                                                       name=f"{b} {title}",
+                                                       time_ranges=window(0.5))
+                                    for b in BEARINGS])
+        return rrb.Blueprint(
+            rrb.Horizontal(
+                rrb.Vertical(
+                    series("accel", "acceleration (m/s²)"),
+                    series("velocity", "velocity (mm/s)"),
+                    series("displacement", "displacement (µm)"),
+                    series("force", "bearing force (N)"),
+                    row_shares=[1, 1, 1, 1],
+                ),
+                rrb.Vertical(
+                    rrb.BarChartView(origin="spectrum", name="envelope spectrum, right accel y"),
+                    rrb.Horizontal(
+                        rrb.Spatial2DView(origin="orbits", name="orbits (µm)"),
+                        rrb.Spatial2DView(origin="bearing/right", name="right bearing"),
+                    ),
+                    rrb.TimeSeriesView(origin="shaft", name="shaft speed (rad/s)",
+                                       time_ranges=window(30.0)),
+                    rrb.TextLogView(origin="events", name="ground-truth events"),
+                    row_shares=[1.3, 1.3, 0.7, 0.7],
+                ),
+                column_shares=[1.2, 1.0],
+            ),
+            collapse_panels=True,
+        )
+
+    def _setup_static(self) -> None:
+        rr, rec = self.rr, self.rec
+        for entity, (_, _, unit) in SIGNALS.items():
+            rec.log(entity, rr.SeriesLines(names=[f"x ({unit})", f"y ({unit})"],
+                                           colors=XY_COLORS), static=True)
+        rec.log("shaft/speed", rr.SeriesLines(names=["speed (rad/s)"], colors=[(40, 40, 40)]),
+                static=True)
+        rec.log("shaft/target", rr.SeriesLines(names=["command (rad/s)"],
+                                               colors=[(214, 39, 40)]), static=True)
+        b = self.config.bearing
+        d_o = (b.pitch_diameter + b.ball_diameter) * 1e3 / 2      # mm, raceway radii
+        d_i = (b.pitch_diameter - b.ball_diameter) * 1e3 / 2
+        ring = np.linspace(0, 2 * np.pi, 97)
+        for name in BEARINGS:
+            rec.log(f"bearing/{name}/rings", rr.LineStrips2D(
+                [np.column_stack([r * np.cos(ring), -r * np.sin(ring)]) for r in (d_o, d_i)],
+                colors=[(90, 90, 90), (90, 90, 90)], radii=0.08), static=True)
+        rec.set_time(TIMELINE, duration=0.0)
+        self._target = self.config.speed.initial
+        fault = self.config.fault
+        text = ("rig started: healthy" if fault.type == "none" else
+                f"rig started: {fault.type} fault {fault.diameter * 1e3:g} mm on the "
+                f"{fault.bearing} bearing")
+        rec.log("events", rr.TextLog(text, level="WARN" if fault.type != "none" else "INFO"))
+
+    # -- data ---------------------------------------------------------------------------
+
+    def write(self, block, messages=None) -> None:
+        """Take one block (messages unused: the sink reads the block itself)."""
+        ch = block.channels
+        stacked = np.concatenate([ch[c] for c in self._channels], axis=1)
+        if self._decimator is not None:
+            idx, stacked = self._decimator.process(block.start, stacked)
+            self._pending_t.append(idx / self.fs)
+        else:
+            self._pending_t.append(block.t)
+        self._pending.append(stacked * self._scales)
+        self._ring_spectrum(ch["right/accel"][:, 1])
+        self._ring_orbits(ch)
+        self._blocks += 1
+        t_end = block.t0 + block.n / block.sample_rate
+        self._pending_block_t.append(t_end)
+        self._pending_speed.append(float(ch["shaft/speed"][-1]))
+        self._pending_target.append(self._target)
+        if self._blocks % self.batch == 0:
+            self._flush_series()
+        # Periods counted in whole samples, so float roundoff never skips one.
+        end = block.start + block.n
+        view, spectrum = self.fs // 5, self.fs
+        if end // view > block.start // view:
+            self.rec.set_time(TIMELINE, duration=t_end)
+            self._log_orbits()
+            self._log_bearing(block)
+        if end // spectrum > block.start // spectrum and self._spectrum_filled >= self.fs:
+            self.rec.set_time(TIMELINE, duration=t_end)
+            self._log_spectrum(float(ch["shaft/speed"][-1]))
+
+    def _ring_spectrum(self, x: np.ndarray) -> None:
+        n, size = x.size, self._spectrum_buf.size
+        idx = (self._spectrum_pos + np.arange(n)) % size
+        self._spectrum_buf[idx] = x
+        self._spectrum_pos = (self._spectrum_pos + n) % size
+        self._spectrum_filled += n
+
+    def _ring_orbits(self, ch) -> None:
+        step = self.decimation
+        pts = np.concatenate([ch["left/displacement"][::step], ch["disk/displacement"][::step],
+                              ch["right/displacement"][::step]], axis=1) * 1e6
+        idx = (self._orbit_pos + np.arange(pts.shape[0])) % self._orbit_len
+        self._orbit[idx] = pts
+        self._orbit_pos = (self._orbit_pos + pts.shape[0]) % self._orbit_len
+
+    def _flush_series(self) -> None:
+        if not self._pending_t:
+            return
+        rr, rec = self.rr, self.rec
+        t = np.concatenate(self._pending_t)
+        values = np.concatenate(self._pending)
+        for k, entity in enumerate(SIGNALS):
+            rec.send_columns(entity, indexes=[rr.TimeColumn(TIMELINE, duration=t)],
+                             columns=rr.Scalars.columns(scalars=values[:, 2 * k:2 * k + 2]))
+        tb = [rr.TimeColumn(TIMELINE, duration=np.asarray(self._pending_block_t))]
+        rec.send_columns("shaft/speed", indexes=tb,
+                         columns=rr.Scalars.columns(scalars=np.asarray(self._pending_speed)))
+        rec.send_columns("shaft/target", indexes=tb,
+                         columns=rr.Scalars.columns(scalars=np.asarray(self._pending_target)))
+        for buf in (self._pending, self._pending_t, self._pending_block_t, self._pending_speed,
+                    self._pending_target):
+            buf.clear()
+
+    def _log_orbits(self) -> None:
+        rr, rec = self.rr, self.rec
+        colors = {"left": (31, 119, 180), "disk": (44, 160, 44), "right": (214, 39, 40)}
+        ring = np.roll(self._orbit, -self._orbit_pos, axis=0)     # oldest first
+        ring = ring[np.isfinite(ring[:, 0])]
+        if ring.shape[0] < 3:
+            return
+        for k, name in enumerate(("left", "disk", "right")):
+            arr = ring[:, 2 * k:2 * k + 2].copy()
+            arr[:, 1] *= -1.0                # rerun's 2-D y axis points down
+            rec.log(f"orbits/{name}", rr.LineStrips2D([arr], colors=[colors[name]],
+                                                      labels=[name], radii=0.05))
+
+    def _log_bearing(self, block) -> None:
+        rr, rec = self.rr, self.rec
+        b = self.config.bearing
+        r_pitch = b.pitch_diameter * 1e3 / 2
+        cage = float(block.channels["cage/angle"][-1])
+        shaft = float(block.channels["shaft/angle"][-1])
+        th = cage + 2 * np.pi * np.arange(b.ball_count) / b.ball_count
+        balls = np.column_stack([r_pitch * np.cos(th), -r_pitch * np.sin(th)])
+        faults = self._faults
+        for name in BEARINGS:
+            rec.log(f"bearing/{name}/balls", rr.Points2D(balls, radii=b.ball_diameter * 1e3 / 2,
+                                                         colors=[(170, 170, 200)]))
+            cage_ring = np.linspace(0, 2 * np.pi, 61)
+            rec.log(f"bearing/{name}/cage", rr.LineStrips2D(
+                [np.column_stack([r_pitch * np.cos(cage_ring), -r_pitch * np.sin(cage_ring)])],
+                colors=[(200, 170, 90)], radii=0.05))
+            marks, labels = [], []
+            for f in faults:
+                d = f.defect
+                if d.bearing != name:
+                    continue
+                if d.kind == "inner":
+                    ang, r = shaft + d.start_angle, (b.pitch_diameter - b.ball_diameter) * 500
+                elif d.kind == "outer":
+                    ang, r = d.start_angle, (b.pitch_diameter + b.ball_diameter) * 500
+                else:
+                    ang, r = th[d.ball_index % b.ball_count], r_pitch
+                marks.append((r * math.cos(ang), -r * math.sin(ang)))
+                labels.append(f"{d.kind} {d.diameter * 1e3:g} mm")
+            rec.log(f"bearing/{name}/defect", rr.Points2D(marks, radii=1.2, labels=labels,
+                                                          colors=[(214, 39, 40)])
+                    if marks else rr.Clear(recursive=False))
+
+    def _log_spectrum(self, speed: float) -> None:
+        rr, rec = self.rr, self.rec
+        b = self.config.bearing
+        f = characteristic_frequencies(speed, b.pitch_diameter, b.ball_diameter, b.ball_count,
+                                       b.contact_angle)
+        last_second = np.roll(self._spectrum_buf, -self._spectrum_pos)   # oldest first
+        spec = analysis.envelope_spectrum(last_second, self.fs, pad=2)
+        top = max(1000.0, 2.5 * f.two_bsf, 2.5 * f.bpfi)
+        freqs, amp = spec.window(0.0, top)
+        rec.log("spectrum/right_accel", rr.BarChart(amp, abscissa=freqs, color=(60, 60, 60)))
+        height = float(amp.max()) if amp.size else 1.0
+        marks = [getattr(f, key) for _, key, _ in MARKERS]
+        rec.log("spectrum/markers", rr.BarChart(np.full(len(marks), height), abscissa=marks,
+                                                color=(214, 39, 40)))
+
+    # -- events -------------------------------------------------------------------------
+
+    _faults: tuple = ()
+    _target: float = math.nan
+
+    def set_truth(self, truth) -> None:
+        """Latest ground truth (defect markers, the speed command)."""
+        self._faults = truth.faults
+        self._target = truth.target_speed
+
+    def on_event(self, event: dict) -> None:
+        """A runtime change from the rig (speed command, parameter set)."""
+        import json
+
+        rr, rec = self.rr, self.rec
+        t = float(event.get("time", "0"))
+        rec.set_time(TIMELINE, duration=t)
+        if event["kind"] == "speed":
+            text = f"t = {t:.3f} s: speed command {float(event['value']):g} rad/s"
+            level = "INFO"
+        else:
+            changes = json.loads(event.get("changes", "{}"))
+            faulty = {k: v for k, v in changes.items() if k.startswith("fault.")}
+            level = "WARN" if faulty else "INFO"
+            text = f"t = {t:.3f} s: " + ", ".join(f"{k} = {v}" for k, v in changes.items())
+        rec.log("events", rr.TextLog(text, level=level))
+
+    def log_text(self, text: str, level: str = "INFO", time: float | None = None) -> None:
+        if time is not None:
+            self.rec.set_time(TIMELINE, duration=time)
+        self.rec.log("events", self.rr.TextLog(text, level=level))
+
+    def flush(self, timeout: float = 5.0) -> None:
+        """Send everything buffered so far; waits at most ``timeout`` s."""
+        self._flush_series()
+        try:
+            self.rec.flush(timeout_sec=timeout)
+        except RuntimeError as exc:           # a viewer that went away must not hang the rig
+            log.warning("rerun: %s", exc)
+
+    def close(self) -> None:
+        """Send what is buffered, finish the file or connection, stop a served server."""
+        try:
+            self.flush(timeout=2.0)
+            self.rec.disconnect()
+        finally:
+            if self._server is not None:
+                self._server.terminate()
+                try:
+                    self._server.wait(timeout=5)
+                except subprocess.TimeoutExpired:
+                    self._server.kill()
+                self._server = None
