@@ -60,6 +60,11 @@ class Config:
             raise ConfigError(
                 f"fault.diameter = {self.fault.diameter!r}: must be < bearing.ball_diameter = "
                 f"{self.bearing.ball_diameter!r} m (the ball must span the pit)")
+        sim_rate = self.sampling.rate * self.sampling.oversample
+        if self.sensor.mount_frequency >= 0.45 * sim_rate:
+            raise ConfigError(
+                f"sensor.mount_frequency = {self.sensor.mount_frequency!r}: must be below 0.45 x "
+                f"the simulated rate (sampling.rate x sampling.oversample = {sim_rate} Hz)")
         imu, fs = self.rig.imu_rate, self.sampling.rate
         if imu > 0 and (abs(fs / imu - round(fs / imu)) > 1e-9 * fs / imu or fs / imu < 4):
             raise ConfigError(f"imu_rate = {imu!r}: must divide sampling.rate = {fs} Hz by a "

@@ -15,6 +15,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy import signal
 
 from .config import Config
 from .physics import kernel
@@ -23,7 +24,8 @@ from .physics.drive import SpeedRamp
 from .physics.kinematics import Frequencies, cage_ratio, characteristic_frequencies
 from .physics.model import RotorBearingModel
 from .physics.params import FaultParams, ParameterError
-from .physics.sensor import Accelerometer, streams
+from .physics.defects import parse_defect
+from .physics.sensor import SensorChain, streams
 
 __all__ = ["Session", "Block", "GroundTruth", "FaultState", "SpeedCommandError",
            "IntegratorError", "CHANNELS", "defects_from"]
@@ -114,12 +116,14 @@ class GroundTruth:
 
 
 def defects_from(fault: FaultParams) -> list[Defect]:
-    """The defects described by a ``fault`` parameter group (none for type ``none``)."""
-    if fault.type == "none":
-        return []
-    return [Defect(kind=fault.type, bearing=fault.bearing, diameter=fault.diameter,
-                   depth=fault.depth, angle_mode=fault.angle_mode,
-                   start_angle=fault.start_angle, ball_index=fault.ball_index)]
+    """The defects of a ``fault`` group: the main one (unless type ``none``), then ``additional``."""
+    out = []
+    if fault.type != "none":
+        out.append(Defect(kind=fault.type, bearing=fault.bearing, diameter=fault.diameter,
+                          depth=fault.depth, angle_mode=fault.angle_mode,
+                          start_angle=fault.start_angle, ball_index=fault.ball_index))
+    out.extend(parse_defect(entry) for entry in fault.additional)
+    return out
 
 
 def _identity(defect: Defect):
@@ -139,6 +143,8 @@ class Session:
     def __init__(self, config: Config):
         self.config = config
         self.sample_rate = config.sampling.rate
+        self.oversample = config.sampling.oversample
+        self.sim_rate = self.sample_rate * self.oversample     # rate the kernel steps at
         self.block_size = config.sampling.block_size
         self.model = RotorBearingModel(config.rotor, config.bearing)
         self._cage_ratio = cage_ratio(config.bearing.pitch_diameter,
@@ -147,7 +153,7 @@ class Session:
         self.state = self.model.static_equilibrium(cage_angle=0.0)
         self.angles = np.zeros(3)   # phi, phi_c (rad, wrapped), shaft revolutions
         self.ramp = SpeedRamp(config.speed.initial, config.speed.max_acceleration,
-                              self.sample_rate)
+                              self.sim_rate)
         self.sample = 0
         self.seq = 0
         self.steps = 0
@@ -155,7 +161,12 @@ class Session:
             FaultState(d, 0.0) for d in defects_from(config.fault))
         self._table = self.model.table([f.defect for f in self._faults])
         self._rngs = streams(config.sensor.seed)
-        self._accel = Accelerometer(config.sensor, 4, self.sample_rate, self._rngs)
+        self._accel = SensorChain(config.sensor, self.sample_rate, self.oversample, 4,
+                                  self._rngs)
+        b = config.bearing
+        self._slip = 0.0                   # cage slip at the next simulated sample
+        self._slip_phi = math.exp(-1.0 / (self.sim_rate * b.slip_correlation_time))
+        self._slip_gain = b.slip_stddev * math.sqrt(1.0 - self._slip_phi ** 2)
 
     # -- commands (take effect at the next block) ---------------------------------------
 
@@ -167,7 +178,7 @@ class Session:
     @property
     def speed(self) -> float:
         """Shaft speed at the next sample (rad/s)."""
-        return self.ramp.speed_at(self.sample)
+        return self.ramp.speed_at(self.sample * self.oversample)
 
     def set_speed(self, target: float) -> None:
         """Ramp towards ``target`` (rad/s) at ``speed.max_acceleration``.
@@ -184,7 +195,7 @@ class Session:
         if not math.isfinite(value) or value < 0.0 or value > limit:
             raise SpeedCommandError(f"speed command {value!r} rad/s: must be finite and in "
                                     f"[0, {limit:g}] rad/s (speed.max)")
-        self.ramp.set_target(value, self.sample)
+        self.ramp.set_target(value, self.sample * self.oversample)
 
     def set_faults(self, defects) -> None:
         """Replace the rig's defects.
@@ -211,15 +222,30 @@ class Session:
                                  "<= 0.001 m")
         self.model.set_eccentricity(eccentricity)
 
+    def set_load(self, fx: float, fy: float) -> None:
+        """Change the extra static force on the disk (N) from the next block on."""
+        for name, v in (("external_load_x", fx), ("external_load_y", fy)):
+            if not (math.isfinite(v) and abs(v) <= 1e5):
+                raise ParameterError(f"rotor.{name} = {v!r}: must be within +-1e5 N")
+        self.model.set_load(fx, fy)
+
     def set_sensor(self, sensor) -> None:
-        """Change the accelerometer model (SensorParams) from the next block on."""
+        """Change the accelerometer model (SensorParams) from the next block on.
+
+        Noise, sensitivity, bias and drift may change; the mount and DAQ are fixed.
+        """
+        old = self._accel.params
+        fixed = ("mount_frequency", "mount_damping", "daq_range", "daq_bits")
+        changed = [f for f in fixed if getattr(sensor, f) != getattr(old, f)]
+        if changed:
+            raise ParameterError(f"sensor.{changed[0]}: fixed once the rig runs")
         self._accel.update(sensor)
 
     def set_max_acceleration(self, value: float) -> None:
         """Change the ramp rate limit (rad/s^2), keeping speed continuous."""
         if not (math.isfinite(value) and value > 0):
             raise ParameterError(f"speed.max_acceleration = {value!r}: must be > 0 rad/s^2")
-        self.ramp.set_max_acceleration(value, self.sample)
+        self.ramp.set_max_acceleration(value, self.sample * self.oversample)
 
     @property
     def faults(self) -> tuple[FaultState, ...]:
@@ -257,28 +283,32 @@ class Session:
         n = self.block_size if n_samples is None else int(n_samples)
         if n < 1:
             raise ValueError(f"n_samples = {n}: must be >= 1")
-        w, acc = self.ramp.profile(self.sample, n)
-        out = np.empty((n, kernel.N_OUT))
+        k = self.oversample
+        m = n * k                                  # simulated samples in this block
+        w, acc = self.ramp.profile(self.sample * k, m)
+        wc, accc = self._cage_speed(w, acc, m)
+        out = np.empty((m, kernel.N_OUT))
         t = self._table
         y_before = self.state.copy()
         angles_before = self.angles.copy()
+        slip_before = self._slip
         steps = kernel.advance(
-            self.state, self.angles, float(self.sample_rate), w, acc, w * self._cage_ratio,
-            acc * self._cage_ratio, self.model.params, self.model.ball_count,
+            self.state, self.angles, float(self.sim_rate), w, acc, wc, accc,
+            self.model.params, self.model.ball_count,
             self.model.ball_cos, self.model.ball_sin, t.bearing, t.ball, t.coef_shaft,
             t.coef_cage, t.offset, t.coef_ball, t.period, t.width, t.drop,
             self.config.sampling.max_step, out)
         if not (np.all(np.isfinite(self.state))
                 and np.max(np.abs(self.state[:6])) < self.DISPLACEMENT_LIMIT):
-            self.state, self.angles = y_before, angles_before
+            self.state, self.angles, self._slip = y_before, angles_before, slip_before
             raise IntegratorError(
                 f"integration diverged in the block starting at t = {self.time:.6f} s "
                 f"(|x| > {self.DISPLACEMENT_LIMIT} m or non-finite); state restored")
         self.steps += steps
-        channels = {name: out[:, cols[0]] if len(cols) == 1 else out[:, list(cols)]
+        sampled = out[::k] if k > 1 else out
+        channels = {name: sampled[:, cols[0]] if len(cols) == 1 else sampled[:, list(cols)]
                     for name, (cols, _) in CHANNELS.items()}
-        true_acc = np.concatenate([channels["left/accel_true"],
-                                   channels["right/accel_true"]], axis=1)
+        true_acc = out[:, [16, 17, 12, 13]]        # left x, y; right x, y at the simulated rate
         measured = self._accel.measure(true_acc)
         channels["left/accel"] = measured[:, 0:2]
         channels["right/accel"] = measured[:, 2:4]
@@ -286,6 +316,21 @@ class Session:
         self.sample += n
         self.seq += 1
         return block
+
+    def _cage_speed(self, w: np.ndarray, acc: np.ndarray, m: int):
+        """Cage speed and its acceleration per simulated sample, with slip jitter if any."""
+        kappa = self._cage_ratio
+        if self._slip_gain == 0.0:
+            return w * kappa, acc * kappa
+        # First-order Gauss-Markov slip, one value per simulated sample, state carried.
+        noise = self._rngs["slip"].standard_normal(m) * self._slip_gain
+        eps, _ = signal.lfilter([1.0], [1.0, -self._slip_phi], noise,
+                                zi=[self._slip_phi * self._slip])
+        eps = np.concatenate([[self._slip], eps])  # values at samples j .. j+m
+        self._slip = float(eps[-1])
+        w_all = np.append(w, w[-1] + acc[-1] / self.sim_rate)
+        wc_all = kappa * w_all * (1.0 + eps)
+        return wc_all[:-1], np.diff(wc_all) * self.sim_rate
 
     def run(self, duration: float, block_size: int | None = None):
         """Yield blocks covering ``duration`` seconds (the last one may be short)."""

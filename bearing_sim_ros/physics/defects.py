@@ -35,7 +35,8 @@ import numpy as np
 
 from .params import ParameterError, BEARINGS, ANGLE_MODES
 
-__all__ = ["Defect", "DefectTable", "compression_drop", "window_angle", "build_table"]
+__all__ = ["Defect", "DefectTable", "compression_drop", "window_angle", "build_table",
+           "parse_defect", "format_defect"]
 
 KINDS = ("inner", "outer", "ball")
 
@@ -101,6 +102,46 @@ class Defect:
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
                 raise ParameterError(f"fault.{name} = {v!r}: must be > 0 m")
+
+
+_OPTIONS = {"depth": ("depth", float), "angle": ("start_angle", float),
+            "mode": ("angle_mode", str), "ball": ("ball_index", int)}
+
+
+def parse_defect(entry: str) -> Defect:
+    """A Defect from ``"KIND BEARING DIAMETER [depth=H] [angle=RAD] [mode=M] [ball=I]"``.
+
+    >>> parse_defect("outer left 1e-3 angle=4.712")
+    Defect(kind='outer', bearing='left', diameter=0.001, depth=0.001, angle_mode='geometric', start_angle=4.712, ball_index=0)
+    """
+    parts = entry.split()
+    where = f"fault.additional entry {entry!r}"
+    if len(parts) < 3:
+        raise ParameterError(f"{where}: expected 'KIND BEARING DIAMETER [depth=H] [angle=RAD] "
+                             "[mode=paper|geometric] [ball=I]'")
+    kind, bearing, diameter = parts[:3]
+    kw = {"depth": 1e-3, "start_angle": 3 * math.pi / 2 if kind == "outer" else 0.0}
+    try:
+        kw["diameter"] = float(diameter)
+        for opt in parts[3:]:
+            key, _, text = opt.partition("=")
+            if key not in _OPTIONS or not text:
+                raise ParameterError(f"{where}: unknown option {opt!r}; options are "
+                                     f"{', '.join(k + '=' for k in _OPTIONS)}")
+            name, cast = _OPTIONS[key]
+            kw[name] = cast(text)
+    except ValueError as exc:
+        raise ParameterError(f"{where}: {exc}") from None
+    try:
+        return Defect(kind=kind, bearing=bearing, **kw)
+    except ParameterError as exc:
+        raise ParameterError(f"{where}: {exc}") from None
+
+
+def format_defect(d: Defect) -> str:
+    """The ``fault.additional`` form of a Defect (inverse of parse_defect)."""
+    return (f"{d.kind} {d.bearing} {d.diameter!r} depth={d.depth!r} angle={d.start_angle!r} "
+            f"mode={d.angle_mode} ball={d.ball_index}")
 
 
 @dataclass(frozen=True)

@@ -43,7 +43,7 @@ MAX_BREAKS = 512
 
 # Layout of the packed parameter vector.
 P = dict(m_right=0, m_left=1, m_disk=2, k=3, c_bearing=4, c_disk=5, e=6, g=7, gamma=8,
-         kb_left=9, kb_right=10)
+         kb_left=9, kb_right=10, load_x=11, load_y=12)
 N_PARAMS = len(P)
 
 # Output columns per sample.
@@ -95,8 +95,8 @@ def _rhs(y, c, s, u_left, u_right, cph, sph, w, alpha, p, nb, dy, force):
         dy[i] = y[6 + i]
     dy[6] = (fx_r - cb * y[6] - k * (x_r - x_p)) / m_r
     dy[7] = (fy_r - cb * y[7] - k * (y_r - y_p)) / m_r - g
-    dy[8] = (fu_x - cp * y[8] - k * (2.0 * x_p - x_r - x_l)) / m_p
-    dy[9] = (fu_y - cp * y[9] - k * (2.0 * y_p - y_r - y_l)) / m_p - g
+    dy[8] = (fu_x + p[11] - cp * y[8] - k * (2.0 * x_p - x_r - x_l)) / m_p
+    dy[9] = (fu_y + p[12] - cp * y[9] - k * (2.0 * y_p - y_r - y_l)) / m_p - g
     dy[10] = (fx_l - cb * y[10] - k * (x_l - x_p)) / m_l
     dy[11] = (fy_l - cb * y[11] - k * (y_l - y_p)) / m_l - g
     force[0] = fx_l

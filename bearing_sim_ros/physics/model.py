@@ -50,6 +50,8 @@ class RotorBearingModel:
         self.params[P["gamma"]] = b.clearance
         self.params[P["kb_left"]] = b.contact_stiffness
         self.params[P["kb_right"]] = b.contact_stiffness
+        self.params[P["load_x"]] = r.external_load_x
+        self.params[P["load_y"]] = r.external_load_y
         offsets = 2.0 * math.pi * np.arange(b.ball_count) / b.ball_count
         self.ball_cos = np.cos(offsets)
         self.ball_sin = np.sin(offsets)
@@ -61,6 +63,11 @@ class RotorBearingModel:
     def set_eccentricity(self, e: float) -> None:
         """Change the disk eccentricity e (m) in place; takes effect at the next call."""
         self.params[kernel.P["e"]] = e
+
+    def set_load(self, fx: float, fy: float) -> None:
+        """Change the extra static force on the disk (N); takes effect at the next call."""
+        self.params[kernel.P["load_x"]] = fx
+        self.params[kernel.P["load_y"]] = fy
 
     def table(self, defects) -> DefectTable:
         """Kernel defect table for this bearing geometry."""
@@ -76,13 +83,15 @@ class RotorBearingModel:
                                  self.ball_cos, self.ball_sin, u_l, u_r)
 
     def static_equilibrium(self, cage_angle: float = 0.0) -> np.ndarray:
-        """Rest state (12,) under gravity alone: e = 0, w = 0, no defect, cage at ``cage_angle``."""
+        """Rest state (12,): e = 0, w = 0, no defect, cage at ``cage_angle``, under gravity and
+        the configured external load."""
         r, b = self.rotor, self.bearing
         saved = self.params.copy()
         self.params[kernel.P["e"]] = 0.0
         try:
-            w_l = (r.bearing_mass_left + 0.5 * r.disk_mass) * r.gravity
-            w_r = (r.bearing_mass_right + 0.5 * r.disk_mass) * r.gravity
+            extra = max(-r.external_load_y, 0.0) / 2
+            w_l = (r.bearing_mass_left + 0.5 * r.disk_mass) * r.gravity + extra
+            w_r = (r.bearing_mass_right + 0.5 * r.disk_mass) * r.gravity + extra
             # Guess: the bottom ball alone carries the load.
             y_l = -(b.clearance + (w_l / b.contact_stiffness) ** (2 / 3))
             y_r = -(b.clearance + (w_r / b.contact_stiffness) ** (2 / 3))

@@ -105,6 +105,12 @@ def coerce(key: str, value: Any, meta: dict) -> Any:
         if isinstance(value, str):
             return value
         raise bad
+    if kind is tuple:       # a list of strings; one string may hold several, split on ';'
+        if isinstance(value, str):
+            return tuple(part.strip() for part in value.split(";") if part.strip())
+        if isinstance(value, (list, tuple)) and all(isinstance(v, str) for v in value):
+            return tuple(v.strip() for v in value if v.strip())
+        raise bad
     raise TypeError(f"unsupported parameter kind {kind}")
 
 
@@ -159,6 +165,10 @@ class RotorParams(Validated):
     eccentricity: float = spec(1.0e-5, "m", "disk mass eccentricity e", ge=0, le=1e-3)
     gravity: float = spec(9.81, "m/s^2", "gravitational acceleration g (acts in -y)", ge=0,
                           le=100)
+    external_load_x: float = spec(0.0, "N", "extra static force on the disk, x", ge=-1e5,
+                                  le=1e5)
+    external_load_y: float = spec(0.0, "N", "extra static force on the disk, y (negative = "
+                                  "down, like gravity)", ge=-1e5, le=1e5)
 
 
 @dataclass(frozen=True)
@@ -176,6 +186,10 @@ class BearingParams(Validated):
     inner_race_diameter: float = spec(0.0802, "m",
                                       "the paper's D_i, used only by fault.angle_mode paper",
                                       gt=0, le=4.0)
+    slip_stddev: float = spec(0.0, "", "random cage-speed variation (fraction, e.g. 0.01-0.02)",
+                              ge=0, le=0.1)
+    slip_correlation_time: float = spec(0.05, "s", "correlation time of the cage slip",
+                                        gt=0, le=100)
 
     def _check_relations(self) -> None:
         if self.ball_diameter >= self.pitch_diameter:
@@ -210,6 +224,13 @@ class FaultParams(Validated):
                               ge=-2 * math.pi, le=2 * math.pi)
     ball_index: int = spec(0, "", "which ball carries a ball defect (0-based)", ge=0,
                            le=63)
+    additional: tuple = spec((), "", "more defects, each 'KIND BEARING DIAMETER [depth=H] "
+                             "[angle=RAD] [mode=paper|geometric] [ball=I]'", kind=tuple)
+
+    def _check_relations(self) -> None:
+        from .defects import parse_defect
+        for entry in self.additional:
+            parse_defect(entry)          # raises ParameterError naming the entry
 
 
 @dataclass(frozen=True)
@@ -239,6 +260,8 @@ class SamplingParams(Validated):
                              ge=1, le=1000)
     max_step: float = spec(2.1e-5, "s", "largest internal integration step", ge=1e-7,
                            le=1e-4)
+    oversample: int = spec(1, "", "simulate at this multiple of the rate; the DAQ low-passes "
+                           "and decimates the accelerometer (1 = sample pointwise)", ge=1, le=16)
 
     @property
     def block_size(self) -> int:
@@ -275,6 +298,17 @@ class SensorParams(Validated):
                                       ge=0, le=1e3)
     dynamic_bias_correlation_time: float = spec(100.0, "s", "correlation time of the bias "
                                                 "drift", gt=0, le=1e6)
+    mount_frequency: float = spec(0.0, "Hz", "resonance of the accelerometer mount "
+                                  "(0 = rigid)", ge=0, le=1e5)
+    mount_damping: float = spec(0.05, "", "damping ratio of the mount resonance", gt=0, le=1)
+    daq_range: float = spec(0.0, "m/s^2", "DAQ full scale: clip to +-range (0 = none)", ge=0,
+                            le=1e7)
+    daq_bits: int = spec(0, "", "DAQ resolution over +-daq_range (0 = none)", ge=0, le=32)
+
+    def _check_relations(self) -> None:
+        if self.daq_bits and not self.daq_range:
+            raise ParameterError(f"sensor.daq_bits = {self.daq_bits}: needs sensor.daq_range "
+                                 "> 0 (the quantisation step is 2 range / 2^bits)")
 
 
 def describe(params_cls) -> list[tuple[str, Any, str, str, str]]:

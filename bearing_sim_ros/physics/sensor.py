@@ -16,7 +16,7 @@ from scipy import signal
 
 from .params import SensorParams
 
-__all__ = ["Accelerometer", "streams"]
+__all__ = ["Accelerometer", "MountResonance", "Daq", "SensorChain", "streams"]
 
 STREAMS = ("noise", "bias", "drift", "slip")
 
@@ -74,3 +74,102 @@ class Accelerometer:
         if p.noise_stddev > 0.0:
             out += p.noise_stddev * self._rng["noise"].standard_normal(out.shape)
         return out
+
+
+class MountResonance:
+    """The accelerometer on a single-degree-of-freedom mount (base excitation).
+
+    The sensor reads the absolute acceleration of its seismic mass, which the
+    housing drives through a spring and damper::
+
+        H(s) = (2 zeta w s + w^2) / (s^2 + 2 zeta w s + w^2),   w = 2 pi f_mount
+
+    discretised by the bilinear transform, prewarped at w, with state carried
+    between blocks. Impacts therefore ring at f_mount, as on a real housing.
+    """
+
+    def __init__(self, frequency: float, damping: float, sample_rate: float, channels: int):
+        if not 0 < frequency < 0.45 * sample_rate:
+            raise ValueError(f"sensor.mount_frequency = {frequency!r}: must be > 0 and below "
+                             f"0.45 x the simulated rate ({0.45 * sample_rate:g} Hz)")
+        fs = float(sample_rate)
+        w = 2 * fs * math.tan(math.pi * frequency / fs)      # prewarped
+        b, a = signal.bilinear([2 * damping * w, w * w], [1.0, 2 * damping * w, w * w], fs)
+        self.sos = signal.tf2sos(b, a)
+        self.zi = np.zeros((self.sos.shape[0], 2, channels))
+
+    def apply(self, x: np.ndarray) -> np.ndarray:
+        y, self.zi = signal.sosfilt(self.sos, x, axis=0, zi=self.zi)
+        return y
+
+
+class Daq:
+    """The acquisition: anti-alias filter and decimation, clipping, quantisation.
+
+    Args:
+        factor: simulated samples per output sample (``sampling.oversample``);
+            above 1, an 8th-order Butterworth low-pass at 0.4 x the output rate
+            runs before keeping every factor-th sample.
+        full_scale: clip to +-full_scale (m/s^2, 0 = no clipping).
+        bits: quantise over +-full_scale with 2^bits levels (0 = none).
+    """
+
+    def __init__(self, factor: int, out_rate: float, channels: int, full_scale: float = 0.0,
+                 bits: int = 0):
+        self.factor = int(factor)
+        self.full_scale = float(full_scale)
+        self.step = 2.0 * full_scale / 2 ** bits if bits else 0.0
+        self.clipped = 0
+        if self.factor > 1:
+            self.sos = signal.butter(8, 0.4 * out_rate, fs=out_rate * factor, output="sos")
+            self.zi = np.zeros((self.sos.shape[0], 2, channels))
+
+    def decimate(self, x: np.ndarray) -> np.ndarray:
+        """Anti-alias and keep every factor-th sample (x starts at an output sample)."""
+        if self.factor == 1:
+            return x
+        y, self.zi = signal.sosfilt(self.sos, x, axis=0, zi=self.zi)
+        return y[:: self.factor]
+
+    def convert(self, x: np.ndarray) -> np.ndarray:
+        """Clip to the full scale and quantise (mid-tread)."""
+        if self.full_scale > 0:
+            over = np.abs(x) > self.full_scale
+            self.clipped += int(np.count_nonzero(over))
+            x = np.clip(x, -self.full_scale, self.full_scale)
+        if self.step > 0:
+            x = np.round(x / self.step) * self.step
+        return x
+
+
+class SensorChain:
+    """Mount -> accelerometer -> DAQ, from the true journal acceleration to the reading.
+
+    ``measure`` takes the true acceleration at the simulated rate (output rate x
+    oversample) and returns it at the output rate, in m/s^2.
+    """
+
+    def __init__(self, params: SensorParams, out_rate: float, oversample: int, channels: int,
+                 rngs):
+        self.params = params
+        self.out_rate = float(out_rate)
+        self.oversample = int(oversample)
+        self.channels = channels
+        sim_rate = self.out_rate * self.oversample
+        self.mount = (MountResonance(params.mount_frequency, params.mount_damping, sim_rate,
+                                     channels) if params.mount_frequency > 0 else None)
+        self.accelerometer = Accelerometer(params, channels, out_rate, rngs)
+        self.daq = Daq(self.oversample, out_rate, channels, params.daq_range, params.daq_bits)
+
+    def update(self, params: SensorParams) -> None:
+        """New accelerometer settings (the mount and DAQ are fixed once running)."""
+        self.accelerometer.update(params)
+        self.params = params
+
+    def measure(self, true_accel: np.ndarray) -> np.ndarray:
+        x = np.asarray(true_accel, dtype=np.float64)
+        if self.mount is not None:
+            x = self.mount.apply(x)
+        x = self.daq.decimate(x)
+        x = self.accelerometer.measure(x)
+        return self.daq.convert(x)

@@ -264,7 +264,8 @@ class BearingSimNode(Node):
                                f"{s.speed:.2f} rad/s, {s.ramp.time_to_target(s.sample):.2f} s")
 
     def _candidate(self, params) -> Config:
-        return self.rig.candidate({p.name: p.value for p in params if p.name in KNOWN_KEYS})
+        return self.rig.candidate({p.name: (() if p.value is None else p.value)
+                                   for p in params if p.name in KNOWN_KEYS})
 
     def _validate_parameters(self, params) -> SetParametersResult:
         try:

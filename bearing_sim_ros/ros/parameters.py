@@ -11,6 +11,7 @@ import difflib
 
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 ParameterType)
+from rclpy.parameter import Parameter
 
 from ..config import KNOWN_KEYS
 from ..rig import RUNTIME_KEYS
@@ -25,7 +26,8 @@ RUNTIME = RUNTIME_KEYS
 FOREIGN_PREFIXES = ("qos_overrides.", "use_sim_time", "start_type_description_service")
 
 _TYPES = {float: ParameterType.PARAMETER_DOUBLE, int: ParameterType.PARAMETER_INTEGER,
-          bool: ParameterType.PARAMETER_BOOL, str: ParameterType.PARAMETER_STRING}
+          bool: ParameterType.PARAMETER_BOOL, str: ParameterType.PARAMETER_STRING,
+          tuple: ParameterType.PARAMETER_STRING_ARRAY}
 
 
 def descriptor(name: str, meta: dict) -> ParameterDescriptor:
@@ -71,7 +73,10 @@ def declare_all(node, defaults: dict) -> dict:
         if name in overrides:
             value = coerce(name, overrides[name].value, meta)
             check(name, value, meta)
+        if meta["kind"] is tuple:
+            # rclpy infers an empty list as a byte array: declare by type when empty.
+            value = list(value) if value else Parameter.Type.STRING_ARRAY
         param = node.declare_parameter(name, value, descriptor(name, meta),
                                        ignore_override=True)
-        values[name] = param.value
+        values[name] = coerce(name, () if param.value is None else param.value, meta)
     return values
