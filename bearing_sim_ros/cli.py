@@ -18,6 +18,7 @@ import numpy as np
 
 from . import __version__
 from .config import ConfigError, load_config, parse_overrides
+from .scenario import ScenarioError
 from .physics.kinematics import characteristic_frequencies, frequency_ratios
 from .physics.params import ParameterError
 
@@ -80,13 +81,14 @@ def _write_atomic(path: Path, write) -> None:
             tmp.unlink()
 
 
-def _open_recorder(path, cfg, source, node="/bearing_sim", start_sample=0):
+def _open_recorder(path, cfg, source, node="/bearing_sim", start_sample=0, scenario=None):
     from .io.recorder import BagRecorder, RecorderError, RecordingSink, recording_metadata
 
     c = cfg.rig
     try:
-        recorder = BagRecorder(path, recording_metadata(cfg, source=source, node=node,
-                                                        start_sample=start_sample),
+        recorder = BagRecorder(path, recording_metadata(
+            cfg, source=source, node=node, start_sample=start_sample,
+            scenario=scenario.text if scenario is not None else ""),
                                chunk_size=c.record_chunk_size, compression=c.record_compression,
                                max_bytes=c.record_max_bytes, max_duration=c.record_max_duration)
     except RecorderError as exc:
@@ -113,13 +115,18 @@ def cmd_simulate(args) -> int:
             check_record_path(args.record)
         except RecorderError as exc:
             raise CliError(str(exc)) from None
-    rig = Rig(cfg)
+    scenario = None
+    path = args.scenario or cfg.rig.scenario
+    if path:
+        from .scenario import load_scenario
+        scenario = load_scenario(path)
+    rig = Rig(cfg, scenario=scenario)
     session = rig.session
     # Whole blocks, as the live node streams them, so a recording matches it message for
     # message.
     n = cfg.sampling.block_size
     n_blocks = max(1, math.ceil(round(args.duration * cfg.sampling.rate, 6) / n))
-    sink = _open_recorder(args.record, cfg, "cli") if args.record else None
+    sink = _open_recorder(args.record, cfg, "cli", scenario=scenario) if args.record else None
     viewers = _open_rerun(args, cfg)
     for v in viewers:
         rig.listeners.append(v.on_event)
@@ -272,8 +279,13 @@ def cmd_regenerate(args) -> int:
     except RecorderError as exc:
         raise CliError(str(exc)) from None
     node = meta.get("node", "/bearing_sim")
-    rig = Rig(cfg, hardware_id=node)
-    sink = _open_recorder(args.out, cfg, "regenerate", node=node, start_sample=start)
+    scenario = None
+    if meta.get("scenario"):
+        from .scenario import loads_scenario
+        scenario = loads_scenario(meta["scenario"], source=f"{args.bag} (embedded scenario)")
+    rig = Rig(cfg, hardware_id=node, scenario=scenario)
+    sink = _open_recorder(args.out, cfg, "regenerate", node=node, start_sample=start,
+                          scenario=scenario)
     rig.listeners.append(sink.on_event)
 
     def on_block(block, messages):
@@ -314,6 +326,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", "-o", metavar="run.npz", help="write all channels to NPZ")
     p.add_argument("--plot", metavar="fig.png",
                    help="the paper's Fig. 3 analogue with the envelope spectrum")
+    p.add_argument("--scenario", metavar="F", help="scenario file of timed events "
+                   "(overrides the config's scenario key)")
     p.add_argument("--record", metavar="BAG_DIR",
                    help="record every topic of the live node into a new rosbag2 directory")
     p.add_argument("--rrd", metavar="FILE", help="save the rerun dashboard to an .rrd file")

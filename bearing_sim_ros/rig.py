@@ -47,16 +47,28 @@ class Rig:
         hardware_id: node name used in diagnostic statuses (``/bearing_sim``).
     """
 
-    def __init__(self, config: Config, hardware_id: str = "/bearing_sim"):
+    def __init__(self, config: Config, hardware_id: str = "/bearing_sim", scenario=None):
         self.config = config
         self.hardware_id = hardware_id
         self.session = Session(config)
         self.stream = MessageStream(config, hardware_id=hardware_id)
+        self.scenario = scenario
         self.events: list[dict] = []
         self.listeners: list[Callable[[dict], None]] = []
 
+    def before_block(self) -> None:
+        """Apply the scenario events due at the next block (call before advancing)."""
+        if self.scenario is None:
+            return
+        for text in self.scenario.apply(self):
+            event = {"sample": str(self.session.sample), "time": repr(self.session.time),
+                     "kind": "scenario", "text": text}
+            for listener in list(self.listeners):   # told, not logged: the scenario replays
+                listener(event)
+
     def step(self, n_samples: int | None = None) -> tuple[Block, list[OutMessage]]:
         """Advance one block; returns it with every message it produces."""
+        self.before_block()
         block = self.session.advance(n_samples)
         return block, self.stream.block_messages(block, self.session.ground_truth())
 
@@ -116,6 +128,8 @@ class Rig:
             self.set_speed(float(event["value"]))
         elif event["kind"] == "config":
             self.apply(self.candidate(json.loads(event["changes"])))
+        elif event["kind"] == "scenario":
+            pass                    # informational: the scenario itself replays
         else:
             raise ValueError(f"unknown event kind {event['kind']!r}")
 

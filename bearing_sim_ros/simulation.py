@@ -109,10 +109,18 @@ class GroundTruth:
     target_speed: float         # rad/s
     frequencies: Frequencies    # Hz at ``speed``
     faults: tuple[FaultState, ...] = field(default_factory=tuple)
+    growing: frozenset = frozenset()   # identities of defects whose size is changing
 
     @property
     def healthy(self) -> bool:
         return not self.faults
+
+    @property
+    def health(self) -> str:
+        """``healthy``, ``faulty`` or ``fault growing``."""
+        if not self.faults:
+            return "healthy"
+        return "fault growing" if self.growing else "faulty"
 
 
 def defects_from(fault: FaultParams) -> list[Defect]:
@@ -160,6 +168,7 @@ class Session:
         self._faults: tuple[FaultState, ...] = tuple(
             FaultState(d, 0.0) for d in defects_from(config.fault))
         self._table = self.model.table([f.defect for f in self._faults])
+        self.growing: set = set()   # set by a scenario while a defect grows
         self._rngs = streams(config.sensor.seed)
         self._accel = SensorChain(config.sensor, self.sample_rate, self.oversample, 4,
                                   self._rngs)
@@ -259,7 +268,7 @@ class Session:
             time=self.time, speed=w, target_speed=self.ramp.target,
             frequencies=characteristic_frequencies(w, b.pitch_diameter, b.ball_diameter,
                                                    b.ball_count, b.contact_angle),
-            faults=self._faults)
+            faults=self._faults, growing=frozenset(self.growing))
 
     # -- stepping -----------------------------------------------------------------------
 

@@ -178,9 +178,12 @@ class MessageStream:
         })
 
     def _maybe_ground_truth(self, truth, t_end) -> OutMessage | None:
-        signature = (truth.faults, truth.target_speed)
-        ramping = truth.speed != truth.target_speed
-        due = GT_RAMP_PERIOD if ramping else GT_PERIOD
+        # A new fault, a cleared one or a new set-point goes out at once; a changing speed
+        # or a growing defect every GT_RAMP_PERIOD; a steady state every GT_PERIOD.
+        signature = (tuple((f.defect.kind, f.defect.bearing, f.defect.ball_index, f.onset)
+                           for f in truth.faults), truth.target_speed)
+        changing = truth.speed != truth.target_speed or bool(truth.growing)
+        due = GT_RAMP_PERIOD if changing else GT_PERIOD
         if signature == self._gt_signature and truth.time - self._gt_last < due - 1e-9:
             return None
         self._gt_signature = signature
@@ -195,6 +198,7 @@ class MessageStream:
             "target_speed_rad_s": truth.target_speed,
             "f_r_hz": f.shaft, "ftf_hz": f.ftf, "bpfo_hz": f.bpfo, "bpfi_hz": f.bpfi,
             "bsf_hz": f.bsf, "two_bsf_hz": f.two_bsf, "fault_count": len(truth.faults),
+            "health": truth.health,
         }
         first = truth.faults[0] if truth.faults else None
         values.update({
@@ -210,6 +214,8 @@ class MessageStream:
                                 for x in truth.faults)
         else:
             summary = "healthy"
+        if truth.growing:
+            summary += " (growing)"
         statuses = [_status(WARN if truth.faults else OK, f"{self.hardware_id}: ground truth",
                             summary, self.hardware_id, values)]
         line_of = {"inner": ("BPFI", f.bpfi), "outer": ("BPFO", f.bpfo),
@@ -223,6 +229,8 @@ class MessageStream:
                 "depth_m": d.depth, "onset_s": x.onset, "angle_mode": d.angle_mode,
                 "ball_index": d.ball_index if d.kind == "ball" else -1,
                 "expected_line": name, "expected_line_hz": hz,
+                "growing": (d.kind, d.bearing, d.ball_index if d.kind == "ball" else None)
+                in truth.growing,
             }))
         t = truth.time if log_time is None else log_time
         return OutMessage("ground_truth", DIAGNOSTIC_ARRAY, t, {

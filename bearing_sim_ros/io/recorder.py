@@ -369,12 +369,14 @@ class BagRecorder:
                 tmp.unlink()
 
 
-def recording_metadata(config, *, source: str, node: str, start_sample: int = 0) -> dict:
+def recording_metadata(config, *, source: str, node: str, start_sample: int = 0,
+                       scenario: str = "") -> dict:
     """The ``bearing_sim`` metadata record: enough to regenerate the recording."""
     import datetime
 
     return {
         "config": config.to_yaml(),
+        "scenario": scenario,
         "version": __version__,
         "seed": str(config.sensor.seed),
         "sample_rate": str(config.sampling.rate),

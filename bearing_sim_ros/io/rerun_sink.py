@@ -452,6 +452,9 @@ class RerunSink:
         if event["kind"] == "speed":
             text = f"t = {t:.3f} s: speed command {float(event['value']):g} rad/s"
             level = "INFO"
+        elif event["kind"] == "scenario":
+            text = f"t = {t:.3f} s: scenario: {event['text']}"
+            level = "WARN" if "fault" in event["text"] else "INFO"
         else:
             changes = json.loads(event.get("changes", "{}"))
             faulty = {k: v for k, v in changes.items() if k.startswith("fault.")}

@@ -65,7 +65,12 @@ class BearingSimNode(Node):
     def __init__(self, *, sinks=(), wall_clock=time.monotonic, **kwargs):
         super().__init__("bearing_sim", **kwargs)
         values = declare_all(self, Config().flat())
-        self.rig = Rig(from_flat(values), hardware_id=self.get_fully_qualified_name())
+        config = from_flat(values)
+        scenario = None
+        if config.rig.scenario:
+            from ..scenario import load_scenario
+            scenario = load_scenario(config.rig.scenario)     # ScenarioError stops start-up
+        self.rig = Rig(config, hardware_id=self.get_fully_qualified_name(), scenario=scenario)
         self.session = self.rig.session
         compile_time = self.session.warm_up()
         if compile_time > 1.0:
@@ -193,6 +198,10 @@ class BearingSimNode(Node):
     def step(self):
         """Advance one block and hand it to every publisher and sink; returns the block."""
         try:
+            self.rig.before_block()
+        except ParameterError as exc:          # a scenario event that cannot apply
+            self.get_logger().error(f"{exc}; event skipped")
+        try:
             block = self.session.advance()
         except IntegratorError as exc:
             self.integrator_error = str(exc)
@@ -244,6 +253,9 @@ class BearingSimNode(Node):
     # -- commands -----------------------------------------------------------------------
 
     def _on_rig_event(self, event: dict) -> None:
+        if event["kind"] == "scenario":
+            self.get_logger().info(f"scenario, t = {float(event['time']):.3f} s: "
+                                   f"{event['text']}")
         for sink in self.sinks:
             handler = getattr(sink, "on_event", None)
             if handler is not None:
@@ -314,7 +326,9 @@ class BearingSimNode(Node):
         try:
             recorder = BagRecorder(
                 path, recording_metadata(self.config, source="node", node=fqn,
-                                         start_sample=self.session.sample),
+                                         start_sample=self.session.sample,
+                                         scenario=(self.rig.scenario.text
+                                                   if self.rig.scenario else "")),
                 chunk_size=c.record_chunk_size, compression=c.record_compression,
                 max_bytes=c.record_max_bytes, max_duration=c.record_max_duration)
         except RecorderError as exc:
