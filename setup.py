@@ -42,6 +42,7 @@ setup(
             "bearing-sim = bearing_sim_ros.cli:main",
             "bearing_sim_node = bearing_sim_ros.ros.node:main",
             "bag_replay = bearing_sim_ros.ros.replay:main",
+            "envelope_detector = bearing_sim_ros.ros.detector:main",
         ],
     },
 )

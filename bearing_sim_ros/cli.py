@@ -299,6 +299,20 @@ def cmd_regenerate(args) -> int:
     return 0
 
 
+def cmd_benchmark_detector(args) -> int:
+    from .detector_bench import main_benchmark
+
+    cfg = _config(args)
+    if not (args.seconds > args.onset + 1.0 and args.onset >= 1.0):
+        raise CliError(f"--seconds {args.seconds:g} / --onset {args.onset:g}: need onset >= 1 s "
+                       "(a healthy window first) and seconds > onset + 1 s")
+    try:
+        main_benchmark(cfg, args.detector, args.seconds, args.onset, args.quick, sys.stdout)
+    except ValueError as exc:
+        raise CliError(str(exc)) from None
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="bearing-sim", description="Offline virtual bearing test rig (no ROS needed).")
@@ -342,6 +356,16 @@ def build_parser() -> argparse.ArgumentParser:
                    help="send every N-th sample to rerun after anti-aliasing (1 = full rate)")
     p.add_argument("--quiet", "-q", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_simulate)
+
+    p = sub.add_parser("benchmark-detector",
+                       help="score a fault detector over faults, sizes, speeds and noise")
+    common(p)
+    p.add_argument("--detector", metavar="MODULE:CLASS",
+                   help="your detector class (default: the reference envelope detector)")
+    p.add_argument("--seconds", type=float, default=4.0, help="length of each run (s)")
+    p.add_argument("--onset", type=float, default=1.5, help="fault onset in each run (s)")
+    p.add_argument("--quick", action="store_true", help="one speed and noise level only")
+    p.set_defaults(func=cmd_benchmark_detector)
 
     p = sub.add_parser("regenerate", help="re-run a recording from its embedded config")
     p.add_argument("bag", metavar="DIR", help="a recording of this rig")

@@ -13,3 +13,5 @@
       angle_mode: geometric         # beta = 2 asin(l / d) = 84 mrad of spin
       start_angle: 0.0              # rad, spin phase at t = 0
       ball_index: 0
+    sensor:
+      noise_stddev: 0.05            # m/s^2 [assumed: a good piezo accelerometer's floor]

@@ -10,3 +10,5 @@
       angle_mode: geometric
       start_angle: 0.0
       additional: ["outer left 0.5e-3 angle=4.71238898"]
+    sensor:
+      noise_stddev: 0.05            # m/s^2 [assumed: a good piezo accelerometer's floor]

@@ -6,3 +6,5 @@
   ros__parameters:
     fault:
       type: none
+    sensor:
+      noise_stddev: 0.05            # m/s^2 [assumed: a good piezo accelerometer's floor]

@@ -11,3 +11,5 @@
       depth: 1.0e-3                 # m
       angle_mode: geometric         # beta = 2 asin(l / (D + d)) = 15.6 mrad
       start_angle: 4.71238898       # rad, 270 deg: bottom of the race
+    sensor:
+      noise_stddev: 0.05            # m/s^2 [assumed: a good piezo accelerometer's floor]

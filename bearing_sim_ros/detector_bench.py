@@ -1,0 +1,164 @@
+"""``bearing-sim benchmark-detector``: score a detector against the rig, offline.
+
+Every case is a run of the rig with the fault appearing at ``onset`` seconds
+(a scenario event). The detector sees the right bearing's accelerometer block
+by block, with the shaft angle and speed, as the node would receive them. The
+benchmark counts:
+
+* the confusion matrix of the verdict after the onset (the last verdict of
+  the run), true kind against found kind;
+* false alarms: faulty verdicts on windows that end before the onset;
+* the detection delay: from the onset to the end of the first window whose
+  verdict names the right fault.
+
+To score your own algorithm, give ``--detector package.module:Class``. The class
+is built as ``Class(ratios, sample_rate)`` (``ratios`` are the characteristic
+frequencies over f_R, a ``Frequencies``) and needs two methods:
+
+* ``push(t0, samples, angle, speed)``: one block of samples (1-D, m/s^2) with
+  its start time (s) and the shaft angle (rad) and speed (rad/s) there;
+* ``evaluate()``: ``None`` before it can judge, else an object with ``.kind``,
+  one of none, outer, inner or ball.
+"""
+
+from __future__ import annotations
+
+import importlib
+import itertools
+import statistics
+import time
+from dataclasses import dataclass
+
+from .config import Config
+from .diagnosis import KINDS, EnvelopeDetector
+from .physics.kinematics import frequency_ratios
+from .rig import Rig
+from .scenario import loads_scenario
+
+__all__ = ["Case", "run_case", "run_benchmark", "load_detector", "format_report"]
+
+
+@dataclass(frozen=True)
+class Case:
+    kind: str            # none, outer, inner, ball
+    diameter: float      # m
+    speed: float         # rad/s
+    noise: float         # m/s^2
+
+
+@dataclass
+class Result:
+    case: Case
+    verdict: str
+    false_alarms: int
+    windows_before: int
+    delay: float | None  # s, None if never found
+
+
+def load_detector(spec: str | None):
+    """The detector factory: the reference one, or ``module:Class``."""
+    if not spec:
+        return lambda ratios, fs: EnvelopeDetector(ratios, fs)
+    module, _, name = spec.partition(":")
+    if not name:
+        raise ValueError(f"--detector {spec!r}: expected package.module:Class")
+    try:
+        return getattr(importlib.import_module(module), name)
+    except (ImportError, AttributeError) as exc:
+        raise ValueError(f"--detector {spec!r}: {exc}") from None
+
+
+def run_case(base: Config, case: Case, factory, *, seconds: float, onset: float,
+             hop: float = 0.5) -> Result:
+    fault = {"type": case.kind, "bearing": "right", "diameter": case.diameter}
+    if case.kind == "outer":
+        fault["angle"] = 4.71238898
+    events = [{"at": 0.0, "speed": case.speed}]
+    if case.kind != "none":
+        events.append({"at": onset, "fault": fault})
+    cfg = base.with_overrides({"fault.type": "none", "fault.additional": (),
+                               "speed.initial": case.speed,
+                               "sensor.noise_stddev": case.noise})
+    import yaml
+    rig = Rig(cfg, scenario=loads_scenario(yaml.safe_dump({"events": events})))
+    b = cfg.bearing
+    det = factory(frequency_ratios(b.pitch_diameter, b.ball_diameter, b.ball_count,
+                                   b.contact_angle), cfg.sampling.rate)
+    last_eval = -1e9
+    verdict, false_alarms, before, delay = "none", 0, 0, None
+    for _ in range(int(round(seconds * cfg.sampling.block_rate))):
+        block, _ = rig.step()
+        det.push(block.t0, block["right/accel"][:, 1], float(block["shaft/angle"][0]),
+                 float(block["shaft/speed"][0]))
+        t_end = block.t0 + block.n / block.sample_rate
+        if t_end - last_eval < hop - 1e-9:
+            continue
+        v = det.evaluate()
+        if v is None:
+            continue
+        last_eval = t_end
+        if t_end <= onset or case.kind == "none":
+            before += 1
+            false_alarms += v.kind != "none"
+        if t_end > onset and case.kind != "none" and delay is None and v.kind == case.kind:
+            delay = t_end - onset
+        verdict = v.kind
+    return Result(case, verdict, false_alarms, before, delay)
+
+
+def default_cases(quick: bool = False) -> list[Case]:
+    sizes = (2e-4, 5e-4)
+    speeds = (200.0, 300.0, 400.0) if not quick else (300.0,)
+    noises = (0.05, 0.3) if not quick else (0.05,)
+    cases = [Case("none", 0.0, w, n) for w, n in itertools.product(speeds, noises)]
+    cases += [Case(k, d, w, n) for k, d, w, n in
+              itertools.product(("outer", "inner", "ball"), sizes, speeds, noises)]
+    return cases
+
+
+def run_benchmark(base: Config, factory, cases, *, seconds=4.0, onset=1.5, progress=None):
+    results = []
+    for i, case in enumerate(cases):
+        results.append(run_case(base, case, factory, seconds=seconds, onset=onset))
+        if progress:
+            progress(i + 1, len(cases))
+    return results
+
+
+def format_report(results, seconds: float, onset: float, wall: float) -> str:
+    kinds = list(KINDS)
+    counts = {(t, v): 0 for t in kinds for v in kinds}
+    for r in results:
+        counts[(r.case.kind, r.verdict)] += 1
+    lines = [f"{len(results)} runs of {seconds:g} s, fault from t = {onset:g} s, "
+             f"right bearing, y axis ({wall:.1f} s wall)", "",
+             "confusion matrix (rows: true fault, columns: verdict at the end of the run)",
+             "         " + "".join(f"{k:>8}" for k in kinds)]
+    for t in kinds:
+        lines.append(f"{t:>8} " + "".join(f"{counts[(t, v)]:>8}" for v in kinds))
+    correct = sum(counts[(k, k)] for k in kinds)
+    windows = sum(r.windows_before for r in results)
+    alarms = sum(r.false_alarms for r in results)
+    delays = [r.delay for r in results if r.case.kind != "none" and r.delay is not None]
+    missed = sum(1 for r in results if r.case.kind != "none" and r.delay is None)
+    lines += ["", f"accuracy       {100.0 * correct / len(results):.1f} % ({correct}/{len(results)})",
+              f"false alarms   {alarms} of {windows} healthy windows"]
+    if delays:
+        lines.append(f"detection delay after onset: median {statistics.median(delays):.2f} s, "
+                     f"max {max(delays):.2f} s ({missed} never found)")
+    wrong = [r for r in results if r.verdict != r.case.kind]
+    if wrong:
+        lines += ["", "misclassified:"]
+        lines += [f"  {r.case.kind:5} {r.case.diameter * 1e3:.1f} mm at {r.case.speed:g} rad/s, "
+                  f"noise {r.case.noise:g} m/s^2 -> {r.verdict}" for r in wrong]
+    return "\n".join(lines)
+
+
+def main_benchmark(base: Config, detector: str | None, seconds: float, onset: float,
+                   quick: bool, out) -> list[Result]:
+    factory = load_detector(detector)
+    cases = default_cases(quick)
+    start = time.perf_counter()
+    results = run_benchmark(base, factory, cases, seconds=seconds, onset=onset)
+    print(format_report(results, seconds, onset, time.perf_counter() - start), file=out)
+    return results
