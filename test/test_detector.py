@@ -1,0 +1,196 @@
+"""The reference detector: offline logic, the benchmark, and the closed loop with ROS."""
+
+import re
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from bearing_sim_ros import cli
+from bearing_sim_ros.config import load_config
+from bearing_sim_ros.diagnosis import EnvelopeDetector
+from bearing_sim_ros.rig import Rig
+from bearing_sim_ros.scenario import loads_scenario
+
+from conftest import PAPER, ROOT, paper_config
+
+CONFIGS = {"none": "healthy_jis6306", "inner": "paper_jis6306", "outer": "outer_jis6306",
+           "ball": "ball_jis6306"}
+
+
+def verdicts(cfg, seconds, scenario=None):
+    rig = Rig(cfg, scenario=loads_scenario(scenario) if scenario else None)
+    b = cfg.bearing
+    det = EnvelopeDetector.for_bearing(b.pitch_diameter, b.ball_diameter, b.ball_count,
+                                       b.contact_angle, cfg.sampling.rate)
+    out = []
+    for k in range(int(seconds * 50)):
+        block, _ = rig.step()
+        det.push(block.t0, block["right/accel"][:, 1], block["shaft/angle"][0],
+                 block["shaft/speed"][0])
+        if k % 25 == 24:
+            v = det.evaluate()
+            if v is not None:
+                out.append(v)
+    return out
+
+
+@pytest.mark.parametrize("kind", list(CONFIGS))
+def test_offline_verdicts_on_the_ready_made_configs(kind):
+    found = verdicts(load_config(ROOT / "config" / f"{CONFIGS[kind]}.yaml"), 3.0)
+    assert len(found) >= 4 and {v.kind for v in found} == {kind}
+    if kind != "none":
+        assert found[-1].confidence > 0.5 and found[-1].kurtosis > 6
+
+
+def test_order_normalisation_keeps_the_verdict_through_a_run_up():
+    found = verdicts(paper_config(), 5.0, "events: [{at: 0.5, ramp: {to: 450.0, rate: 150.0}}]")
+    ramping = [v for v in found if 0.5 < v.t_end < 2.0]
+    assert ramping and all(v.kind == "inner" for v in found)
+    assert found[-1].speed == pytest.approx(450.0, rel=1e-3)
+
+
+def test_a_gap_restarts_the_window():
+    det = EnvelopeDetector.for_bearing(0.052, 0.0119, 8, 0.0, 48000)
+    x = np.random.default_rng(0).standard_normal(960)
+    for k in range(50):
+        det.push(k * 0.02, x, 300.0 * k * 0.02, 300.0)
+    assert det.ready
+    det.push(1.5, x, 450.0, 300.0)                  # 0.5 s missing
+    assert not det.ready and det.evaluate() is None
+
+
+def test_benchmark_prints_a_confusion_matrix_and_delays(capsys):
+    assert cli.main(["benchmark-detector", "--config", str(PAPER), "--quick"]) == 0
+    out = capsys.readouterr().out
+    rows = {m.group(1): list(map(int, m.group(2).split()))
+            for m in re.finditer(r"^\s+(none|outer|inner|ball)\s+([\d ]+)$", out, re.M)}
+    assert rows == {"none": [1, 0, 0, 0], "outer": [0, 2, 0, 0], "inner": [0, 0, 2, 0],
+                    "ball": [0, 0, 0, 2]}
+    assert "accuracy       100.0 % (7/7)" in out
+    delay = float(re.search(r"detection delay after onset: median ([\d.]+) s", out).group(1))
+    assert delay <= 1.0
+
+
+def test_benchmark_scores_a_user_detector(capsys):
+    sys.path.insert(0, str(ROOT / "test"))
+    assert cli.main(["benchmark-detector", "--config", str(PAPER), "--quick",
+                     "--detector", "always_inner:AlwaysInner"]) == 0
+    out = capsys.readouterr().out
+    assert "accuracy       28.6 % (2/7)" in out
+    assert re.search(r"^\s+none\s+0\s+0\s+1\s+0$", out, re.M)
+
+
+def test_benchmark_bad_detector_is_a_clear_error(capsys):
+    assert cli.main(["benchmark-detector", "--quick", "--detector", "nope"]) == 2
+    assert "expected package.module:Class" in capsys.readouterr().err
+
+
+# -- closed loop: the rig and the detector as separate processes ---------------------------
+
+@pytest.fixture
+def listener():
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+
+    from bearing_sim_ros.ros.convert import diagnostic_values
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    ctx = Context()
+    rclpy.init(context=ctx)
+    node = Node("listener", context=ctx)
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(node)
+    got = []
+
+    def on(msg):
+        for st in msg.status:
+            got.append((st.name, diagnostic_values(st)))
+
+    node.create_subscription(DiagnosticArray, "/envelope_detector/diagnosis", on, 50)
+
+    def spin(cond, timeout=60.0):
+        end = time.monotonic() + timeout
+        while not cond():
+            if time.monotonic() > end:
+                raise TimeoutError
+            ex.spin_once(timeout_sec=0.05)
+
+    yield node, got, spin
+    ex.shutdown()
+    node.destroy_node()
+    rclpy.try_shutdown(context=ctx)
+
+
+def right(got):
+    return [v for name, v in got if name.endswith("right bearing")]
+
+
+@pytest.mark.ros
+@pytest.mark.parametrize("kind", list(CONFIGS))
+def test_closed_loop_verdicts(listener, kind):
+    from rig_harness import start_node, stop
+
+    node, got, spin = listener
+    config = ROOT / "config" / f"{CONFIGS[kind]}.yaml"
+    rig = start_node("--params-file", str(config), "-p", "real_time_factor:=2.0")
+    det = start_node(executable="envelope_detector")
+    try:
+        spin(lambda: len([v for v in right(got) if float(v["window_end_s"]) >= 1.5]) >= 2)
+    finally:
+        codes = [stop(rig), stop(det)]
+    assert all(code == 0 for code, _ in codes), codes
+    late = [v for v in right(got) if float(v["window_end_s"]) >= 1.5]
+    assert {v["verdict"] for v in late} == {kind}
+
+
+@pytest.mark.ros
+def test_runtime_fault_detected_within_bounded_delay(listener):
+    from rclpy.parameter import Parameter
+    from rclpy.parameter_client import AsyncParameterClient
+
+    from rig_harness import start_node, stop
+
+    node, got, spin = listener
+    rig = start_node("--params-file", str(ROOT / "config" / "healthy_jis6306.yaml"))
+    det = start_node(executable="envelope_detector")
+    try:
+        spin(lambda: any(v["verdict"] == "none" for v in right(got)))
+        client = AsyncParameterClient(node, "/bearing_sim")
+        spin(client.services_are_ready, timeout=20)
+        future = client.set_parameters([Parameter("fault.type", value="inner"),
+                                         Parameter("fault.start_angle", value=0.0)])
+        spin(future.done)
+        onset_guess = max(float(v["window_end_s"]) for v in right(got))
+        spin(lambda: any(v["verdict"] == "inner" for v in right(got)), timeout=30)
+    finally:
+        codes = [stop(rig), stop(det)]
+    assert all(code == 0 for code, _ in codes), codes
+    first = next(v for v in right(got) if v["verdict"] == "inner")
+    # Window 1 s, hop 0.5 s: found within window + hop of the onset (plus set-up slack).
+    assert float(first["window_end_s"]) - onset_guess <= 2.0
+
+
+@pytest.mark.ros
+def test_detector_works_unchanged_on_a_replayed_bag(listener, tmp_path):
+    from rig_harness import BIN, start_node, stop
+
+    node, got, spin = listener
+    bag = tmp_path / "bag"
+    assert cli.main(["simulate", "--config", str(ROOT / "config" / "outer_jis6306.yaml"),
+                     "-d", "2.5", "-q", "--record", str(bag)]) == 0
+    det = start_node(executable="envelope_detector")
+    time.sleep(2.0)                                    # let it discover before playing
+    replay = subprocess.Popen([str(BIN / "bag_replay"), str(bag), "--rate", "2"],
+                              stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        spin(lambda: replay.poll() is not None and len(right(got)) >= 2, timeout=60)
+    finally:
+        replay.wait(timeout=30)
+        code, out = stop(det)
+    assert replay.returncode == 0 and code == 0, out
+    assert {v["verdict"] for v in right(got)} == {"outer"}
