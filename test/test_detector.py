@@ -182,10 +182,11 @@ def test_detector_works_unchanged_on_a_replayed_bag(listener, tmp_path):
     node, got, spin = listener
     bag = tmp_path / "bag"
     assert cli.main(["simulate", "--config", str(ROOT / "config" / "outer_jis6306.yaml"),
-                     "-d", "2.5", "-q", "--record", str(bag)]) == 0
+                     "-d", "4", "-q", "--record", str(bag)]) == 0
     det = start_node(executable="envelope_detector")
-    time.sleep(2.0)                                    # let it discover before playing
-    replay = subprocess.Popen([str(BIN / "bag_replay"), str(bag), "--rate", "2"],
+    # bag_replay creates its publishers, then waits --delay s for subscribers to find them.
+    replay = subprocess.Popen([str(BIN / "bag_replay"), str(bag), "--rate", "2", "--delay",
+                               "3"],
                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
         spin(lambda: replay.poll() is not None and len(right(got)) >= 2, timeout=60)
