@@ -94,6 +94,30 @@ def in_process_rig(**overrides):
         rclpy.try_shutdown(context=ctx)
 
 
+@contextmanager
+def probe_node(name="probe"):
+    """(node, spin(cond, timeout)) in a context of its own, for tests that watch processes."""
+    ctx = Context()
+    rclpy.init(context=ctx)
+    node = Node(name, context=ctx)
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(node)
+
+    def spin(cond, timeout=60.0):
+        end = time.monotonic() + timeout
+        while not cond():
+            if time.monotonic() > end:
+                raise TimeoutError("condition not met within %.0f s" % timeout)
+            ex.spin_once(timeout_sec=0.05)
+
+    try:
+        yield node, spin
+    finally:
+        ex.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+
+
 def start_node(*ros_args, executable="bearing_sim_node", args=()):
     """Start a console script as a subprocess (stdout and stderr captured)."""
     env = dict(os.environ)

@@ -92,38 +92,20 @@ def test_benchmark_bad_detector_is_a_clear_error(capsys):
 
 @pytest.fixture
 def listener():
-    import rclpy
-    from rclpy.context import Context
-    from rclpy.executors import SingleThreadedExecutor
-    from rclpy.node import Node
-
-    from bearing_sim_ros.ros.convert import diagnostic_values
     from diagnostic_msgs.msg import DiagnosticArray
 
-    ctx = Context()
-    rclpy.init(context=ctx)
-    node = Node("listener", context=ctx)
-    ex = SingleThreadedExecutor(context=ctx)
-    ex.add_node(node)
+    from bearing_sim_ros.ros.convert import diagnostic_values
+    from rig_harness import probe_node
+
     got = []
 
     def on(msg):
         for st in msg.status:
             got.append((st.name, diagnostic_values(st)))
 
-    node.create_subscription(DiagnosticArray, "/envelope_detector/diagnosis", on, 50)
-
-    def spin(cond, timeout=60.0):
-        end = time.monotonic() + timeout
-        while not cond():
-            if time.monotonic() > end:
-                raise TimeoutError
-            ex.spin_once(timeout_sec=0.05)
-
-    yield node, got, spin
-    ex.shutdown()
-    node.destroy_node()
-    rclpy.try_shutdown(context=ctx)
+    with probe_node("listener") as (node, spin):
+        node.create_subscription(DiagnosticArray, "/envelope_detector/diagnosis", on, 50)
+        yield node, got, spin
 
 
 def right(got):

@@ -4,37 +4,18 @@ import signal
 import time
 
 import pytest
-import rclpy
-from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
-from rclpy.node import Node
 
 from bearing_sim_ros.io.blocks import decode
 
-from rig_harness import PAPER, Recorder, start_node, stop
+from rig_harness import PAPER, Recorder, probe_node, start_node, stop
 
 pytestmark = pytest.mark.ros
 
 
 @pytest.fixture
 def probe():
-    ctx = Context()
-    rclpy.init(context=ctx)
-    node = Node("probe", context=ctx)
-    ex = SingleThreadedExecutor(context=ctx)
-    ex.add_node(node)
-
-    def spin(cond, timeout=40.0):
-        end = time.monotonic() + timeout
-        while not cond():
-            if time.monotonic() > end:
-                raise TimeoutError
-            ex.spin_once(timeout_sec=0.05)
-
-    yield node, spin
-    ex.shutdown()
-    node.destroy_node()
-    rclpy.try_shutdown(context=ctx)
+    with probe_node() as (node, spin):
+        yield node, spin
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])

@@ -19,7 +19,6 @@ from collections import deque
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import JointState
@@ -30,6 +29,7 @@ from ..io import messages
 from ..io.blocks import BlockFormatError, decode
 from ..physics.kinematics import Frequencies, frequency_ratios
 from .convert import diagnostic_values, to_msg
+from .lifecycle import spin_until_shutdown
 
 __all__ = ["EnvelopeDetectorNode", "main"]
 
@@ -191,12 +191,7 @@ def main(args=None) -> int:
         rclpy.try_shutdown()
         return 2
     try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except Exception:  # noqa: BLE001 - see the node's main: a signal racing the executor
-        if rclpy.ok():
-            raise
+        spin_until_shutdown(node)
     finally:
         node.destroy_node()
         rclpy.try_shutdown()

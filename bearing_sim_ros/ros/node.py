@@ -20,8 +20,6 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException
-from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.qos_overriding_options import QoSOverridingOptions
@@ -36,11 +34,10 @@ from ..physics.params import ParameterError
 from ..rig import Rig
 from ..simulation import IntegratorError, SpeedCommandError
 from .convert import MSG_CLASSES, to_msg
+from .lifecycle import spin_until_shutdown
 from .parameters import declare_all
 
 __all__ = ["BearingSimNode", "main", "PUBLISHER_QOS"]
-
-RCLError = _rclpy.RCLError
 
 PUBLISHER_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE,
                            history=HistoryPolicy.KEEP_LAST, depth=10)
@@ -498,14 +495,7 @@ def main(args=None) -> int:
         rclpy.try_shutdown()
         return 2
     try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except RCLError:
-        # A signal that lands while the executor builds its wait set surfaces as
-        # "context is not valid" rather than ExternalShutdownException.
-        if rclpy.ok():
-            raise
+        spin_until_shutdown(node)
     finally:
         node.close()
         node.destroy_node()
