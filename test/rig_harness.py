@@ -62,6 +62,17 @@ class Recorder:
         return self.messages[topic]
 
 
+def spinner(ex):
+    """spin(cond, timeout): spin ``ex`` until ``cond()`` holds, or raise TimeoutError."""
+    def spin(cond, timeout=60.0):
+        end = time.monotonic() + timeout
+        while not cond():
+            if time.monotonic() > end:
+                raise TimeoutError("condition not met within %.0f s" % timeout)
+            ex.spin_once(timeout_sec=0.05)
+    return spin
+
+
 @contextmanager
 def in_process_rig(**overrides):
     """(rig node, probe node, recorder, spin(cond, timeout)) in an isolated context."""
@@ -76,16 +87,8 @@ def in_process_rig(**overrides):
     ex = SingleThreadedExecutor(context=ctx)
     ex.add_node(rig)
     ex.add_node(probe)
-
-    def spin(cond, timeout=30.0):
-        end = time.monotonic() + timeout
-        while not cond():
-            if time.monotonic() > end:
-                raise TimeoutError("condition not met within %.0f s" % timeout)
-            ex.spin_once(timeout_sec=0.05)
-
     try:
-        yield rig, probe, rec, spin
+        yield rig, probe, rec, spinner(ex)
     finally:
         ex.shutdown()
         rig.close()
@@ -102,16 +105,8 @@ def probe_node(name="probe"):
     node = Node(name, context=ctx)
     ex = SingleThreadedExecutor(context=ctx)
     ex.add_node(node)
-
-    def spin(cond, timeout=60.0):
-        end = time.monotonic() + timeout
-        while not cond():
-            if time.monotonic() > end:
-                raise TimeoutError("condition not met within %.0f s" % timeout)
-            ex.spin_once(timeout_sec=0.05)
-
     try:
-        yield node, spin
+        yield node, spinner(ex)
     finally:
         ex.shutdown()
         node.destroy_node()
