@@ -12,7 +12,6 @@ No ROS imports here.
 
 from __future__ import annotations
 
-import dataclasses
 import json
 from typing import Callable
 
@@ -144,7 +143,3 @@ def replay(rig: Rig, events: list[dict], n_blocks: int, on_block=None) -> None:
         if on_block is not None:
             on_block(block, messages)
 
-
-def replace_rig(config: Config, **changes) -> Config:
-    """``config`` with top-level rig settings changed."""
-    return dataclasses.replace(config, rig=dataclasses.replace(config.rig, **changes))

@@ -42,13 +42,14 @@ import numpy as np
 
 from .. import analysis
 from ..physics.kinematics import characteristic_frequencies
+from ..rig_params import RERUN_MODES
 from .messages import Decimator
 
 __all__ = ["RerunSink", "RerunError", "MODES", "ENTITIES"]
 
 log = logging.getLogger("bearing_sim_ros.rerun")
 
-MODES = ("off", "save", "serve", "connect")
+MODES = RERUN_MODES
 BEARINGS = ("left", "right")
 TIMELINE = "sim_time"
 
@@ -461,11 +462,6 @@ class RerunSink:
             level = "WARN" if faulty else "INFO"
             text = f"t = {t:.3f} s: " + ", ".join(f"{k} = {v}" for k, v in changes.items())
         rec.log("events", rr.TextLog(text, level=level))
-
-    def log_text(self, text: str, level: str = "INFO", time: float | None = None) -> None:
-        if time is not None:
-            self.rec.set_time(TIMELINE, duration=time)
-        self.rec.log("events", self.rr.TextLog(text, level=level))
 
     def flush(self, timeout: float = 5.0) -> None:
         """Send everything buffered so far; waits at most ``timeout`` s."""

@@ -27,7 +27,6 @@ __all__ = [
     "SpeedParams",
     "SamplingParams",
     "SensorParams",
-    "describe",
     "FAULT_TYPES",
     "BEARINGS",
     "ANGLE_MODES",
@@ -310,12 +309,3 @@ class SensorParams(Validated):
             raise ParameterError(f"sensor.daq_bits = {self.daq_bits}: needs sensor.daq_range "
                                  "> 0 (the quantisation step is 2 range / 2^bits)")
 
-
-def describe(params_cls) -> list[tuple[str, Any, str, str, str]]:
-    """Rows (key, default, unit, allowed, description) of a parameter group."""
-    rows = []
-    for f in dataclasses.fields(params_cls):
-        key = f"{params_cls.GROUP}.{f.name}" if params_cls.GROUP else f.name
-        rows.append((key, f.default, f.metadata["unit"],
-                     allowed(f.metadata), f.metadata["doc"]))
-    return rows
