@@ -21,6 +21,7 @@ from .config import ConfigError, load_config, parse_overrides
 from .scenario import ScenarioError
 from .physics.kinematics import characteristic_frequencies, frequency_ratios
 from .physics.params import ParameterError
+from .simulation import IntegratorError
 
 log = logging.getLogger("bearing_sim_ros.cli")
 
@@ -122,6 +123,8 @@ def cmd_simulate(args) -> int:
         scenario = load_scenario(path)
     rig = Rig(cfg, scenario=scenario)
     session = rig.session
+    for text in session.unloaded_faults():
+        log.warning(text)
     # Whole blocks, as the live node streams them, so a recording matches it message for
     # message.
     n = cfg.sampling.block_size
@@ -161,6 +164,14 @@ def cmd_simulate(args) -> int:
         raise
     except RecorderError as exc:
         raise CliError(str(exc)) from None
+    except IntegratorError as exc:
+        for v in viewers:
+            v.close()
+        kept = ""
+        if sink is not None:
+            sink.close()
+            kept = f"; recording {args.record} finalised with the {session.time:.2f} s before it"
+        raise CliError(f"{exc}{kept}") from None
     wall = time.perf_counter() - started
     simulated = n_blocks * n / cfg.sampling.rate
     if sink is not None:
@@ -380,7 +391,7 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     try:
         return args.func(args)
-    except (CliError, ConfigError, ParameterError) as exc:
+    except (CliError, ConfigError, ParameterError, IntegratorError) as exc:
         print(f"bearing-sim: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

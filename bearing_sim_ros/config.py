@@ -16,6 +16,8 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import math
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterable, Mapping
@@ -103,7 +105,7 @@ class Config:
     def with_overrides(self, overrides: Mapping[str, Any]) -> Config:
         """A new Config with dotted keys replaced (validated)."""
         flat = self.flat()
-        flat.update(_check_keys(overrides))
+        flat.update(with_kind_defaults(flat, _check_keys(overrides)))
         return from_flat(flat)
 
 
@@ -242,11 +244,72 @@ def load_config(path: str | Path | None = None,
             problem = getattr(exc, "problem", None) or str(exc)
             raise ConfigError(f"{path}: malformed YAML{where}: {problem}") from None
         flat = _flatten(_unwrap(doc, str(path)))
+    from_file = dict(flat)
     if overrides:
+        overrides = with_kind_defaults(flat, overrides)
         flat.update(overrides)
     try:
         return from_flat(flat)
     except ParameterError as exc:
+        blamed = _blame_overrides(from_file, overrides or {}, exc)
+        if blamed:
+            raise ConfigError(f"{blamed}: {exc}") from None
         if isinstance(exc, ConfigError) or path is None:
             raise ConfigError(str(exc)) from None
         raise ConfigError(f"{path}: {exc}") from None
+
+
+#: Where an outer-race defect goes when only the type is changed to outer: 270 deg, the
+#: middle of the load zone under gravity (FaultParams' default).
+OUTER_START_ANGLE = 3 * math.pi / 2
+
+
+def with_kind_defaults(before: Mapping[str, Any], changes: Mapping[str, Any]) -> dict:
+    """``changes`` plus the start angle an outer defect needs when only the type changes.
+
+    An inner or ball defect's start angle is a phase and matters nowhere; an
+    outer one's is its place on the fixed ring. A start angle chosen for an
+    inner defect (the paper's 0) would put it at 3 o'clock, outside the load
+    zone, where it never strikes. So a change of ``fault.type`` to ``outer``
+    that does not also set ``fault.start_angle`` places the defect at 270 deg.
+
+    >>> with_kind_defaults({"fault.type": "inner", "fault.start_angle": 0.0},
+    ...                    {"fault.type": "outer"})["fault.start_angle"]
+    4.71238898038469
+    >>> with_kind_defaults({"fault.type": "inner"}, {"fault.type": "outer",
+    ...                    "fault.start_angle": 0.5})["fault.start_angle"]
+    0.5
+    """
+    out = dict(changes)
+    if (out.get("fault.type") == "outer" and before.get("fault.type", "none") != "outer"
+            and "fault.start_angle" not in out):
+        out["fault.start_angle"] = OUTER_START_ANGLE
+    return out
+
+
+def _blame_overrides(from_file: Mapping[str, Any], overrides: Mapping[str, Any],
+                     exc: ParameterError) -> str:
+    """``--set k=v`` for the overrides an error is about, or "" if the file is to blame.
+
+    An override whose key the message names is blamed alone; otherwise, if the
+    file is valid without the overrides, they are blamed together (a relation
+    such as speed.initial <= speed.max broken by one of them).
+    """
+    if not overrides:
+        return ""
+    message = str(exc)
+    named = [k for k in overrides if re.search(rf"(?<![\w.]){re.escape(k)}(?![\w])", message)]
+    if not named:
+        try:
+            from_flat(dict(from_file))
+        except ParameterError:
+            return ""
+        named = list(overrides)
+    return ", ".join(f"--set {k}={_text(overrides[k])}" for k in named)
+
+
+def _text(value: Any) -> str:
+    """A value as the user typed it on the command line (best effort)."""
+    if isinstance(value, bool):
+        return str(value).lower()
+    return value if isinstance(value, str) else repr(value)

@@ -15,7 +15,7 @@ from __future__ import annotations
 import json
 from typing import Callable
 
-from .config import Config, from_flat
+from .config import Config, from_flat, with_kind_defaults
 from .io.messages import MessageStream, OutMessage
 from .simulation import Block, Session
 
@@ -89,7 +89,7 @@ class Rig:
     def candidate(self, changes: dict) -> Config:
         """The config with ``changes`` applied (validated, raises ParameterError)."""
         flat = self.config.flat()
-        flat.update(changes)
+        flat.update(with_kind_defaults(flat, changes))
         return from_flat(flat)
 
     def apply(self, new: Config) -> list[str]:

@@ -19,7 +19,7 @@ from scipy import signal
 
 from .config import Config
 from .physics import kernel
-from .physics.defects import Defect
+from .physics.defects import Defect, load_zone_fraction
 from .physics.drive import SpeedRamp
 from .physics.kinematics import Frequencies, cage_ratio, characteristic_frequencies
 from .physics.model import RotorBearingModel
@@ -98,6 +98,13 @@ class FaultState:
 
     defect: Defect
     onset: float  # s
+    #: share of the time the defect is under load at the rig's rest position (0 = never,
+    #: so it makes no impacts); see ``defects.load_zone_fraction``
+    load_fraction: float = 1.0
+
+    @property
+    def loaded(self) -> bool:
+        return self.load_fraction > 0.0
 
 
 @dataclass(frozen=True)
@@ -159,15 +166,19 @@ class Session:
                                       config.bearing.ball_diameter,
                                       config.bearing.contact_angle)
         self.state = self.model.static_equilibrium(cage_angle=0.0)
-        self.angles = np.zeros(3)   # phi, phi_c (rad, wrapped), shaft revolutions
+        self._check_stability()
+        # phi, phi_c (rad, wrapped), shaft and cage revolutions
+        self.angles = np.zeros(4)
         self.ramp = SpeedRamp(config.speed.initial, config.speed.max_acceleration,
                               self.sim_rate)
         self.sample = 0
         self.seq = 0
         self.steps = 0
+        self._rest = self.state[:6].copy()      # journal positions at rest (m)
         self._faults: tuple[FaultState, ...] = tuple(
-            FaultState(d, 0.0) for d in defects_from(config.fault))
+            self._fault_state(d, 0.0) for d in defects_from(config.fault))
         self._table = self.model.table([f.defect for f in self._faults])
+        self._phase = self._table.phases_at(self.angles)   # window phase per defect row
         self.growing: set = set()   # set by a scenario while a defect grows
         self._rngs = streams(config.sensor.seed)
         self._accel = SensorChain(config.sensor, self.sample_rate, self.oversample, 4,
@@ -176,6 +187,30 @@ class Session:
         self._slip = 0.0                   # cage slip at the next simulated sample
         self._slip_phi = math.exp(-1.0 / (self.sim_rate * b.slip_correlation_time))
         self._slip_gain = b.slip_stddev * math.sqrt(1.0 - self._slip_phi ** 2)
+
+    def _check_stability(self) -> None:
+        """Refuse a config the integrator cannot step, before it runs.
+
+        The rest position must lie within the model's range, and RK4 is stable
+        only while h |lambda| stays inside its region for every eigenvalue of
+        the motion linearised about that rest state. A stiffer shaft or
+        contact raises the top mode; the message names it and the step it needs.
+
+        Raises:
+            ParameterError: naming the key, its value and what is allowed.
+        """
+        self.model.check_static(self.state, self.DISPLACEMENT_LIMIT)
+        limit = self.model.step_limit(self.state)
+        s = self.config.sampling
+        step = min(s.max_step, 1.0 / self.sim_rate)
+        if step > limit.max_step:
+            r, b = self.config.rotor, self.config.bearing
+            raise ParameterError(
+                f"sampling.max_step = {s.max_step!r}: the step of {step:.3g} s is unstable for "
+                f"the stiffest mode ({limit.dof}, {limit.frequency:.4g} Hz with "
+                f"rotor.shaft_stiffness = {r.shaft_stiffness:g}, bearing.contact_stiffness = "
+                f"{b.contact_stiffness:g}); the largest stable sampling.max_step is "
+                f"{limit.max_step:.3g} s")
 
     # -- commands (take effect at the next block) ---------------------------------------
 
@@ -216,9 +251,37 @@ class Session:
         defects = list(defects)
         table = self.model.table(defects)   # validates before anything changes
         onsets = {_identity(f.defect): f.onset for f in self._faults}
-        self._faults = tuple(FaultState(d, onsets.get(_identity(d), self.time))
+        self._faults = tuple(self._fault_state(d, onsets.get(_identity(d), self.time))
                              for d in defects)
         self._table = table
+        # A continuous function of the unwrapped angles, so a defect that only
+        # grows keeps its phase (to rounding) and a new one starts where theory says.
+        self._phase = table.phases_at(self.angles)
+
+    def _fault_state(self, defect: Defect, onset: float) -> FaultState:
+        x, y = self._rest[4:6] if defect.bearing == "left" else self._rest[0:2]
+        share = load_zone_fraction(defect, float(x), float(y), self.config.bearing.clearance)
+        return FaultState(defect, onset, share)
+
+    def unloaded_faults(self) -> list[str]:
+        """One warning line per defect that the rest load never reaches (it makes no impacts)."""
+        out = []
+        for f in self._faults:
+            if f.loaded:
+                continue
+            d = f.defect
+            x, y = self._rest[4:6] if d.bearing == "left" else self._rest[0:2]
+            middle = math.atan2(y, x) % (2 * math.pi)
+            text = f"{d.kind} defect on the {d.bearing} bearing"
+            if d.kind == "outer":
+                text += (f" at fault.start_angle = {d.start_angle:g} rad "
+                         f"({math.degrees(d.start_angle) % 360:.0f} deg) lies outside the load "
+                         f"zone at rest, whose middle is at {middle:.4f} rad "
+                         f"({math.degrees(middle):.0f} deg)")
+            else:
+                text += " is never loaded at rest (no journal load)"
+            out.append(text + ": it makes no impacts")
+        return out
 
     def set_fault(self, fault: FaultParams) -> None:
         """Replace the rig's defects by the one a ``fault`` group describes."""
@@ -277,14 +340,12 @@ class Session:
         import time
 
         start = time.perf_counter()
-        t = self._table
         w = np.array([self.speed])
-        kernel.advance(self.state.copy(), self.angles.copy(), float(self.sample_rate), w,
-                       np.zeros(1), w * self._cage_ratio, np.zeros(1), self.model.params,
-                       self.model.ball_count, self.model.ball_cos, self.model.ball_sin,
-                       t.bearing, t.ball, t.coef_shaft, t.coef_cage, t.offset, t.coef_ball,
-                       t.period, t.width, t.drop, self.config.sampling.max_step,
-                       np.empty((1, kernel.N_OUT)))
+        kernel.advance(self.state.copy(), self.angles.copy(), self._phase.copy(),
+                       float(self.sample_rate), w, np.zeros(1), w * self._cage_ratio,
+                       np.zeros(1), self.model.params, self.model.ball_count,
+                       self.model.ball_cos, self.model.ball_sin, *self._table.columns,
+                       self.config.sampling.max_step, np.empty((1, kernel.N_OUT)))
         return time.perf_counter() - start
 
     def advance(self, n_samples: int | None = None) -> Block:
@@ -297,19 +358,14 @@ class Session:
         w, acc = self.ramp.profile(self.sample * k, m)
         wc, accc = self._cage_speed(w, acc, m)
         out = np.empty((m, kernel.N_OUT))
-        t = self._table
-        y_before = self.state.copy()
-        angles_before = self.angles.copy()
-        slip_before = self._slip
+        before = (self.state.copy(), self.angles.copy(), self._phase.copy(), self._slip)
         steps = kernel.advance(
-            self.state, self.angles, float(self.sim_rate), w, acc, wc, accc,
-            self.model.params, self.model.ball_count,
-            self.model.ball_cos, self.model.ball_sin, t.bearing, t.ball, t.coef_shaft,
-            t.coef_cage, t.offset, t.coef_ball, t.period, t.width, t.drop,
-            self.config.sampling.max_step, out)
+            self.state, self.angles, self._phase, float(self.sim_rate), w, acc, wc, accc,
+            self.model.params, self.model.ball_count, self.model.ball_cos,
+            self.model.ball_sin, *self._table.columns, self.config.sampling.max_step, out)
         if not (np.all(np.isfinite(self.state))
                 and np.max(np.abs(self.state[:6])) < self.DISPLACEMENT_LIMIT):
-            self.state, self.angles, self._slip = y_before, angles_before, slip_before
+            self.state, self.angles, self._phase, self._slip = before
             raise IntegratorError(
                 f"integration diverged in the block starting at t = {self.time:.6f} s "
                 f"(|x| > {self.DISPLACEMENT_LIMIT} m or non-finite); state restored")

@@ -64,6 +64,16 @@ def test_sample_rate_option(tmp_path):
     (["--set", "rotor.dsk_mass=3"], "did you mean 'rotor.disk_mass'"),
     (["--set", "nonsense"], "expected key=value"),
     (["--duration", "nan"], "--duration nan"),
+    (["--set", "fault.diameter=abc"], "error: --set fault.diameter=abc: fault.diameter = 'abc'"),
+    (["--set", "speed.max=100"], "--set speed.max=100: speed.initial = 300.0: must be <="),
+    # The linear check at load time: the stiffest mode and the step it needs.
+    (["--set", "rotor.shaft_stiffness=1e12"],
+     "stiffest mode (left bearing y, 8.894e+04 Hz"),
+    (["--set", "rotor.shaft_stiffness=1e12"], "largest stable sampling.max_step is 5.06e-06 s"),
+    (["--set", "bearing.contact_stiffness=1e3"],
+     "bearing.contact_stiffness = 1000.0: too soft to carry the static load"),
+    # Passes the linear check, leaves the model's range once it runs.
+    (["--set", "rotor.eccentricity=1e-3", "speed.initial=1000"], "integration diverged"),
 ])
 def test_bad_input_exit_2_and_nothing_written(tmp_path, args, message):
     out = tmp_path / "run.npz"
@@ -73,7 +83,27 @@ def test_bad_input_exit_2_and_nothing_written(tmp_path, args, message):
     res = run_cli(*base, *args)
     assert res.returncode == 2
     assert message in res.stderr and "Traceback" not in res.stderr
+    assert len(res.stderr.strip().splitlines()) == 1, res.stderr
+    assert str(PAPER) not in res.stderr or "--set" not in " ".join(args)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_divergence_finalises_the_recording(tmp_path):
+    """A run that leaves the model's range mid-way: one line, exit 2, a readable bag."""
+    from rosbags.highlevel import AnyReader
+
+    scenario = tmp_path / "kick.yaml"
+    scenario.write_text("events:\n  - {at: 0.2, unbalance: 1.0e-3}\n")
+    bag = tmp_path / "bag"
+    res = run_cli("simulate", "--config", str(PAPER), "-d", "1", "-q", "--set",
+                  "speed.initial=1000", "--scenario", str(scenario), "--record", str(bag))
+    assert res.returncode == 2, res.stderr
+    assert "integration diverged" in res.stderr and "finalised" in res.stderr
+    assert len(res.stderr.strip().splitlines()) == 1, res.stderr
+    with AnyReader([bag]) as reader:
+        accel = [c for c in reader.connections if c.topic == "/bearing_sim/right/accel"]
+        n = sum(1 for _ in reader.messages(connections=accel))
+    assert n == 10     # the 0.2 s before the kick, in blocks of 20 ms
 
 
 def test_unwritable_output_is_refused_before_simulating(tmp_path):

@@ -128,6 +128,30 @@ def test_closed_loop_verdicts(listener, kind):
     assert all(code == 0 for code, _ in codes), codes
     late = [v for v in right(got) if float(v["window_end_s"]) >= 1.5]
     assert {v["verdict"] for v in late} == {kind}
+    for _, values in got:
+        for key, text in values.items():
+            assert plain(text), (key, text)
+
+
+def plain(text: str) -> bool:
+    """A diagnostic value a consumer can parse: a number, or a bare word."""
+    try:
+        float(text)
+        return True
+    except ValueError:
+        return re.fullmatch(r"[A-Za-z_]+", text) is not None
+
+
+def test_diagnostic_values_are_plain_text_whatever_their_numpy_type():
+    from bearing_sim_ros.io import messages
+
+    values = {"a": np.float64(399.99166666667224), "b": np.int64(3), "c": np.bool_(True),
+              "d": np.float32(0.5), "e": 2.5, "f": "inner", "g": float("nan")}
+    out = messages.diagnostics("/x", 0.0, [(messages.OK, "n", "m", values)])
+    got = {v["key"]: v["value"] for v in out.fields["status"][0]["values"]}
+    assert got == {"a": "399.99166666667224", "b": "3", "c": "True", "d": "0.5", "e": "2.5",
+                   "f": "inner", "g": "nan"}
+    assert all(plain(v) for v in got.values())
 
 
 @pytest.mark.ros

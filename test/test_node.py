@@ -1,6 +1,7 @@
 """The rig node: topics, block contiguity, speed commands, runtime faults, bad input."""
 
 import math
+import time
 
 import numpy as np
 import pytest
@@ -170,3 +171,76 @@ def test_runtime_sensor_and_imu_changes_apply():
         stamps = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in imu])
         assert np.allclose(np.diff(stamps), 1 / 400, atol=1e-9)
         assert imu[-1].linear_acceleration_covariance[0] > 0
+
+
+def test_divergence_stops_streaming_reports_it_and_a_fix_resumes_contiguously():
+    """A runtime change that drives the model out of range: the node stays up and says so.
+
+    1 mm of unbalance at 1000 rad/s throws the journals beyond the model's
+    1 mm range in the next block. The node restores the block's start state,
+    stops streaming, logs and reports it on /diagnostics; setting the unbalance
+    back retries the same block, and the stream goes on without a gap.
+    """
+    with in_process_rig(real_time_factor=5.0, speed__initial=1000.0) as (rig, probe, rec, spin):
+        accel = rec[f"{NS}/right/accel"]
+        spin(lambda: len(accel) >= 5)
+        results = set_params(probe, spin, [Parameter("rotor.eccentricity", value=1e-3)])
+        assert results[0].successful
+        spin(lambda: rig.integrator_error != "")
+        assert "diverged" in rig.integrator_error
+        stopped_sample, stopped_blocks = rig.session.sample, rig.blocks_published
+        rig.publish_diagnostics()
+
+        def last_diag():
+            return diagnostic_values(rec["/diagnostics"][-1].status[0])
+
+        spin(lambda: rec["/diagnostics"] and last_diag()["streaming"] == "stopped")
+        status = rec["/diagnostics"][-1].status[0]
+        assert status.level == b"\x02" and "streaming stopped" in status.message
+        assert "diverged" in last_diag()["integrator_error"]
+        end = time.monotonic() + 1.0         # 5 s of simulated time would be due by now
+        spin(lambda: time.monotonic() > end, timeout=5)
+        assert rig.session.sample == stopped_sample and rig.blocks_published == stopped_blocks
+        results = set_params(probe, spin, [Parameter("rotor.eccentricity", value=1e-5)])
+        assert results[0].successful
+        spin(lambda: len(accel) >= stopped_blocks + 10)
+        assert rig.integrator_error == ""
+        blocks = [decode(m) for m in accel]
+        assert [b.seq for b in blocks] == list(range(len(blocks)))
+        for a, b in zip(blocks, blocks[1:]):
+            assert b.t0 == pytest.approx(a.t_end, abs=1e-12)
+        assert {b.dropped for b in blocks} == {0}
+        rig.publish_diagnostics()
+        spin(lambda: last_diag()["streaming"] == "on")
+
+
+def fault_status(msg, index=1):
+    return diagnostic_values(msg.status[index])
+
+
+def test_type_changed_to_outer_lands_in_the_load_zone_and_an_unloaded_one_is_reported():
+    """`ros2 param set /bearing_sim fault.type outer` on the paper config (start_angle 0)."""
+    with in_process_rig(real_time_factor=5.0) as (rig, probe, rec, spin):
+        truth = rec[f"{NS}/ground_truth"]
+        spin(lambda: truth)
+        assert fault_status(truth[-1])["loaded"] == "True"
+        results = set_params(probe, spin, [Parameter("fault.type", value="outer")])
+        assert results[0].successful
+
+        def outer():
+            return [m for m in truth if truth_values(m)["fault.type"] == "outer"]
+
+        spin(outer)
+        values = fault_status(outer()[0])
+        assert float(values["start_angle_rad"]) == pytest.approx(3 * math.pi / 2)
+        assert values["loaded"] == "True" and values["load_zone_fraction"] == "1.0"
+        # The ROS parameter shows the angle the rig chose.
+        spin(lambda: rig.get_parameter("fault.start_angle").value == pytest.approx(
+            3 * math.pi / 2), timeout=10)
+        # Placed explicitly outside the zone: kept, and reported as never loaded.
+        results = set_params(probe, spin, [Parameter("fault.start_angle", value=0.0)])
+        assert results[0].successful
+        spin(lambda: fault_status(truth[-1])["start_angle_rad"] == "0.0")
+        values = fault_status(truth[-1])
+        assert values["loaded"] == "False" and values["load_zone_fraction"] == "0.0"
+        assert rig.session.unloaded_faults()

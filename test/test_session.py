@@ -62,9 +62,9 @@ def test_same_config_and_seed_same_stream_other_seed_differs():
 
 
 def test_divergence_is_reported_and_state_restored():
-    # A contact 1000x stiffer rings near 8 kHz; 100 us RK4 steps (w h ~ 5) are unstable.
-    session = Session(paper_config(bearing__contact_stiffness=1.334e13, sampling__rate=10000,
-                                   sampling__block_rate=50.0, sampling__max_step=1e-4))
+    # A linearly stable config (test_stability refuses the unstable ones) that 1 mm of
+    # unbalance at 1000 rad/s throws beyond the model's 1 mm range.
+    session = Session(paper_config(rotor__eccentricity=1e-3, speed__initial=1000.0))
     with pytest.raises(IntegratorError, match="diverged"):
         for _ in range(50):
             state = session.state.copy()

@@ -12,6 +12,7 @@ No ROS imports here.
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -180,8 +181,8 @@ class MessageStream:
     def _maybe_ground_truth(self, truth, t_end) -> OutMessage | None:
         # A new fault, a cleared one or a new set-point goes out at once; a changing speed
         # or a growing defect every GT_RAMP_PERIOD; a steady state every GT_PERIOD.
-        signature = (tuple((f.defect.kind, f.defect.bearing, f.defect.ball_index, f.onset)
-                           for f in truth.faults), truth.target_speed)
+        signature = (tuple((f.defect.kind, f.defect.bearing, f.defect.ball_index, f.onset,
+                            f.defect.start_angle) for f in truth.faults), truth.target_speed)
         changing = truth.speed != truth.target_speed or bool(truth.growing)
         due = GT_RAMP_PERIOD if changing else GT_PERIOD
         if signature == self._gt_signature and truth.time - self._gt_last < due - 1e-9:
@@ -228,6 +229,8 @@ class MessageStream:
                 "type": d.kind, "bearing": d.bearing, "diameter_m": d.diameter,
                 "depth_m": d.depth, "onset_s": x.onset, "angle_mode": d.angle_mode,
                 "ball_index": d.ball_index if d.kind == "ball" else -1,
+                "start_angle_rad": d.start_angle,
+                "load_zone_fraction": round(x.load_fraction, 6), "loaded": x.loaded,
                 "expected_line": name, "expected_line_hz": hz,
                 "growing": (d.kind, d.bearing, d.ball_index if d.kind == "ball" else None)
                 in truth.growing,
@@ -238,8 +241,13 @@ class MessageStream:
 
 
 def _fmt(value) -> str:
-    if isinstance(value, float):
-        return repr(value)
+    """A diagnostic value as plain text: numbers (numpy's too) as Python writes them."""
+    if isinstance(value, (bool, np.bool_)):
+        return str(bool(value))
+    if isinstance(value, numbers.Integral):
+        return str(int(value))
+    if isinstance(value, numbers.Real):
+        return repr(float(value))       # np.float64's repr would be 'np.float64(...)'
     return str(value)
 
 

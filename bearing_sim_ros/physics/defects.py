@@ -33,10 +33,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .params import ParameterError, BEARINGS, ANGLE_MODES
+from .names import ANGLE_MODES, BEARINGS, ParameterError
 
 __all__ = ["Defect", "DefectTable", "compression_drop", "window_angle", "build_table",
-           "parse_defect", "format_defect"]
+           "parse_defect", "format_defect", "load_zone_fraction"]
 
 KINDS = ("inner", "outer", "ball")
 
@@ -144,6 +144,31 @@ def format_defect(d: Defect) -> str:
             f"mode={d.angle_mode} ball={d.ball_index}")
 
 
+def load_zone_fraction(defect: Defect, x: float, y: float, clearance: float) -> float:
+    """Share of the time a defect spends under load, at a journal rest position (x, y) (m).
+
+    A ball at angle theta is compressed while ``x cos(theta) + y sin(theta) >
+    clearance``. An inner-race or ball defect visits every angle (it turns with
+    the shaft or the cage), so its share is the load zone's angular extent over
+    2 pi; an outer-race defect stays at ``start_angle`` and is loaded all the
+    time or never. 0 means the defect can make no impacts at rest load.
+
+    >>> d = Defect("outer", "right", 5e-4, 1e-3, start_angle=0.0)
+    >>> load_zone_fraction(d, 0.0, -1e-5, 5e-6)             # 3 o'clock, load at 6 o'clock
+    0.0
+    >>> round(load_zone_fraction(Defect("inner", "right", 5e-4, 1e-3), 0.0, -1e-5, 5e-6), 4)
+    0.3333
+    """
+    r = math.hypot(x, y)
+    if r <= clearance:
+        return 0.0
+    if defect.kind == "outer":
+        return 1.0 if x * math.cos(defect.start_angle) + y * math.sin(defect.start_angle) \
+            > clearance else 0.0
+    # r cos(theta - theta_load) > clearance over an arc of 2 acos(clearance / r).
+    return math.acos(clearance / r) / math.pi
+
+
 @dataclass(frozen=True)
 class DefectTable:
     """Flat arrays of defect windows for the compiled kernel (one row per defect)."""
@@ -160,6 +185,39 @@ class DefectTable:
 
     def __len__(self) -> int:
         return int(self.bearing.size)
+
+    @property
+    def columns(self) -> tuple:
+        """The columns ``kernel.advance`` takes, in its order (the offset lives in the phase)."""
+        return (self.bearing, self.ball, self.coef_shaft, self.coef_cage, self.coef_ball,
+                self.period, self.width, self.drop)
+
+    def phases_at(self, angles) -> np.ndarray:
+        """Window phase of each row (rad, in [0, period)) at the kernel's ``angles``.
+
+        ``rho = A Phi + B Phi_c + C`` with the unwrapped angles
+        ``Phi = phi + 2 pi n`` and ``Phi_c = phi_c + 2 pi n_c``. The whole turns
+        are reduced modulo the period before they are added, so the phase is
+        as precise after an hour as after a second; for integer A and B they
+        drop out exactly.
+
+        >>> t = DefectTable(*(np.array([v]) for v in (1, 0, 4.3, -4.3, -0.1, 0.0, np.pi, 0.1, 1e-6)))
+        >>> p0 = t.phases_at([1.0, 0.5, 0.0, 0.0])[0]
+        >>> p1 = t.phases_at([1.0, 0.5, 3.0, 1.0])[0]   # three shaft, one cage turn later
+        >>> bool(abs((p1 - p0) - (4.3 * 2 * 2 * np.pi) % np.pi) < 1e-12)
+        True
+        """
+        phi, phic, turns, cage_turns = (float(a) for a in angles[:4])
+        out = np.empty(len(self))
+        for k in range(len(self)):
+            a, b, period = self.coef_shaft[k], self.coef_cage[k], self.period[k]
+            # 2 pi (a n + b n_c) mod P, as a fraction of the period.
+            whole = math.fmod(2.0 * math.pi / period * (a * turns + b * cage_turns), 1.0)
+            rho = a * phi + b * phic + self.offset[k] + whole * period
+            out[k] = rho % period
+            if out[k] >= period:
+                out[k] = 0.0
+        return out
 
 
 def build_table(defects, bearing) -> DefectTable:

@@ -2,7 +2,16 @@
 
 State layout (SI): ``y = [xR, yR, xp, yp, xL, yL, and their six velocities]``
 (m, m/s), as in the paper's equations; angles are kept apart as
-``angles = [phi, phi_c, revolutions]`` with phi, phi_c wrapped to [0, 2 pi).
+``angles = [phi, phi_c, shaft revolutions, cage revolutions]`` with phi, phi_c
+wrapped to [0, 2 pi).
+
+Each defect row also carries its own window phase ``rho = A phi + B phi_c + C``
+as state, wrapped to [0, P) on its own. The phase must be a continuous function
+of time whatever its coefficients: recomputing it from the wrapped angles is
+right only for integer A and B, and a ball row's spin factor is not an integer,
+so every shaft or cage wrap would shift its window by ``spin 2 pi mod pi``.
+Advancing the phase by its own rate, ``A w + B w_c``, never wraps the angles
+into it.
 
 The clearance drop ``u_i`` of a defect switches on and off at times that
 depend only on the shaft and cage angles. Within one output sample the speed
@@ -132,16 +141,14 @@ def _trig_at(tau, phi0, cph0, sph0, w0, a0, phic0, cc0, sc0, wc0, ac0, co, so, c
 
 
 @njit(cache=True)
-def _set_drops(tau, phi0, w0, a0, phic0, wc0, ac0, nb, ball_phase, d_bearing, d_ball, d_a, d_b,
-               d_c, d_g, d_p, d_w, d_u, u_left, u_right):
+def _set_drops(tau, nb, ball_phase, phase, rate, curv, d_bearing, d_ball, d_g, d_p, d_w, d_u,
+               u_left, u_right):
     """Fill per-ball compression drops (m) valid on a segment containing ``tau``."""
-    phi = phi0 + tau * (w0 + 0.5 * a0 * tau)
-    phic = phic0 + tau * (wc0 + 0.5 * ac0 * tau)
     for i in range(nb):
         u_left[i] = 0.0
         u_right[i] = 0.0
     for k in range(d_bearing.size):
-        base = d_a[k] * phi + d_b[k] * phic + d_c[k]
+        base = phase[k] + tau * (rate[k] + 0.5 * curv[k] * tau)
         period = d_p[k]
         for i in range(nb):
             if d_ball[k] >= 0 and d_ball[k] != i:
@@ -171,16 +178,18 @@ def _root(r0, r1, rb, ra, level):
 
 
 @njit(cache=True)
-def _breaks(h, phi0, w0, a0, phic0, wc0, ac0, nb, ball_phase, d_bearing, d_ball, d_a, d_b, d_c,
-            d_g, d_p, d_w, out):
-    """Times in (0, h) at which any defect window opens or closes; sorted into ``out``."""
+def _breaks(h, nb, ball_phase, phase, rate, curv, d_bearing, d_ball, d_g, d_p, d_w, out):
+    """Times in (0, h) at which any defect window opens or closes; sorted into ``out``.
+
+    Row k's phase over the sample is ``phase[k] + rate[k] tau + curv[k] tau^2 / 2``.
+    """
     n = 0
     for k in range(d_bearing.size):
-        ra = d_a[k] * a0 + d_b[k] * ac0          # rho''
-        rb = d_a[k] * w0 + d_b[k] * wc0          # rho'(0)
+        ra = curv[k]                              # rho''
+        rb = rate[k]                              # rho'(0)
         period = d_p[k]
         width = d_w[k]
-        base = d_a[k] * phi0 + d_b[k] * phic0 + d_c[k]
+        base = phase[k]
         step = h * (rb + 0.5 * ra * h)
         if step == 0.0:
             continue
@@ -216,20 +225,24 @@ def _breaks(h, phi0, w0, a0, phic0, wc0, ac0, nb, ball_phase, d_bearing, d_ball,
 
 
 @njit(cache=True)
-def advance(y, angles, fs, w, acc, wc, accc, p, nb, co, so, d_bearing, d_ball, d_a, d_b, d_c,
+def advance(y, angles, phase, fs, w, acc, wc, accc, p, nb, co, so, d_bearing, d_ball, d_a, d_b,
             d_g, d_p, d_w, d_u, h_max, out):
     """Advance ``len(w)`` output samples in place; write sample rows into ``out``.
 
     Args:
         y: state (12,), updated in place.
-        angles: [phi, phi_c, revolutions] (rad, rad, count), updated in place.
+        angles: [phi, phi_c, shaft revolutions, cage revolutions] (rad, rad, count,
+            count), updated in place.
+        phase: window phase of each defect row (rad, in [0, period)), updated in
+            place (see ``defects.DefectTable.phases_at``).
         fs: output sample rate (Hz).
         w, acc: shaft speed at each sample start (rad/s) and its constant
             acceleration over the sample (rad/s^2).
         wc, accc: the same for the cage.
         p: packed parameters (see ``P``); nb: ball count.
         co, so: cos/sin of the ball offsets 2 pi i / nb.
-        d_*: defect table columns (see ``defects.DefectTable``).
+        d_*: defect table columns (see ``defects.DefectTable``); the offset C
+            lives in ``phase``.
         h_max: largest internal step (s).
         out: (n, N_OUT) rows, the state at each sample start.
 
@@ -250,6 +263,9 @@ def advance(y, angles, fs, w, acc, wc, accc, p, nb, co, so, d_bearing, d_ball, d
     force = np.empty(4)
     brk = np.empty(MAX_BREAKS)
     ball_phase = TWO_PI * np.arange(nb) / nb
+    rows = d_bearing.size
+    rate = np.empty(rows)
+    curv = np.empty(rows)
     steps = 0
     for j in range(n):
         phi0 = angles[0]
@@ -262,8 +278,11 @@ def advance(y, angles, fs, w, acc, wc, accc, p, nb, co, so, d_bearing, d_ball, d
         sph0 = math.sin(phi0)
         cc0 = math.cos(phic0)
         sc0 = math.sin(phic0)
-        nbrk = _breaks(h, phi0, w0, a0, phic0, wc0, ac0, nb, ball_phase, d_bearing, d_ball, d_a,
-                       d_b, d_c, d_g, d_p, d_w, brk)
+        for k in range(rows):
+            rate[k] = d_a[k] * w0 + d_b[k] * wc0
+            curv[k] = d_a[k] * a0 + d_b[k] * ac0
+        nbrk = _breaks(h, nb, ball_phase, phase, rate, curv, d_bearing, d_ball, d_g, d_p, d_w,
+                       brk)
         t_a = 0.0
         first = True
         for b in range(nbrk + 1):
@@ -271,8 +290,8 @@ def advance(y, angles, fs, w, acc, wc, accc, p, nb, co, so, d_bearing, d_ball, d
             seg = t_b - t_a
             if seg <= 0.0:
                 continue
-            _set_drops(t_a + 0.5 * seg, phi0, w0, a0, phic0, wc0, ac0, nb, ball_phase, d_bearing,
-                       d_ball, d_a, d_b, d_c, d_g, d_p, d_w, d_u, u_l, u_r)
+            _set_drops(t_a + 0.5 * seg, nb, ball_phase, phase, rate, curv, d_bearing, d_ball, d_g,
+                       d_p, d_w, d_u, u_l, u_r)
             m = int(math.ceil(seg / h_max - 1e-9))
             if m < 1:
                 m = 1
@@ -320,8 +339,18 @@ def advance(y, angles, fs, w, acc, wc, accc, p, nb, co, so, d_bearing, d_ball, d
         phic1 = phic0 + h * (wc0 + 0.5 * ac0 * h)
         while phic1 >= TWO_PI:
             phic1 -= TWO_PI
+            angles[3] += 1.0
         angles[0] = phi1
         angles[1] = phic1
+        # Each window phase by its own increment, wrapped to [0, period) on its own.
+        for k in range(rows):
+            period = d_p[k]
+            r1 = phase[k] + h * (rate[k] + 0.5 * curv[k] * h)
+            while r1 < 0.0:
+                r1 += period
+            while r1 >= period:       # also catches a tiny negative that rounded up to P
+                r1 -= period
+            phase[k] = r1
     return steps
 
 

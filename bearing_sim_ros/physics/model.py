@@ -23,9 +23,52 @@ from scipy import optimize
 
 from . import kernel
 from .defects import DefectTable, build_table
-from .params import BearingParams, RotorParams
+from .params import BearingParams, ParameterError, RotorParams
 
-__all__ = ["RotorBearingModel"]
+__all__ = ["RotorBearingModel", "StepLimit", "rk4_stable_scale"]
+
+#: The six positions of the state, as a user would name them.
+DOF_NAMES = ("right bearing x", "right bearing y", "disk x", "disk y", "left bearing x",
+             "left bearing y")
+
+
+def rk4_stable_scale(direction: complex) -> float:
+    """Largest s with |R(s d)| <= 1 for classical RK4, on the ray of unit complex ``direction``.
+
+    R(z) = 1 + z + z^2/2 + z^3/6 + z^4/24 is RK4's amplification factor for
+    y' = lambda y with z = h lambda. On the imaginary axis the limit is
+    2 sqrt(2) = 2.828; on the negative real axis 2.785.
+
+    >>> round(rk4_stable_scale(1j), 3), round(rk4_stable_scale(-1.0), 3)
+    (2.828, 2.785)
+    """
+    s = np.linspace(0.0, 4.0, 40001)[1:]
+    z = s * direction
+    r = np.abs(1 + z * (1 + z * (0.5 + z * (1 / 6 + z / 24))))
+    bad = np.nonzero(r > 1.0 + 1e-12)[0]
+    if bad.size == 0:
+        return float(s[-1])
+    if bad[0] == 0:
+        return 0.0
+    # Refine the crossing between the last good and the first bad point.
+    lo, hi = float(s[bad[0] - 1]), float(s[bad[0]])
+    for _ in range(40):
+        mid = 0.5 * (lo + hi)
+        zm = mid * direction
+        if abs(1 + zm * (1 + zm * (0.5 + zm * (1 / 6 + zm / 24)))) > 1.0 + 1e-12:
+            hi = mid
+        else:
+            lo = mid
+    return lo
+
+
+@dataclass(frozen=True)
+class StepLimit:
+    """The RK4 step limit set by the stiffest linear mode at the static equilibrium."""
+
+    max_step: float     # s, largest stable internal step
+    frequency: float    # Hz, of the limiting mode
+    dof: str            # the position that dominates that mode
 
 
 @dataclass
@@ -118,6 +161,65 @@ class RotorBearingModel:
             return np.concatenate([q * scale, np.zeros(6)])
         finally:
             self.params[:] = saved
+
+    def jacobian(self, y0: np.ndarray, cage_angle: float = 0.0) -> np.ndarray:
+        """d(dy/dt)/dy (12 x 12, SI) at rest in state ``y0``, by central differences."""
+        jac = np.empty((12, 12))
+        for i in range(12):
+            dq = np.zeros(12)
+            dq[i] = 1e-10 if i < 6 else 1e-6
+            a_plus, _ = self.derivative(y0 + dq, phic=cage_angle)
+            a_minus, _ = self.derivative(y0 - dq, phic=cage_angle)
+            jac[:, i] = (a_plus - a_minus) / (2 * dq[i])
+        return jac
+
+    def check_static(self, y0: np.ndarray, limit: float) -> None:
+        """Refuse parameters whose rest position already leaves the model's range.
+
+        Raises:
+            ParameterError: naming the stiffness that cannot carry the load, its
+                value and the least value that would keep the rest position
+                within ``limit`` (m) of centre.
+        """
+        if np.all(np.isfinite(y0[:6])) and np.max(np.abs(y0[:6])) < limit:
+            return
+        r, b = self.rotor, self.bearing
+        q = np.nan_to_num(np.abs(y0[:6]), nan=math.inf)
+        journals = [0, 1, 4, 5]
+        i = max(journals, key=lambda j: q[j])
+        if q[i] >= limit:
+            load = (max(r.bearing_mass_left, r.bearing_mass_right) + 0.5 * r.disk_mass) \
+                * r.gravity + 0.5 * math.hypot(r.external_load_x, r.external_load_y)
+            need = load / max(limit - b.clearance, 1e-12) ** 1.5
+            raise ParameterError(
+                f"bearing.contact_stiffness = {b.contact_stiffness!r}: too soft to carry the "
+                f"static load; at rest the {DOF_NAMES[i]} sits {q[i]:.3g} m from centre, the model"
+                f" allows {limit:g} m; needs >= {need:.2g} N/m^1.5 with these loads")
+        i = 2 if q[2] >= q[3] else 3
+        weight = math.hypot(r.external_load_x, r.disk_mass * r.gravity - r.external_load_y)
+        need = weight / (2.0 * limit)
+        raise ParameterError(
+            f"rotor.shaft_stiffness = {r.shaft_stiffness!r}: too soft for the disk's load; at rest"
+            f" the {DOF_NAMES[i]} sits {q[i]:.3g} m from centre, the model allows {limit:g} m; "
+            f"needs >= {need:.2g} N/m with these loads")
+
+    def step_limit(self, y0: np.ndarray, cage_angle: float = 0.0) -> StepLimit:
+        """Largest stable RK4 step (s) for the motion linearised about the rest state ``y0``.
+
+        Every eigenvalue lambda of the Jacobian must keep h lambda inside RK4's
+        stability region; the one that needs the smallest h names the mode.
+        """
+        lam, vec = np.linalg.eig(self.jacobian(y0, cage_angle))
+        best = StepLimit(math.inf, 0.0, "")
+        for k in range(lam.size):
+            mag = abs(lam[k])
+            if mag == 0.0 or lam[k].real > 0.0:   # rigid or physically unstable: not the step's
+                continue
+            h = rk4_stable_scale(lam[k] / mag) / mag
+            if h < best.max_step:
+                dof = DOF_NAMES[int(np.argmax(np.abs(vec[:6, k])))]
+                best = StepLimit(h, abs(lam[k].imag) / (2 * math.pi) or mag / (2 * math.pi), dof)
+        return best
 
     def linear_modes(self, cage_angle: float = 0.0) -> np.ndarray:
         """Undamped natural frequencies (Hz) linearised about the static equilibrium."""

@@ -9,7 +9,7 @@ Errors name the dotted key, the offending value and what is allowed::
     >>> RotorParams(disk_mass=-1.0)
     Traceback (most recent call last):
     ...
-    bearing_sim_ros.physics.params.ParameterError: rotor.disk_mass = -1.0: must be > 0 kg (disk mass m_p)
+    bearing_sim_ros.physics.names.ParameterError: rotor.disk_mass = -1.0: must be > 0 kg (disk mass m_p)
 """
 
 from __future__ import annotations
@@ -18,6 +18,9 @@ import dataclasses
 import math
 from dataclasses import dataclass, field
 from typing import Any
+
+from .defects import parse_defect
+from .names import ANGLE_MODES, BEARINGS, FAULT_TYPES, ParameterError
 
 __all__ = [
     "ParameterError",
@@ -32,13 +35,6 @@ __all__ = [
     "ANGLE_MODES",
 ]
 
-FAULT_TYPES = ("none", "inner", "outer", "ball")
-BEARINGS = ("left", "right")
-ANGLE_MODES = ("paper", "geometric")
-
-
-class ParameterError(ValueError):
-    """A parameter value is missing, of the wrong type, or outside its range."""
 
 
 def spec(default: Any, unit: str, doc: str, *, gt=None, ge=None, lt=None, le=None,
@@ -227,7 +223,6 @@ class FaultParams(Validated):
                              "[angle=RAD] [mode=paper|geometric] [ball=I]'", kind=tuple)
 
     def _check_relations(self) -> None:
-        from .defects import parse_defect
         for entry in self.additional:
             parse_defect(entry)          # raises ParameterError naming the entry
 

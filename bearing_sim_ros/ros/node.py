@@ -21,6 +21,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.qos_overriding_options import QoSOverridingOptions
 from rosgraph_msgs.msg import Clock as ClockMsg
@@ -122,6 +123,7 @@ class BearingSimNode(Node):
             f"rig up: {c.speed.initial:g} rad/s, {fault}; {c.sampling.rate} Hz in blocks of "
             f"{c.sampling.block_size} at {c.sampling.block_rate:g} Hz, real_time_factor "
             f"{c.rig.real_time_factor:g}; topics under {self.get_fully_qualified_name()}/")
+        self._warn_unloaded()
 
     # -- pacing -------------------------------------------------------------------------
 
@@ -201,8 +203,11 @@ class BearingSimNode(Node):
         try:
             block = self.session.advance()
         except IntegratorError as exc:
+            # The session restored the state of the block start: nothing is lost and the
+            # stream stays contiguous if a change lets the rig go on.
             self.integrator_error = str(exc)
-            self.get_logger().error(f"{exc}; streaming stopped")
+            self.get_logger().error(f"{exc}; streaming stopped at t = {self.session.time:.3f} s"
+                                    "; a parameter change or speed command retries the block")
             return None
         truth = self.session.ground_truth()
         out = self.rig.stream.block_messages(block, truth, dropped=self.dropped)
@@ -271,6 +276,16 @@ class BearingSimNode(Node):
         s = self.session
         self.get_logger().info(f"speed command {msg.data:g} rad/s: ramping from "
                                f"{s.speed:.2f} rad/s, {s.ramp.time_to_target(s.sample):.2f} s")
+        self._resume("a speed command")
+
+    def _resume(self, why: str) -> None:
+        """After a divergence, retry the restored block now that ``why`` changed the rig."""
+        if not self.integrator_error:
+            return
+        self.integrator_error = ""
+        self._anchor()              # no catch-up burst for the time spent stopped
+        self.get_logger().info(f"{why} after the divergence: streaming resumes from the restored "
+                               f"state at t = {self.session.time:.3f} s")
 
     def _candidate(self, params) -> Config:
         return self.rig.candidate({p.name: (() if p.value is None else p.value)
@@ -296,9 +311,20 @@ class BearingSimNode(Node):
                                    + (f" {new.fault.diameter * 1e3:g} mm on {new.fault.bearing}"
                                       if new.fault.type != "none" else "")
                                    + f" from t = {self.session.time:.3f} s")
+            given = {p.name for p in params}
+            if (new.fault.start_angle != old.fault.start_angle
+                    and "fault.start_angle" not in given):
+                self.get_logger().info(
+                    f"fault.start_angle = {new.fault.start_angle:.6g} rad (270 deg, the load zone) "
+                    "for the outer defect; set fault.start_angle with the type to place it "
+                    "elsewhere")
+                self._sync_parameter("fault.start_angle", new.fault.start_angle)
+            self._warn_unloaded()
         if new.rig.real_time_factor != old.rig.real_time_factor:
             self._anchor()
             self._start_timer()
+        if new != old:
+            self._resume("a parameter change")
         if new.rig.record_path != old.rig.record_path:
             self.stop_recording()
             if new.rig.record_path:
@@ -309,6 +335,18 @@ class BearingSimNode(Node):
             self.stop_rerun()
             if new.rig.rerun != "off":
                 self.start_rerun()
+
+    def _warn_unloaded(self) -> None:
+        for text in self.session.unloaded_faults():
+            self.get_logger().warning(text)
+
+    def _sync_parameter(self, name: str, value) -> None:
+        """Show a value the rig chose in the ROS parameter too, once the current set is done."""
+        def update():
+            self.destroy_timer(timer)
+            if self.get_parameter(name).value != value:
+                self.set_parameters([Parameter(name, value=value)])
+        timer = self.create_timer(0.0, update, clock=self._steady)
 
     # -- recording ----------------------------------------------------------------------
 
@@ -414,7 +452,8 @@ class BearingSimNode(Node):
                if target > 0 and self._anchor_wall is not None else 0.0)
         behind = target > 0 and math.isfinite(achieved) and achieved < 0.95 * target
         if self.integrator_error:
-            level, text = messages.ERROR, self.integrator_error
+            level, text = messages.ERROR, (f"streaming stopped: {self.integrator_error}; a "
+                                           "parameter change or speed command retries")
         elif self.recording_error:
             level, text = messages.WARN, f"recording failed: {self.recording_error}"
         elif behind or lag > 2.0 / self.config.sampling.block_rate:
@@ -433,6 +472,8 @@ class BearingSimNode(Node):
             "re_anchors": self.re_anchors, "latency_p50_blocks": p50,
             "latency_p99_blocks": p99, "rejected_speed_commands": self.rejected_commands,
             "integrator_steps": self.session.steps,
+            "streaming": "stopped" if self.integrator_error else "on",
+            "integrator_error": self.integrator_error or "none",
             "sinks": ",".join(type(s).__name__ for s in self.sinks) or "none",
             "recording": (str(self.recording.recorder.path) if self.recording else
                           (f"failed: {self.recording_error}" if self.recording_error else "off")),
