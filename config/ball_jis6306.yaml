@@ -3,6 +3,9 @@
 # impacts come at 2 x BSF = 4.1410 f_R (197.71 Hz at 300 rad/s). It is only
 # loaded while its ball is in the load zone, so the amplitude is modulated at
 # the cage frequency FTF (18.41 Hz): sidebands at 2 BSF +- FTF.
+# Measured (right accelerometer y, envelope recipe of docs/model.md, 4 s after
+# 0.3 s): 2 BSF 47.7 dB, 2 BSF -+ FTF 47.5 / 47.2 dB, modulation at 18.40 Hz with
+# depth 0.99. With angle_mode: paper the 2 BSF line stands at 41.1 dB.
 /**:
   ros__parameters:
     fault:

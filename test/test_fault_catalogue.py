@@ -73,7 +73,7 @@ def test_ball_defect_line_at_two_bsf_with_ftf_sidebands(ball_run, healthy_e0):
     assert analysis.line_snr(spec, f.two_bsf) >= 20
     for side in (f.two_bsf - f.ftf, f.two_bsf + f.ftf):
         assert analysis.line_frequency(spec, side) == pytest.approx(side, abs=0.5)
-        assert analysis.line_snr(spec, side) >= 15
+        assert analysis.line_snr(spec, side) >= 20
     _, healthy = healthy_e0
     assert 20 * np.log10(amp(spec, f.two_bsf) / amp(spectrum(healthy), f.two_bsf)) >= 20
 
