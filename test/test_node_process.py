@@ -53,6 +53,11 @@ def test_executable_streams_in_namespace_and_exits_cleanly(probe, sig):
     ("/**:\n  ros__parameters:\n    fault:\n      type: crack\n",
      "fault.type = 'crack': one of none, inner, outer, ball"),
     ("/**:\n  ros__parameters:\n    rotor: {disk_mass: 3\n", "bearing_sim: error:"),
+    # Valid values the integrator cannot step: refused before the rig starts.
+    ("/**:\n  ros__parameters:\n    rotor: {shaft_stiffness: 1.0e+12}\n",
+     "largest stable sampling.max_step is 5.06e-06 s"),
+    ("/**:\n  ros__parameters:\n    bearing: {contact_stiffness: 1000.0}\n",
+     "bearing.contact_stiffness = 1000.0: too soft to carry the static load"),
 ])
 def test_bad_params_file_exits_2_with_message(tmp_path, text, message):
     p = tmp_path / "bad.yaml"
@@ -62,6 +67,7 @@ def test_bad_params_file_exits_2_with_message(tmp_path, text, message):
     assert proc.returncode == 2, out
     assert message in out
     assert "Traceback" not in out
+    assert len([line for line in out.splitlines() if "error" in line]) == 1, out
 
 
 def test_integer_for_double_in_params_file_is_accepted(tmp_path, probe):
