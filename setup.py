@@ -21,6 +21,7 @@ setup(
         (f"share/{package_name}", ["package.xml"]),
         (f"share/{package_name}/config", glob("config/*.yaml")),
         (f"share/{package_name}/launch", glob("launch/*.py")),
+        (f"share/{package_name}/designs", glob("designs/*.yaml")),
     ],
     # rclpy and the *_msgs packages come from ROS (apt on a ROS install, the
     # requirements-ros.txt wheels here); never list them here, or pip would
@@ -30,6 +31,7 @@ setup(
         "record": ["mcap", "mcap-ros2-support"],
         "rerun": ["rerun-sdk"],
         "plot": ["matplotlib"],
+        "datasets": ["dask[distributed]", "pyarrow"],
     },
     python_requires=">=3.10",
     zip_safe=True,

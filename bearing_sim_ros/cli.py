@@ -133,10 +133,36 @@ def cmd_simulate(args) -> int:
     viewers = _open_rerun(args, cfg)
     for v in viewers:
         rig.listeners.append(v.on_event)
+    # --out and --plot spool every channel to disk block by block: memory stays one
+    # block whatever the duration.
+    spool = None
+    if args.out is not None or args.plot is not None:
+        from .datasets.writers import ChannelSpool
+        from .simulation import OUTPUT_CHANNELS
+
+        spool = ChannelSpool(Path(args.out or args.plot).resolve().parent, n_blocks * n,
+                             ("t",) + OUTPUT_CHANNELS)
+    try:
+        _run_blocks(args, cfg, rig, n_blocks, sink, viewers, spool)
+        if spool is not None:
+            spool.finish()
+            _write_outputs(args, cfg, session, spool)
+    finally:
+        if spool is not None:
+            spool.discard()
+    served = [v for v in viewers if v.mode == "serve"]
+    if served:
+        _serve_until_interrupted(served)
+    return 0
+
+
+def _run_blocks(args, cfg, rig, n_blocks, sink, viewers, spool) -> None:
+    """Step the rig ``n_blocks`` times into every sink, then close the sinks."""
+    from .io.recorder import RecorderError
     from tqdm import tqdm
 
-    parts: dict[str, list[np.ndarray]] = {}
-    keep = args.out is not None or args.plot is not None
+    session = rig.session
+    n = cfg.sampling.block_size
     started = time.perf_counter()
     try:
         with tqdm(total=n_blocks * n, unit_scale=1.0 / cfg.sampling.rate, disable=args.quiet,
@@ -149,10 +175,8 @@ def cmd_simulate(args) -> int:
                 for v in viewers:
                     v.set_truth(session.ground_truth())
                     v.write(block, messages)
-                if keep:
-                    for name, arr in block.channels.items():
-                        parts.setdefault(name, []).append(arr)
-                    parts.setdefault("t", []).append(block.t)
+                if spool is not None:
+                    spool.append({**block.channels, "t": block.t})
                 bar.update(block.n)
     except KeyboardInterrupt:
         for v in viewers:
@@ -192,12 +216,6 @@ def cmd_simulate(args) -> int:
             v.close()
             if v.mode == "save":
                 print(f"wrote {v.path}", file=sys.stderr)
-    served = [v for v in viewers if v.mode == "serve"]
-    if keep:
-        _write_outputs(args, cfg, session, parts)
-    if served:
-        _serve_until_interrupted(served)
-    return 0
 
 
 def _open_rerun(args, cfg):
@@ -235,21 +253,21 @@ def _serve_until_interrupted(viewers) -> None:
             v.close()
 
 
-def _write_outputs(args, cfg, session, parts) -> None:
-    data = {name: np.concatenate(arrs) for name, arrs in parts.items()}
+def _write_outputs(args, cfg, session, spool) -> None:
+    """--out (streamed from the spool into the NPZ) and --plot (read from the spool)."""
+    from .datasets.writers import write_npz
+
     if args.out:
-        config_yaml = cfg.to_yaml()
-
-        def write_npz(tmp: Path):
-            with open(tmp, "wb") as fh:
-                np.savez(fh, **data, config=np.array(config_yaml),
-                         version=np.array(__version__))
-
-        _write_atomic(Path(args.out), write_npz)
+        try:
+            write_npz(Path(args.out), spool, {"config": np.array(cfg.to_yaml()),
+                                              "version": np.array(__version__)})
+        except OSError as exc:
+            raise CliError(f"cannot write {args.out!r}: {exc.strerror or exc}") from None
         print(f"wrote {args.out}", file=sys.stderr)
     if args.plot:
         from .plot import figure3
 
+        data = {name: spool.load(name) for name in spool.channels}
         _write_atomic(Path(args.plot), lambda tmp: figure3(data, cfg, session.ground_truth(),
                                                            tmp))
         print(f"wrote {args.plot}", file=sys.stderr)
@@ -314,14 +332,59 @@ def cmd_benchmark_detector(args) -> int:
     from .detector_bench import main_benchmark
 
     cfg = _config(args)
+    if args.workers is not None and args.workers < 0:
+        raise CliError(f"--workers {args.workers}: must be >= 0 (0 = in this process)")
     if not (args.seconds > args.onset + 1.0 and args.onset >= 1.0):
         raise CliError(f"--seconds {args.seconds:g} / --onset {args.onset:g}: need onset >= 1 s "
                        "(a healthy window first) and seconds > onset + 1 s")
     try:
-        main_benchmark(cfg, args.detector, args.seconds, args.onset, args.quick, sys.stdout)
+        main_benchmark(cfg, args.detector, args.seconds, args.onset, args.quick, sys.stdout,
+                       workers=args.workers, scheduler=args.scheduler)
     except ValueError as exc:
         raise CliError(str(exc)) from None
     return 0
+
+
+def cmd_dataset(args) -> int:
+    """Run a dataset design on Dask; exit 1 if any run failed (the manifest says which)."""
+    from .datasets.design import load_design
+    from .datasets.engine import EngineError, run_design
+
+    if args.workers is not None and args.workers < 1:
+        raise CliError(f"--workers {args.workers}: must be >= 1")
+    design = load_design(args.design)          # DesignError: one line, exit 2
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise CliError(f"--out {args.out!r}: exists and is not a directory")
+    if not out.resolve().parent.is_dir():
+        raise CliError(f"--out {args.out!r}: its parent directory does not exist")
+    try:
+        summary = run_design(design, out, workers=args.workers, scheduler=args.scheduler,
+                             progress=not args.quiet)
+    except EngineError as exc:
+        raise CliError(str(exc)) from None
+    except KeyboardInterrupt:
+        print(f"bearing-sim: interrupted; the finished runs are kept in {out} (the manifest "
+              "marks the rest pending); run the same command to resume", file=sys.stderr)
+        return 130
+    print(f"{summary.runs} runs in {out}: {summary.ok} ok, {summary.failed} failed, "
+          f"{summary.skipped} already there; {summary.simulated:g} s simulated in "
+          f"{summary.wall:.1f} s ({summary.rate:.1f} simulated s per wall s"
+          + (f", {summary.workers} workers)" if summary.workers else ")"), file=sys.stderr)
+    if summary.failed:
+        print(f"bearing-sim: {summary.failed} runs failed; see the error column of "
+              f"{out / 'manifest.csv'}", file=sys.stderr)
+        return 1
+    return 0
+
+
+def _engine_options(p) -> None:
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--workers", "-j", type=int, metavar="N",
+                   help="local Dask worker processes (default: one per core)")
+    g.add_argument("--scheduler", metavar="ADDRESS",
+                   help="an existing Dask scheduler, e.g. tcp://127.0.0.1:8786 (default: "
+                        "$DASK_SCHEDULER_ADDRESS, else a LocalCluster on 127.0.0.1)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -376,7 +439,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seconds", type=float, default=4.0, help="length of each run (s)")
     p.add_argument("--onset", type=float, default=1.5, help="fault onset in each run (s)")
     p.add_argument("--quick", action="store_true", help="one speed and noise level only")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--workers", "-j", type=int, metavar="N",
+                   help="Dask worker processes (default: one per core; 0 = in this process)")
+    g.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler")
     p.set_defaults(func=cmd_benchmark_detector)
+
+    p = sub.add_parser("dataset", help="generate a labelled dataset from a design, on Dask")
+    p.add_argument("design", metavar="DESIGN.yaml", help="the design file")
+    p.add_argument("--out", "-o", required=True, metavar="DIR", help="dataset directory "
+                   "(created; a rerun resumes it)")
+    _engine_options(p)
+    p.add_argument("--quiet", "-q", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_dataset)
 
     p = sub.add_parser("regenerate", help="re-run a recording from its embedded config")
     p.add_argument("bag", metavar="DIR", help="a recording of this rig")

@@ -116,13 +116,32 @@ def default_cases(quick: bool = False) -> list[Case]:
     return cases
 
 
-def run_benchmark(base: Config, factory, cases, *, seconds=4.0, onset=1.5, progress=None):
-    results = []
-    for i, case in enumerate(cases):
-        results.append(run_case(base, case, factory, seconds=seconds, onset=onset))
-        if progress:
-            progress(i + 1, len(cases))
-    return results
+def _run_case_task(case: Case, base_yaml: str, detector: str | None, seconds: float,
+                   onset: float) -> Result:
+    """One case on a Dask worker: plain data in, plain data out."""
+    from .config import loads
+
+    return run_case(loads(base_yaml, source="base"), case, load_detector(detector),
+                    seconds=seconds, onset=onset)
+
+
+def run_benchmark(base: Config, detector: str | None, cases, *, seconds=4.0, onset=1.5,
+                  workers: int | None = None, scheduler: str | None = None):
+    """Every case, in parallel on the dataset engine's Dask cluster (``workers=0``: here).
+
+    The detector is named, not passed, so each worker builds its own; its module
+    must be importable there (a LocalCluster's workers share this process's path).
+    """
+    load_detector(detector)                         # a bad name fails before any work
+    if workers == 0:
+        factory = load_detector(detector)
+        return [run_case(base, c, factory, seconds=seconds, onset=onset) for c in cases]
+    from .datasets.engine import cluster
+
+    with cluster(workers, scheduler) as (client, _):
+        futures = client.map(_run_case_task, cases, base_yaml=base.to_yaml(),
+                             detector=detector, seconds=seconds, onset=onset, pure=False)
+        return client.gather(futures)
 
 
 def format_report(results, seconds: float, onset: float, wall: float) -> str:
@@ -155,10 +174,11 @@ def format_report(results, seconds: float, onset: float, wall: float) -> str:
 
 
 def main_benchmark(base: Config, detector: str | None, seconds: float, onset: float,
-                   quick: bool, out) -> list[Result]:
-    factory = load_detector(detector)
+                   quick: bool, out, workers: int | None = None,
+                   scheduler: str | None = None) -> list[Result]:
     cases = default_cases(quick)
     start = time.perf_counter()
-    results = run_benchmark(base, factory, cases, seconds=seconds, onset=onset)
+    results = run_benchmark(base, detector, cases, seconds=seconds, onset=onset,
+                            workers=workers, scheduler=scheduler)
     print(format_report(results, seconds, onset, time.perf_counter() - start), file=out)
     return results

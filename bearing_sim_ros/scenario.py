@@ -172,6 +172,25 @@ class Scenario:
         ends = [e.at + (e.data["over"] if e.kind == "grow" else 0.0) for e in self.events]
         return max(ends, default=0.0)
 
+    def length(self, initial_speed: float, max_acceleration: float) -> float:
+        """When everything the scenario starts is over: events, growths and ramps (s).
+
+        A ``speed`` set-point ramps at the config's ``max_acceleration``
+        (rad/s^2), a ``ramp`` at its own rate, each from the speed the events
+        before it left (starting at ``initial_speed``, rad/s).
+        """
+        speed, end = initial_speed, self.duration
+        for e in self.events:
+            if e.kind == "speed":
+                to, rate = e.data["to"], max_acceleration
+            elif e.kind == "ramp":
+                to, rate = e.data["to"], e.data["rate"]
+            else:
+                continue
+            end = max(end, e.at + abs(to - speed) / rate)
+            speed = to
+        return end
+
     def apply(self, rig) -> list[str]:
         """Apply everything due at the rig's next block; returns what was done, as text."""
         session = rig.session

@@ -28,7 +28,7 @@ from .physics.defects import parse_defect
 from .physics.sensor import SensorChain, streams
 
 __all__ = ["Session", "Block", "GroundTruth", "FaultState", "SpeedCommandError",
-           "IntegratorError", "CHANNELS", "defects_from"]
+           "IntegratorError", "CHANNELS", "OUTPUT_CHANNELS", "defects_from"]
 
 #: Channel name -> (kernel output columns, unit). ``<b>/accel`` is added by the sensor model.
 CHANNELS = {
@@ -47,6 +47,8 @@ CHANNELS = {
     "cage/angle": ((24,), "rad"),
 }
 BEARING_NAMES = ("left", "right")
+#: Every channel of a Block, in a fixed order.
+OUTPUT_CHANNELS = tuple(CHANNELS) + ("left/accel", "right/accel")
 
 
 class SpeedCommandError(ValueError):

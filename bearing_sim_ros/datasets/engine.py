@@ -1,0 +1,177 @@
+"""Run a design on Dask distributed, resume it, and write its manifest.
+
+The client plans, the workers simulate. By default :func:`cluster` starts a
+``LocalCluster`` of processes with one thread each, one per core, with the
+scheduler, the workers and the dashboard (if bokeh is installed) on
+127.0.0.1. Given an address (``--scheduler`` or ``DASK_SCHEDULER_ADDRESS``) it
+joins an existing cluster instead; its workers must see the dataset directory
+at the same path.
+
+Resume protocol. A worker writes a run's file under a temporary name and
+renames it into place, then writes a sidecar ``runs/<id>.json`` (also
+atomically) with the run's manifest row, the file's sha256 and the digest of
+the spec that made it. A later run of the same design skips every run whose
+file, sidecar, digest and checksum agree, and reruns the rest (failed runs
+included). So a Ctrl-C or a SIGKILL of the client loses at most the runs in
+flight, and never leaves a partial file under a run's name.
+
+The manifest (``manifest.csv`` and ``manifest.parquet``, one row per run, in
+run order) is written by the client at the end, and on an interrupt with the
+runs not done marked ``pending``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import os
+import shutil
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from .design import Design
+from .runner import base_row, execute, resumable
+from .writers import _atomic
+
+__all__ = ["cluster", "run_design", "write_manifest", "Summary", "EngineError"]
+
+log = logging.getLogger("bearing_sim_ros.datasets")
+
+#: Columns that lead the manifest, in this order; the rest follow sorted.
+LEADING = ("run_id", "file", "status", "error", "split", "seed", "sha256", "label")
+
+
+class EngineError(RuntimeError):
+    """The cluster cannot be used (unreachable scheduler, no workers)."""
+
+
+@dataclass
+class Summary:
+    runs: int
+    ok: int
+    failed: int
+    skipped: int
+    wall: float              # s
+    simulated: float         # s simulated in this invocation
+    workers: int
+
+    @property
+    def rate(self) -> float:
+        """Simulated seconds per wall second."""
+        return self.simulated / self.wall if self.wall > 0 else 0.0
+
+
+@contextlib.contextmanager
+def cluster(workers: int | None = None, scheduler: str | None = None):
+    """A connected ``distributed.Client``: to ``scheduler``, or to a new loopback LocalCluster.
+
+    Yields (client, number of workers).
+    """
+    from distributed import Client, LocalCluster
+
+    # The CLI logs at INFO; the cluster's own chatter (start, stop, every worker) is noise.
+    for name in ("distributed", "bokeh", "tornado"):
+        logging.getLogger(name).setLevel(logging.WARNING)
+    address = scheduler or os.environ.get("DASK_SCHEDULER_ADDRESS") or None
+    if address:
+        try:
+            client = Client(address, timeout="20s")
+        except (OSError, TimeoutError) as exc:
+            raise EngineError(f"cannot reach the Dask scheduler at {address!r}: {exc}") from None
+        try:
+            try:
+                client.wait_for_workers(1, timeout=60)
+            except TimeoutError:
+                raise EngineError(f"the Dask scheduler at {address!r} has no workers "
+                                  "(waited 60 s)") from None
+            yield client, len(client.scheduler_info().get("workers", {}))
+        finally:
+            client.close()
+        return
+    n = workers or os.cpu_count() or 1
+    with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
+                      dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR,
+                      worker_dashboard_address=None) as lc, Client(lc) as client:
+        yield client, n
+
+
+def write_manifest(out: Path, rows: list[dict]) -> None:
+    """``manifest.csv`` and ``manifest.parquet`` from the rows, each written atomically."""
+    import pyarrow as pa
+    import pyarrow.csv as pacsv
+    import pyarrow.parquet as pq
+
+    names = list(LEADING)
+    for row in rows:
+        names += [k for k in row if k not in names]
+    names = names[:len(LEADING)] + sorted(names[len(LEADING):])
+    columns = {}
+    for name in names:
+        values = [row.get(name) for row in rows]
+        kinds = {type(v) for v in values if v is not None}
+        if len(kinds) > 1 and not kinds <= {int, float}:
+            values = [None if v is None else str(v) for v in values]   # one type per column
+        elif kinds == {int, float}:
+            values = [None if v is None else float(v) for v in values]
+        columns[name] = values
+    table = pa.table(columns)
+    _atomic(out / "manifest.parquet", lambda p: pq.write_table(table, p))
+    _atomic(out / "manifest.csv", lambda p: pacsv.write_csv(table, p))
+
+
+def _clean(out: Path) -> None:
+    """Remove spools and temporary names (a worker killed mid-write leaves them)."""
+    shutil.rmtree(out / ".tmp", ignore_errors=True)
+    for p in (out / "runs").glob(".*.partial"):
+        p.unlink(missing_ok=True)
+
+
+def run_design(design: Design, out_dir, *, workers: int | None = None,
+               scheduler: str | None = None, progress: bool = True) -> Summary:
+    """Make every run of ``design`` in ``out_dir`` that is not already there; write the manifest."""
+    from tqdm import tqdm
+
+    out = Path(out_dir).resolve()
+    (out / "runs").mkdir(parents=True, exist_ok=True)
+    _clean(out)                                         # what an interrupted invocation left
+    _atomic(out / "design.yaml", lambda p: Path(p).write_text(design.text))
+
+    rows: dict[str, dict] = {}
+    todo = []
+    for spec in design.runs:
+        done = resumable(spec, out)
+        if done is not None:
+            rows[spec.run_id] = done
+        else:
+            todo.append(spec)
+    skipped = len(rows)
+    started = time.perf_counter()
+    simulated = 0.0
+    n_workers = 0
+    try:
+        if todo:
+            with cluster(workers, scheduler) as (client, n_workers):
+                from distributed import as_completed
+
+                futures = client.map(execute, todo, out_dir=str(out), pure=False,
+                                     key=[f"bearing-sim-run-{s.run_id}-{s.digest()[:12]}"
+                                          for s in todo])
+                with tqdm(total=len(design.runs), initial=skipped, unit="run",
+                          disable=not progress, dynamic_ncols=True) as bar:
+                    for future in as_completed(futures):
+                        row = future.result()
+                        rows[row["run_id"]] = row
+                        if row["status"] == "ok":
+                            simulated += row["duration_s"]
+                        elapsed = time.perf_counter() - started
+                        bar.set_postfix_str(f"{simulated / max(elapsed, 1e-9):.1f} sim s/s")
+                        bar.update(1)
+    finally:
+        ordered = [rows.get(s.run_id) or base_row(s) for s in design.runs]
+        write_manifest(out, ordered)
+        _clean(out)
+    statuses = [r["status"] for r in ordered]
+    return Summary(runs=len(ordered), ok=statuses.count("ok"), failed=statuses.count("failed"),
+                   skipped=skipped, wall=time.perf_counter() - started, simulated=simulated,
+                   workers=n_workers)

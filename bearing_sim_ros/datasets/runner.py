@@ -1,0 +1,135 @@
+"""One dataset run, as a worker executes it: simulate, write the file, report its row.
+
+:func:`execute` is what the engine sends to every Dask worker. It needs only
+the :class:`~.design.RunSpec` (plain data) and the dataset directory, which
+every worker must see at the same path. It drives the same :class:`~..rig.Rig`
+as the node and ``simulate`` (so scenarios behave alike), but builds no ROS
+messages, and spools each block to disk as it comes, so a run's memory does
+not grow with its duration.
+
+A run that fails (a config that diverges, a full disk) is reported in its row
+with ``status: failed`` and the error, never raised: one bad run must not
+stop the others.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from .. import __version__
+from .design import RunSpec
+from .writers import G, ChannelSpool, _atomic, write_mat, write_npz
+
+__all__ = ["execute", "sha256_of", "TRUTH_COLUMNS"]
+
+#: Characteristic frequencies at the run's speed, as manifest columns.
+TRUTH_COLUMNS = {"f_r_hz": "shaft", "ftf_hz": "ftf", "bpfo_hz": "bpfo", "bpfi_hz": "bpfi",
+                 "two_bsf_hz": "two_bsf"}
+
+
+def sha256_of(path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for chunk in iter(lambda: fh.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def base_row(spec: RunSpec) -> dict:
+    """The columns a run has whether or not it succeeds."""
+    row = {"run_id": spec.run_id, "index": spec.index, "file": spec.file, "status": "pending",
+           "error": "", "split": spec.split, "seed": int(spec.overrides["sensor.seed"]),
+           "sha256": "", "label": "", "repeat": spec.repeat, "scenario": spec.scenario_name,
+           "duration_s": spec.duration}
+    row.update(spec.overrides)
+    row.update({k: v for k, v in spec.condition.items() if k != "scenario"})
+    return row
+
+
+def execute(spec: RunSpec, out_dir: str) -> dict:
+    """Simulate ``spec`` into ``out_dir``/runs and return its manifest row."""
+    from ..config import loads
+    from ..physics.kinematics import characteristic_frequencies
+    from ..rig import Rig
+    from ..scenario import loads_scenario
+
+    out = Path(out_dir)
+    row = base_row(spec)
+    spool = None
+    try:
+        cfg = loads(spec.base_yaml, source="base").with_overrides(spec.overrides)
+        scenario = loads_scenario(spec.scenario_yaml, spec.scenario_name) \
+            if spec.scenario_yaml else None
+        rig = Rig(cfg, scenario=scenario)
+        session = rig.session
+        n = cfg.sampling.block_size
+        n_blocks = max(1, math.ceil(round(spec.duration * cfg.sampling.rate, 6) / n))
+        keep = ("t",) + spec.channels if spec.fmt == "npz" else ("right/accel", "left/accel")
+        tmp = out / ".tmp"
+        tmp.mkdir(exist_ok=True)
+        spool = ChannelSpool(tmp, n_blocks * n, keep)
+        for _ in range(n_blocks):
+            rig.before_block()
+            block = session.advance()
+            spool.append({**block.channels, "t": block.t})
+        spool.finish()
+        target = out / spec.file
+        if spec.fmt == "npz":
+            write_npz(target, spool, {"config": np.array(cfg.to_yaml()),
+                                      "version": np.array(__version__),
+                                      "run_id": np.array(spec.run_id)})
+        else:
+            write_mat(target, spec.index, spool.load("right/accel")[:, 1] / G,
+                      spool.load("left/accel")[:, 1] / G,
+                      cfg.speed.initial * 60.0 / (2.0 * math.pi),
+                      f"MATLAB 5.0 MAT-file, bearing_sim_ros {__version__}, run {spec.run_id}")
+        truth = session.ground_truth()
+        b = cfg.bearing
+        freqs = characteristic_frequencies(cfg.speed.initial, b.pitch_diameter, b.ball_diameter,
+                                           b.ball_count, b.contact_angle)
+        first = truth.faults[0] if truth.faults else None
+        row.update({
+            "status": "ok", "sha256": sha256_of(target),
+            "label": first.defect.kind if first else "none",
+            "fault_bearing": first.defect.bearing if first else "",
+            "fault_diameter_m": first.defect.diameter if first else 0.0,
+            "onset_s": first.onset if first else -1.0,
+            "load_zone_fraction": first.load_fraction if first else 0.0,
+            "fault_count": len(truth.faults),
+            "speed_rad_s": cfg.speed.initial, "speed_end_rad_s": truth.speed,
+            "sample_rate_hz": cfg.sampling.rate, "samples": n_blocks * n,
+            **{col: getattr(freqs, attr) for col, attr in TRUTH_COLUMNS.items()},
+        })
+        sidecar = target.with_suffix(".json")
+        payload = json.dumps({"digest": spec.digest(), "row": row}, sort_keys=True, default=repr)
+        _atomic(sidecar, lambda p: Path(p).write_text(payload))
+    except Exception as exc:  # noqa: BLE001 - a failed run is data, not a crash
+        text = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
+        row.update({"status": "failed", "error": f"{type(exc).__name__}: {text}"})
+    finally:
+        if spool is not None:
+            spool.discard()
+    return row
+
+
+def resumable(spec: RunSpec, out_dir: Path) -> dict | None:
+    """The finished row of ``spec`` if its file and sidecar are there and agree, else None."""
+    target = out_dir / spec.file
+    sidecar = target.with_suffix(".json")
+    if not (target.is_file() and sidecar.is_file()):
+        return None
+    try:
+        saved = json.loads(sidecar.read_text())
+    except (OSError, ValueError):
+        return None
+    row = saved.get("row", {})
+    if saved.get("digest") != spec.digest() or row.get("status") != "ok":
+        return None
+    if sha256_of(target) != row.get("sha256"):
+        return None
+    return row
