@@ -157,8 +157,20 @@ class RotorBearingModel:
                     dq = np.zeros(6)
                     dq[i] = 1e-7
                     jac[:, i] = (residual(q + dq) - residual(q - dq)) / 2e-7
-                q = q - np.linalg.solve(jac, f)
-            return np.concatenate([q * scale, np.zeros(6)])
+                try:
+                    q = q - np.linalg.solve(jac, f)
+                except np.linalg.LinAlgError:
+                    break               # flat to double precision: keep the root found
+            y0 = np.concatenate([q * scale, np.zeros(6)])
+            rest = residual(q)              # accelerations left over (m/s^2)
+            if not (np.all(np.isfinite(y0)) and np.max(np.abs(rest)) < 1e-3 * max(r.gravity,
+                                                                                1.0)):
+                raise ParameterError(
+                    f"bearing.contact_stiffness = {b.contact_stiffness!r}, rotor.shaft_stiffness ="
+                    f" {r.shaft_stiffness!r}: no static equilibrium found (residual "
+                    f"{np.max(np.abs(rest)):.3g} m/s^2); choose stiffnesses within a few decades "
+                    "of the paper's 1.334e10 N/m^1.5 and 2.5e7 N/m")
+            return y0
         finally:
             self.params[:] = saved
 
