@@ -168,7 +168,9 @@ def run_design(design: Design, out_dir, *, workers: int | None = None,
                         bar.set_postfix_str(f"{simulated / max(elapsed, 1e-9):.1f} sim s/s")
                         bar.update(1)
     finally:
-        ordered = [rows.get(s.run_id) or base_row(s) for s in design.runs]
+        # A run a worker finished after the client stopped listening is on disk all the
+        # same: its verified sidecar row stands; the rest are pending.
+        ordered = [rows.get(s.run_id) or resumable(s, out) or base_row(s) for s in design.runs]
         write_manifest(out, ordered)
         _clean(out)
     statuses = [r["status"] for r in ordered]
