@@ -19,7 +19,11 @@ from .config import Config, from_flat, with_kind_defaults
 from .io.messages import MessageStream, OutMessage
 from .simulation import Block, Session
 
-__all__ = ["Rig", "RUNTIME_KEYS", "replay"]
+__all__ = ["Rig", "RUNTIME_KEYS", "EVENT_KINDS", "replay"]
+
+#: Kinds of recorded events (``apply_event`` replays speed and config; scenario lines
+#: are informational, the scenario itself replays).
+EVENT_KINDS = ("speed", "config", "scenario")
 
 #: Keys that may change while the rig runs (all else is fixed at start).
 RUNTIME_KEYS = frozenset({

@@ -4,6 +4,15 @@ Reading is sequential and tolerant: a recording whose writer was killed ends
 in a provisional trailer instead of a summary. It is read up to its last
 complete chunk and reported as cut. A file that is not MCAP, or is damaged
 before its first message, gives a :class:`BagError` naming the file.
+
+Bags are untrusted input. Every chunk's CRC is checked (the recorder writes
+them); a chunk that fails, or that declares more than ``MAX_CHUNK_BYTES``
+uncompressed, or an unknown compression, is reported in :attr:`Bag.damage`
+and skipped, and reading goes on with the next one. No record larger than
+``MAX_RECORD_BYTES`` is ever read into memory. ``metadata.yaml`` is checked for
+shape before anything in it is used, and only names plain files inside the bag
+directory. Whatever the bytes, reading ends in messages, a :class:`BagError`
+or a report, never an exception from the parser.
 """
 
 from __future__ import annotations
@@ -13,12 +22,19 @@ from pathlib import Path
 from typing import Iterator
 
 import yaml
-from mcap.exceptions import McapError
-from mcap.records import Channel, DataEnd, Footer, Message, Metadata, Schema
+from mcap.records import Channel, Chunk, DataEnd, Footer, Message, Metadata, Schema
 from mcap.reader import make_reader
-from mcap.stream_reader import StreamReader
+from mcap.stream_reader import CRCValidationError, StreamReader, breakup_chunk
 
-__all__ = ["Bag", "BagError", "BagMessage", "open_bag"]
+__all__ = ["Bag", "BagError", "BagMessage", "Pacer", "open_bag", "MAX_CHUNK_BYTES",
+           "MAX_RECORD_BYTES"]
+
+#: The recorder's largest chunk (record_chunk_size <= 1 GiB) plus headroom; a chunk
+#: declaring more is not ours and is never decompressed.
+MAX_CHUNK_BYTES = (1 << 30) + (1 << 20)
+MAX_RECORD_BYTES = MAX_CHUNK_BYTES
+MAX_METADATA_BYTES = 16 << 20        # a rosbag2 metadata.yaml is a few kB
+COMPRESSIONS = ("", "zstd", "lz4")
 
 
 class BagError(Exception):
@@ -42,26 +58,50 @@ class Bag:
     yaml_info: dict = field(default_factory=dict)
     #: Set once reading found the end: why the recording is incomplete, or "".
     cut: str = ""
+    #: Damage found while reading and skipped over (one line each).
+    damage: list = field(default_factory=list)
     metadata: dict = field(default_factory=dict)       # the bearing_sim record
     events: list[dict] = field(default_factory=list)
 
     @property
     def state(self) -> str:
         """``complete``, ``recording`` (writer still open or killed) or ``unknown``."""
-        custom = (self.yaml_info.get("custom_data") or {})
-        return custom.get("bearing_sim.state", "unknown")
+        custom = self.yaml_info.get("custom_data")
+        state = custom.get("bearing_sim.state") if isinstance(custom, dict) else None
+        return state if isinstance(state, str) else "unknown"
+
+    def time_range(self) -> tuple[int, int] | None:
+        """(first, last) log time in ns that a finished recording's metadata.yaml declares.
+
+        None if it declares none, or if the recording never finished (its
+        metadata.yaml then lags the data by up to a second).
+        """
+        if self.state != "complete":
+            return None
+        try:
+            start = int(self.yaml_info["starting_time"]["nanoseconds_since_epoch"])
+            span = int(self.yaml_info["duration"]["nanoseconds"])
+        except (KeyError, TypeError, ValueError):
+            return None
+        return (start, start + span) if span >= 0 and start >= 0 else None
 
     def topics(self) -> dict[str, str]:
         """topic -> type: from metadata.yaml, else the MCAP summary, else the first records."""
-        found = {t["topic_metadata"]["name"]: t["topic_metadata"]["type"]
-                 for t in self.yaml_info.get("topics_with_message_count", [])}
+        found = {}
+        for t in self.yaml_info.get("topics_with_message_count", None) or []:
+            try:
+                meta = t["topic_metadata"]
+                if isinstance(meta["name"], str) and isinstance(meta["type"], str):
+                    found[meta["name"]] = meta["type"]
+            except (KeyError, TypeError):
+                continue
         if found:
             return found
         for path in self.files:
             try:
                 with open(path, "rb") as fh:
-                    summary = make_reader(fh).get_summary()
-            except (McapError, OSError, ValueError):
+                    summary = make_reader(fh, record_size_limit=MAX_RECORD_BYTES).get_summary()
+            except Exception:  # noqa: BLE001 - a damaged summary: read the records instead
                 summary = None
             if summary is not None:
                 for ch in summary.channels.values():
@@ -70,14 +110,17 @@ class Bag:
             schemas = {}
             with open(path, "rb") as fh:
                 try:
-                    for i, rec in enumerate(StreamReader(fh).records):
+                    for i, rec in enumerate(StreamReader(
+                            fh, emit_chunks=True, record_size_limit=MAX_RECORD_BYTES).records):
                         if isinstance(rec, Schema):
                             schemas[rec.id] = rec.name
                         elif isinstance(rec, Channel):
                             found[rec.topic] = schemas.get(rec.schema_id, "")
+                        elif isinstance(rec, Chunk):
+                            break               # the rig writes schemas and channels first
                         if i > 5000:
                             break
-                except (McapError, ValueError, EOFError, OSError):
+                except Exception:  # noqa: BLE001 - damaged: what was found stands
                     pass
         return found
 
@@ -88,6 +131,7 @@ class Bag:
         """
         wanted = set(topics) if topics else None
         self.cut = ""
+        self.damage = []
         self.events = []
         for path in self.files:
             yield from self._read_file(path, wanted)
@@ -117,6 +161,31 @@ class Bag:
         """Read through once (metadata, events, cut state); returns the message count."""
         return sum(1 for _ in self.messages())
 
+    def _records(self, path: Path, reader: StreamReader):
+        """Records of one file, chunks opened here: a bad chunk is reported and skipped."""
+        for rec in reader.records:
+            if not isinstance(rec, Chunk):
+                yield rec
+                continue
+            why = ""
+            if rec.compression not in COMPRESSIONS:
+                why = f"unknown compression {rec.compression[:20]!r}"
+            elif rec.uncompressed_size > MAX_CHUNK_BYTES:
+                why = (f"declares {rec.uncompressed_size} bytes uncompressed (more than "
+                       f"{MAX_CHUNK_BYTES})")
+            else:
+                try:
+                    inner = breakup_chunk(rec, validate_crc=True)
+                except CRCValidationError:
+                    why = "CRC mismatch"
+                except Exception as exc:  # noqa: BLE001 - any parse failure is damage
+                    why = f"unreadable ({type(exc).__name__})"
+            if why:
+                self.damage.append(f"{path.name}: chunk of log times {rec.message_start_time}"
+                                   f"..{rec.message_end_time} ns skipped: {why}")
+                continue
+            yield from inner
+
     def _read_file(self, path: Path, wanted) -> Iterator[BagMessage]:
         schemas: dict[int, str] = {}
         channels: dict[int, tuple[str, str]] = {}
@@ -124,22 +193,27 @@ class Bag:
         finished = False
         try:
             with open(path, "rb") as fh:
-                reader = StreamReader(fh, skip_magic=False, emit_chunks=False)
-                for rec in reader.records:
+                reader = StreamReader(fh, skip_magic=False, emit_chunks=True, validate_crcs=True,
+                                      record_size_limit=MAX_RECORD_BYTES)
+                for rec in self._records(path, reader):
                     if isinstance(rec, Schema):
                         schemas[rec.id] = rec.name
                     elif isinstance(rec, Channel):
                         channels[rec.id] = (rec.topic, schemas.get(rec.schema_id, ""))
                     elif isinstance(rec, Message):
+                        if rec.channel_id not in channels:
+                            self.damage.append(f"{path.name}: a message on unknown channel "
+                                               f"{rec.channel_id} skipped")
+                            continue
                         topic, kind = channels[rec.channel_id]
                         count += 1
                         if wanted is None or topic in wanted:
                             yield BagMessage(topic, kind, rec.log_time, rec.data)
                     elif isinstance(rec, Metadata):
                         if rec.name == "bearing_sim" and not self.metadata:
-                            self.metadata = dict(rec.metadata)
+                            self.metadata = {str(k): str(v) for k, v in rec.metadata.items()}
                         elif rec.name == "bearing_sim.event" and path == self.files[0]:
-                            self.events.append(dict(rec.metadata))
+                            self.events.append({str(k): str(v) for k, v in rec.metadata.items()})
                     elif isinstance(rec, DataEnd):
                         finished = True
                     elif isinstance(rec, Footer):
@@ -150,8 +224,13 @@ class Bag:
                         break
         except FileNotFoundError:
             raise BagError(f"{str(path)!r}: file listed in metadata.yaml is missing") from None
-        except (McapError, ValueError, KeyError, OSError, EOFError) as exc:
-            why = str(exc) or type(exc).__name__
+        except CRCValidationError as exc:
+            # The data section's CRC, checked at DataEnd: every message has been read by
+            # then, and a damaged chunk was already reported.
+            if not self.damage:
+                self.damage.append(f"{path.name}: data section CRC mismatch ({exc})")
+        except Exception as exc:  # noqa: BLE001 - untrusted bytes: any parse failure is damage
+            why = (str(exc) or type(exc).__name__)[:200]
             if count == 0 and not channels:
                 raise BagError(f"{str(path)!r} is not a readable MCAP file: damaged or "
                                f"truncated before its first message ({why})") from None
@@ -160,6 +239,51 @@ class Bag:
         else:
             if not finished and not self.cut:
                 self.cut = f"{path.name} ends without a footer after {count} messages"
+
+
+#: A log time this far past the last good one is damage, not a gap (the rig's largest
+#: gap between recorded messages is one ground-truth period, 1 s).
+MAX_JUMP_NS = 5_000_000_000
+
+
+@dataclass
+class Pacer:
+    """Sorts log times into ones to wait for and ones to send at once.
+
+    A log time outside the range metadata.yaml declares, earlier than the last
+    good one, or more than ``MAX_JUMP_NS`` after it, is damage: it is counted
+    (``anomalies``, with the first few in ``examples``) and must never be waited
+    for, however far away it points.
+    """
+
+    time_range: tuple[int, int] | None = None
+    last: int | None = None
+    anomalies: int = 0
+    examples: list = field(default_factory=list)
+
+    def good(self, m: BagMessage) -> bool:
+        t = m.log_time
+        bad = ""
+        if self.time_range is not None and not (self.time_range[0] <= t <= self.time_range[1]):
+            bad = (f"outside the recorded range {self.time_range[0] * 1e-9:.3f}.."
+                   f"{self.time_range[1] * 1e-9:.3f} s")
+        elif self.last is not None and t < self.last:
+            bad = f"earlier than the message before ({self.last * 1e-9:.3f} s)"
+        elif self.last is not None and t - self.last > MAX_JUMP_NS:
+            bad = f"{(t - self.last) * 1e-9:.3f} s after the message before"
+        if bad:
+            self.anomalies += 1
+            if len(self.examples) < 3:
+                self.examples.append(f"{m.topic} at log time {t * 1e-9:.6f} s: {bad}")
+            return False
+        self.last = t
+        return True
+
+    def report(self) -> str:
+        if not self.anomalies:
+            return ""
+        return (f"{self.anomalies} messages with damaged log times were sent without waiting "
+                f"(e.g. {'; '.join(self.examples)})")
 
 
 def open_bag(path) -> Bag:
@@ -183,10 +307,22 @@ def open_bag(path) -> Bag:
             _check_magic(m)
         return Bag(p, mcaps)
     try:
+        if meta.stat().st_size > MAX_METADATA_BYTES:
+            raise ValueError(f"{meta.stat().st_size} bytes, more than {MAX_METADATA_BYTES}")
         info = yaml.safe_load(meta.read_text())["rosbag2_bagfile_information"]
-        files = [p / f for f in info["relative_file_paths"]]
-    except (yaml.YAMLError, KeyError, TypeError) as exc:
+        names = info["relative_file_paths"]
+        if not isinstance(info, dict) or not isinstance(names, list) or not names:
+            raise TypeError("relative_file_paths is not a list of files")
+        for f in names:
+            # Plain names of files inside the bag: never a path that leaves it.
+            if not isinstance(f, str) or not f or "/" in f or "\\" in f or f in (".", ".."):
+                raise TypeError(f"relative_file_paths entry {str(f)[:80]!r} is not a file "
+                                "name inside the bag")
+        files = [p / f for f in names]
+    except (yaml.YAMLError, KeyError, TypeError, UnicodeDecodeError, ValueError) as exc:
         raise BagError(f"{str(meta)!r}: not a rosbag2 metadata file ({exc})") from None
+    except OSError as exc:
+        raise BagError(f"{str(meta)!r}: {exc.strerror or exc}") from None
     if info.get("storage_identifier") != "mcap":
         raise BagError(f"{str(meta)!r}: storage {info.get('storage_identifier')!r} is not mcap")
     for f in files:

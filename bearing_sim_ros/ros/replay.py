@@ -21,7 +21,7 @@ from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
-from ..io.bag import BagError, open_bag
+from ..io.bag import BagError, Pacer, open_bag
 from .convert import MSG_CLASSES
 
 __all__ = ["main", "Replayer"]
@@ -43,6 +43,7 @@ class Replayer(Node):
         self._pubs = {}
         self._clock_pub = self.create_publisher(Clock, "/clock", qos) if clock else None
         self.published = 0
+        self.pacer = Pacer()
         # Every publisher exists before playback, so subscribers discover them in time.
         for topic, kind in bag.topics().items():
             if (self.topics is None or topic in self.topics) and not (clock and topic == "/clock"):
@@ -60,16 +61,22 @@ class Replayer(Node):
         return pub
 
     def play_once(self, ok=rclpy.ok) -> bool:
-        """One pass through the bag; False if interrupted."""
+        """One pass through the bag; False if interrupted.
+
+        A message whose log time is damaged (see :class:`Pacer`) is sent at once
+        and never waited for; the count goes to :attr:`pacer`.
+        """
         start_wall = None
         first = None
         last_clock = None
+        self.pacer = Pacer(self.bag.time_range())
         for m in self.bag.messages(self.topics):
             if self.clock and m.topic == "/clock":
                 continue            # our own /clock replaces the recorded one
-            if first is None:
+            on_time = self.pacer.good(m)
+            if on_time and first is None:
                 first, start_wall = m.log_time, time.monotonic()
-            due = start_wall + (m.log_time - first) * 1e-9 / self.rate
+            due = start_wall + (m.log_time - first) * 1e-9 / self.rate if on_time else 0.0
             while True:
                 if not ok():
                     return False
@@ -77,7 +84,7 @@ class Replayer(Node):
                 if wait <= 0:
                     break
                 time.sleep(min(wait, 0.05))
-            if self._clock_pub is not None and m.log_time != last_clock:
+            if self._clock_pub is not None and on_time and m.log_time != last_clock:
                 msg = Clock()
                 msg.clock.sec, msg.clock.nanosec = divmod(m.log_time, 1_000_000_000)
                 self._clock_pub.publish(msg)
@@ -128,6 +135,10 @@ def main(args=None) -> int:
                 break
         if bag.cut and not warning:
             print(f"bag_replay: warning: the recording was cut: {bag.cut}", file=sys.stderr)
+        for line in bag.damage:
+            print(f"bag_replay: warning: {line}", file=sys.stderr)
+        if node.pacer.report():
+            print(f"bag_replay: warning: {node.pacer.report()}", file=sys.stderr)
         node.get_logger().info(f"replayed {node.published} messages from {opts.bag}")
     except BagError as exc:
         print(f"bag_replay: error: {exc}", file=sys.stderr)
