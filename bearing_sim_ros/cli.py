@@ -94,7 +94,7 @@ def _open_recorder(path, cfg, source, node="/bearing_sim", start_sample=0, scena
                                max_bytes=c.record_max_bytes, max_duration=c.record_max_duration)
     except RecorderError as exc:
         raise CliError(str(exc)) from None
-    return RecordingSink(recorder, node=node)
+    return RecordingSink(recorder, node=node, min_free_bytes=c.record_min_free_bytes)
 
 
 def cmd_simulate(args) -> int:
@@ -187,7 +187,16 @@ def _run_blocks(args, cfg, rig, n_blocks, sink, viewers, spool) -> None:
                   f"{session.time:.2f} s simulated", file=sys.stderr)
         raise
     except RecorderError as exc:
-        raise CliError(str(exc)) from None
+        for v in viewers:
+            v.close()
+        kept = ""
+        if sink is not None:
+            try:
+                sink.close()        # finalise what was written (a full disk may refuse)
+                kept = f"; {args.record} finalised with the {session.time:.2f} s before it"
+            except RecorderError:
+                pass
+        raise CliError(f"{exc}{kept}") from None
     except IntegratorError as exc:
         for v in viewers:
             v.close()

@@ -27,7 +27,14 @@ class RigParams(Validated):
     real_time_factor: float = spec(1.0, "", "simulated seconds per wall second "
                                    "(0 = as fast as possible)", ge=0, le=1000)
     record_path: str = spec("", "", "record every topic to this new rosbag2 directory "
-                            "('' = off; settable at runtime to start or stop)")
+                            "('' = off; settable at runtime to start or stop, then only under "
+                            "record_root)")
+    record_root: str = spec("", "", "read-only: the directory a record_path or rerun save target "
+                            "set at runtime must lie under ('' = the node's working directory "
+                            "at start)")
+    record_min_free_bytes: int = spec(256 * 2**20, "B", "read-only: recording stops cleanly, as "
+                                      "on a full disk, when its disk has less free space (0 = "
+                                      "never)", ge=0, le=2**62)
     record_max_bytes: int = spec(0, "B", "start a new .mcap file after this size (0 = never)",
                                  ge=0, le=2**62)
     record_max_duration: float = spec(0.0, "s", "start a new .mcap file after this span of "
@@ -42,7 +49,10 @@ class RigParams(Validated):
                       "(on 127.0.0.1:rerun_port), connect (to the viewer at rerun_target)",
                       choices=RERUN_MODES)
     rerun_target: str = spec("", "", "save: .rrd path; connect: viewer URL "
-                             "(default rerun+http://127.0.0.1:<rerun_port>/proxy)")
+                             "(default rerun+http://127.0.0.1:<rerun_port>/proxy; loopback only "
+                             "unless rerun_allow_remote)")
+    rerun_allow_remote: bool = spec(False, "", "read-only: let rerun connect reach a viewer on "
+                                    "another host")
     rerun_port: int = spec(9876, "", "gRPC port on 127.0.0.1 for rerun serve/connect",
                            ge=1, le=65535)
     rerun_web_port: int = spec(0, "", "serve also a web viewer on 127.0.0.1 at this port "

@@ -17,6 +17,7 @@ from bearing_sim_ros import cli
 from bearing_sim_ros.io import recorder as rec_mod
 from bearing_sim_ros.io.bag import BagError, open_bag
 from bearing_sim_ros.io.blocks import decode
+from bearing_sim_ros.ros.convert import diagnostic_values
 
 from bag_helpers import block_arrays, mcap_messages, rosbags_messages
 from conftest import PAPER
@@ -92,8 +93,10 @@ def test_real_full_disk(tmp_path):
     if not mount_tiny_tmpfs(disk, "6m"):
         pytest.skip("cannot mount a tmpfs here (needs root); the simulated ENOSPC test covers it")
     try:
+        # The free-space floor off: this is the path of a disk that really fills up.
         res = subprocess.run([str(BIN / "bearing-sim"), "simulate", "--config", str(PAPER),
-                              "-d", "10", "-q", "--record", str(disk / "bag")],
+                              "-d", "10", "-q", "--set", "record_min_free_bytes=0",
+                              "--record", str(disk / "bag")],
                              capture_output=True, text=True, timeout=300)
         assert res.returncode == 2
         assert "disk full" in res.stderr and str(disk / "bag") in res.stderr
@@ -102,6 +105,50 @@ def test_real_full_disk(tmp_path):
         assert len(rosbags_messages(disk / "bag")) == len(msgs)
     finally:
         subprocess.run(["umount", str(disk)])
+
+
+def test_recording_stops_cleanly_at_the_free_space_floor(tmp_path):
+    """A 24 MB disk and a 16 MB floor: the bag stops, finalised, before the disk is full."""
+    disk = tmp_path / "disk"
+    if not mount_tiny_tmpfs(disk, "24m"):
+        pytest.skip("cannot mount a tmpfs here (needs root); the node test fakes the free space")
+    try:
+        res = subprocess.run([str(BIN / "bearing-sim"), "simulate", "--config", str(PAPER),
+                              "-d", "10", "-q", "--set", "record_min_free_bytes=16000000",
+                              "--record", str(disk / "bag")],
+                             capture_output=True, text=True, timeout=300)
+        assert res.returncode == 2
+        assert "below record_min_free_bytes = 16000000" in res.stderr
+        assert "finalised" in res.stderr and "Traceback" not in res.stderr
+        free = os.statvfs(disk).f_bavail * os.statvfs(disk).f_frsize
+        assert free > 10_000_000                  # stopped at the floor, not at the end
+        bag = open_bag(disk / "bag")
+        assert bag.quick_check() == "" and bag.state == "complete"   # finalised, indexed
+        assert len(rosbags_messages(disk / "bag")) > 100
+    finally:
+        subprocess.run(["umount", str(disk)])
+
+
+def test_node_stops_recording_at_the_floor_and_reports_it(tmp_path, monkeypatch):
+    free = {"bytes": 10**12}
+    monkeypatch.setattr(rec_mod, "free_bytes", lambda path: free["bytes"])
+    bag = tmp_path / "bag"
+    with in_process_rig(real_time_factor=5.0, record_path=str(bag),
+                        record_min_free_bytes=5 * 10**8) as (rig, probe, rec, spin):
+        spin(lambda: rig.blocks_published >= 30)
+        assert rig.recording is not None
+        free["bytes"] = 4 * 10**8                  # the disk fills up from elsewhere
+        spin(lambda: rig.recording is None, timeout=20)
+        assert "below record_min_free_bytes = 500000000" in rig.recording_error
+        n = rig.blocks_published
+        spin(lambda: rig.blocks_published >= n + 20)    # the rig streams on
+        rig.publish_diagnostics()
+        spin(lambda: rec["/diagnostics"] and "below record_min_free_bytes" in
+             diagnostic_values(rec["/diagnostics"][-1].status[0])["recording"])
+        values = diagnostic_values(rec["/diagnostics"][-1].status[0])
+        assert values["record_min_free_bytes"] == "500000000"
+    b = open_bag(bag)
+    assert b.quick_check() == "" and b.state == "complete"
 
 
 def test_node_recording_equals_cli_recording(tmp_path):
@@ -125,7 +172,8 @@ def test_node_recording_with_runtime_changes_regenerates_bit_identical(tmp_path)
 
     bag = tmp_path / "live"
     with in_process_rig(real_time_factor=5.0, fault__type="none", speed__max_acceleration=400.0,
-                        sensor__noise_stddev=0.3) as (rig, probe, rec, spin):
+                        sensor__noise_stddev=0.3, record_root=str(tmp_path)) as (
+            rig, probe, rec, spin):
         spin(lambda: rig.blocks_published >= 5)
         client = AsyncParameterClient(probe, NS)
         spin(client.services_are_ready, timeout=10)
@@ -180,8 +228,9 @@ def test_node_survives_a_full_disk(tmp_path):
     if not mount_tiny_tmpfs(disk, "4m"):
         pytest.skip("cannot mount a tmpfs here (needs root)")
     try:
-        with in_process_rig(real_time_factor=5.0, record_path=str(disk / "bag")) as (
-                rig, probe, rec, spin):
+        # The floor off: the disk really fills up.
+        with in_process_rig(real_time_factor=5.0, record_path=str(disk / "bag"),
+                            record_min_free_bytes=0) as (rig, probe, rec, spin):
             spin(lambda: rig.recording_error != "", timeout=60)
             assert "disk full" in rig.recording_error
             n = rig.blocks_published

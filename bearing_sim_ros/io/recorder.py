@@ -38,6 +38,7 @@ from .. import __version__
 from .ros_types import QOS_YAML, SCHEMAS, TYPE_HASHES, qos_profiles
 
 __all__ = ["BagRecorder", "RecorderError", "RecordingSink", "COMPRESSIONS", "check_record_path",
+           "path_under_root", "free_bytes",
            "recording_metadata", "resolve_topic"]
 
 MAGIC = b"\x89MCAP0\r\n"
@@ -48,6 +49,9 @@ METADATA_PERIOD = 1.0   # s of wall time between metadata.yaml refreshes
 
 class RecorderError(OSError):
     """The recording cannot be created or written; the message names the path."""
+
+    def __str__(self) -> str:
+        return self.strerror if self.strerror else super().__str__()   # no "[Errno N]" prefix
 
 
 def _trailer() -> bytes:
@@ -135,6 +139,38 @@ def check_record_path(path) -> None:
         if not os.access(parent, os.W_OK | os.X_OK):
             raise RecorderError(errno.EACCES, f"cannot record to {str(p)!r}: parent directory "
                                 f"{str(parent)!r} is not writable")
+
+
+def path_under_root(path, root) -> Path:
+    """``path`` resolved (relative paths are taken inside ``root``), if it stays under ``root``.
+
+    Symbolic links are resolved on both sides, so neither ``..`` nor a link can
+    lead out; a target that is itself a link is refused outright.
+
+    Raises:
+        RecorderError: naming both paths.
+    """
+    root_path = Path(root or os.getcwd()).resolve()
+    p = Path(path)
+    joined = p if p.is_absolute() else root_path / p
+    if joined.is_symlink():
+        raise RecorderError(errno.EPERM, f"record path {str(path)!r} is a symbolic link; give a "
+                            f"new directory under record_root = {str(root_path)!r}")
+    resolved = joined.resolve()
+    if resolved != root_path and root_path not in resolved.parents:
+        raise RecorderError(errno.EPERM, f"record path {str(path)!r} (resolves to "
+                            f"{str(resolved)!r}) leaves record_root = {str(root_path)!r}; "
+                            "runtime paths must lie under it")
+    return resolved
+
+
+def free_bytes(path) -> int:
+    """Bytes free for an unprivileged writer on the file system holding ``path``."""
+    p = Path(path)
+    while not p.exists() and p != p.parent:
+        p = p.parent
+    st = os.statvfs(p)
+    return st.f_bavail * st.f_frsize
 
 
 class BagRecorder:
@@ -402,13 +438,32 @@ class RecordingSink:
         skip: absolute topic names not to record.
     """
 
-    def __init__(self, recorder: BagRecorder, node: str = "/bearing_sim", skip=()):
+    #: Blocks between free-space checks (0.5 s at the default 50 blocks/s).
+    CHECK_EVERY = 25
+
+    def __init__(self, recorder: BagRecorder, node: str = "/bearing_sim", skip=(),
+                 min_free_bytes: int = 0):
         self.recorder = recorder
         self.node = node
         self.skip = set(skip)
+        self.min_free_bytes = int(min_free_bytes)
+        self.free = -1                      # bytes free at the last check (-1: not checked)
+        self._blocks = 0
         self._names: dict[str, str] = {}
 
+    def check_space(self) -> None:
+        """Raise RecorderError (ENOSPC) when the disk has less than ``min_free_bytes`` free."""
+        self.free = free_bytes(self.recorder.path)
+        if self.min_free_bytes and self.free < self.min_free_bytes:
+            raise RecorderError(errno.ENOSPC, f"recording {str(self.recorder.path)!r} stopped: "
+                                f"{self.free / 1e6:.1f} MB free on its disk, below "
+                                f"record_min_free_bytes = {self.min_free_bytes} "
+                                f"({self.min_free_bytes / 1e6:.1f} MB)")
+
     def write(self, block, messages) -> None:
+        if self._blocks % self.CHECK_EVERY == 0:
+            self.check_space()
+        self._blocks += 1
         for m in messages:
             name = self._names.get(m.topic)
             if name is None:

@@ -97,6 +97,42 @@ def _wait_listening(port: int, proc, timeout: float = 20.0) -> None:
     raise RerunError(f"the rerun server did not listen on 127.0.0.1:{port} within {timeout:g} s")
 
 
+def check_target(url: str, allow_remote: bool = False) -> str:
+    """The host of a rerun+http URL; RerunError unless it is loopback or remote is allowed.
+
+    Only literal loopback addresses and ``localhost`` count as loopback: a name
+    that merely resolves to 127.0.0.1 today could resolve elsewhere tomorrow.
+
+    >>> check_target("rerun+http://127.0.0.1:9876/proxy")
+    '127.0.0.1'
+    >>> check_target("rerun+http://10.1.2.3:9876/proxy")
+    Traceback (most recent call last):
+    ...
+    bearing_sim_ros.io.rerun_sink.RerunError: rerun_target = 'rerun+http://10.1.2.3:9876/proxy': host 10.1.2.3 is not loopback; a viewer on another host needs rerun_allow_remote (read-only, set at start)
+    """
+    import ipaddress
+    from urllib.parse import urlparse
+
+    try:
+        parsed = urlparse(url.replace("rerun+http", "http", 1))
+        host = parsed.hostname or ""
+        parsed.port                                     # raises on a bad port
+    except ValueError as exc:
+        raise RerunError(f"rerun_target = {url!r}: {exc}") from None
+    if parsed.scheme not in ("http", "https") or not host:
+        raise RerunError(f"rerun_target = {url!r}: expected rerun+http://HOST:PORT/proxy")
+    if allow_remote or host == "localhost":
+        return host
+    try:
+        loopback = ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        loopback = False
+    if not loopback:
+        raise RerunError(f"rerun_target = {url!r}: host {host} is not loopback; a viewer on "
+                         "another host needs rerun_allow_remote (read-only, set at start)")
+    return host
+
+
 def _check_reachable(url: str, timeout: float = 1.0) -> None:
     """Raise RerunError unless something listens at the host:port of a rerun+http URL."""
     from urllib.parse import urlparse
@@ -160,12 +196,13 @@ class RerunSink:
         batch: blocks sent per ``send_columns`` call.
         recording_id: ties several processes' data into one recording.
         memory_limit: server buffer for late viewers (serve).
+        allow_remote: let connect mode reach a viewer that is not on loopback.
     """
 
     def __init__(self, config, mode: str, target: str = "", *, port: int = 9876,
                  web_port: int = 0, decimation: int = 8, batch: int = 10,
                  recording_id: str | None = None, memory_limit: str = "512MiB",
-                 application_id: str = "bearing_sim"):
+                 application_id: str = "bearing_sim", allow_remote: bool = False):
         if mode not in MODES or mode == "off":
             raise RerunError(f"rerun = {mode!r}: one of save, serve, connect (or off for none)")
         if decimation < 1:
@@ -195,6 +232,7 @@ class RerunSink:
             self.rec.save(self.path, default_blueprint=blueprint)
         elif mode == "connect":
             self.url = target or f"rerun+http://127.0.0.1:{port}/proxy"
+            check_target(self.url, allow_remote)
             _check_reachable(self.url)
             self.rec.connect_grpc(self.url, default_blueprint=blueprint)
         else:

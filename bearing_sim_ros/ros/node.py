@@ -12,8 +12,11 @@ from __future__ import annotations
 
 import collections
 import math
+import os
 import sys
+import threading
 import time
+from pathlib import Path
 
 import numpy as np
 import rclpy
@@ -30,7 +33,8 @@ from std_msgs.msg import Float64
 from ..config import Config, ConfigError, KNOWN_KEYS, from_flat
 from ..io import messages
 from ..io.recorder import (BagRecorder, RecorderError, RecordingSink, check_record_path,
-                           recording_metadata)
+                           path_under_root, recording_metadata)
+from ..io.rerun_sink import RerunError, check_target
 from ..physics.params import ParameterError
 from ..rig import Rig
 from ..simulation import IntegratorError, SpeedCommandError
@@ -81,6 +85,11 @@ class BearingSimNode(Node):
         self.recording_error = ""
         self.viewer = None
         self.viewer_error = ""
+        # Runtime record paths and rerun save targets stay under this (read-only) directory.
+        self.record_root = Path(config.rig.record_root or os.getcwd()).resolve()
+        self._rerun_opened: collections.deque = collections.deque()   # (generation, sink, error)
+        self._rerun_generation = 0
+        self._rerun_threads: list[threading.Thread] = []
 
         qos_opts = QoSOverridingOptions.with_default_policies
         self._pubs = {topic: self.create_publisher(MSG_CLASSES[kind], f"~/{topic}", PUBLISHER_QOS,
@@ -115,7 +124,7 @@ class BearingSimNode(Node):
         if self.config.rig.record_path:
             self.start_recording(self.config.rig.record_path)
         if self.config.rig.rerun != "off":
-            self.start_rerun()
+            self.start_rerun(background=self.config.rig.rerun != "save")
         c = self.config
         fault = ", ".join(f"{f.defect.kind} {f.defect.diameter * 1e3:g} mm on {f.defect.bearing}"
                           for f in self.session.faults) or "healthy"
@@ -196,6 +205,8 @@ class BearingSimNode(Node):
 
     def step(self):
         """Advance one block and hand it to every publisher and sink; returns the block."""
+        if self._rerun_opened:
+            self._adopt_rerun()
         try:
             self.rig.before_block()
         except ParameterError as exc:          # a scenario event that cannot apply
@@ -294,13 +305,26 @@ class BearingSimNode(Node):
     def _validate_parameters(self, params) -> SetParametersResult:
         try:
             new = self._candidate(params)
-            path = new.rig.record_path
-            if path and path != self.config.rig.record_path:
-                check_record_path(path)
-        except (ParameterError, RecorderError) as exc:
+            self._check_sink_targets(new, {p.name for p in params})
+        except (ParameterError, RecorderError, RerunError) as exc:
             self.get_logger().warning(f"parameter set refused: {exc}")
             return SetParametersResult(successful=False, reason=str(exc))
         return SetParametersResult(successful=True)
+
+    def _check_sink_targets(self, new: Config, names: set) -> None:
+        """What a DDS peer may point the sinks at: paths under record_root, loopback viewers.
+
+        Raises:
+            RecorderError, RerunError: naming the value and the limit it breaks.
+        """
+        r = new.rig
+        if "record_path" in names and r.record_path and r.record_path != self.config.rig.record_path:
+            check_record_path(path_under_root(r.record_path, self.record_root))
+        if r.rerun == "save" and ({"rerun", "rerun_target"} & names) and r.rerun_target:
+            path_under_root(r.rerun_target, self.record_root)
+        if r.rerun == "connect" and ({"rerun", "rerun_target", "rerun_port"} & names):
+            check_target(r.rerun_target or f"rerun+http://127.0.0.1:{r.rerun_port}/proxy",
+                         r.rerun_allow_remote)
 
     def _apply_parameters(self, params) -> None:
         old = self.config
@@ -328,7 +352,7 @@ class BearingSimNode(Node):
         if new.rig.record_path != old.rig.record_path:
             self.stop_recording()
             if new.rig.record_path:
-                self.start_recording(new.rig.record_path)
+                self.start_recording(str(path_under_root(new.rig.record_path, self.record_root)))
         rerun_keys = ("rerun", "rerun_target", "rerun_port", "rerun_web_port",
                       "rerun_decimation")
         if any(getattr(new.rig, k) != getattr(old.rig, k) for k in rerun_keys):
@@ -372,7 +396,7 @@ class BearingSimNode(Node):
             return False
         for event in self.rig.events:       # what happened before the recording began
             recorder.add_event(event)
-        self.recording = RecordingSink(recorder, node=fqn)
+        self.recording = RecordingSink(recorder, node=fqn, min_free_bytes=c.record_min_free_bytes)
         self.sinks.append(self.recording)
         self.recording_error = ""
         rate = 6 * self.config.sampling.rate * 2 * 8 / 1e6
@@ -380,39 +404,99 @@ class BearingSimNode(Node):
                                "compression) until record_path is cleared or the node stops")
         return True
 
-    def start_rerun(self) -> bool:
-        """Open the rerun dashboard from the ``rerun*`` parameters; a failure only warns."""
-        from ..io.rerun_sink import RerunError, RerunSink
+    def start_rerun(self, background: bool = True) -> None:
+        """Open the rerun dashboard from the ``rerun*`` parameters; a failure only warns.
+
+        It opens on a thread of its own, since reaching a viewer or starting the
+        server can take seconds: the pacing thread never waits, and the sink
+        joins the others at the first block after it is ready. A previous
+        dashboard's close (which may hold its port) finishes first. At start-up
+        a ``save`` dashboard opens in place (``background=False``), so the file
+        has every block.
+        """
+        from ..io.rerun_sink import RerunSink
 
         c = self.config.rig
-        try:
-            self.viewer = RerunSink(self.config, c.rerun, c.rerun_target, port=c.rerun_port,
-                                    web_port=c.rerun_web_port, decimation=c.rerun_decimation)
-        except (RerunError, OSError, RuntimeError) as exc:
-            self.viewer = None
-            self.viewer_error = str(exc)
-            self.get_logger().warning(f"rerun {c.rerun} failed: {exc}; the rig goes on "
-                                      "without it")
-            return False
-        self.viewer_error = ""
-        self.sinks.append(self.viewer)
-        where = {"save": self.viewer.path, "connect": self.viewer.url}.get(c.rerun)
-        if c.rerun == "serve":
-            where = (f"{self.viewer.url} (127.0.0.1 only): `rerun --connect {self.viewer.url}`"
-                     + (f", or open {self.viewer.web_url}" if self.viewer.web_url else ""))
-        self.get_logger().info(f"rerun {c.rerun}: {where}")
-        return True
+        self._rerun_generation += 1
+        generation = self._rerun_generation
+        args = (self.config, c.rerun, c.rerun_target)
+        kwargs = dict(port=c.rerun_port, web_port=c.rerun_web_port,
+                      decimation=c.rerun_decimation, allow_remote=c.rerun_allow_remote)
 
-    def stop_rerun(self) -> None:
-        if self.viewer is None:
+        closing = [t for t in self._rerun_threads if t.name == "rerun-close" and t.is_alive()]
+
+        def open_sink():
+            for t in closing:
+                t.join(timeout=10.0)
+            try:
+                sink, error = RerunSink(*args, **kwargs), ""
+            except Exception as exc:  # noqa: BLE001 - any failure is reported, never raised
+                sink, error = None, str(exc)
+            self._rerun_opened.append((generation, sink, error))
+
+        self.viewer_error = ""
+        if not background:
+            open_sink()
+            self._adopt_rerun()
             return
+        thread = threading.Thread(target=open_sink, name=f"rerun-{c.rerun}", daemon=True)
+        self._rerun_threads.append(thread)
+        thread.start()
+
+    def _adopt_rerun(self) -> None:
+        """Take a sink the opening thread finished (on the pacing thread, between blocks)."""
+        while self._rerun_opened:
+            generation, sink, error = self._rerun_opened.popleft()
+            if generation != self._rerun_generation:         # superseded by a later change
+                if sink is not None:
+                    self._close_in_background(sink)
+                continue
+            mode = self.config.rig.rerun
+            if sink is None:
+                self.viewer, self.viewer_error = None, error
+                self.get_logger().warning(f"rerun {mode} failed: {error}; the rig goes on "
+                                          "without it")
+                continue
+            self.viewer, self.viewer_error = sink, ""
+            self.sinks.append(sink)
+            where = {"save": sink.path, "connect": sink.url}.get(mode)
+            if mode == "serve":
+                where = (f"{sink.url} (127.0.0.1 only): `rerun --connect {sink.url}`"
+                         + (f", or open {sink.web_url}" if sink.web_url else ""))
+            self.get_logger().info(f"rerun {mode}: {where}")
+
+    def _close_in_background(self, sink) -> None:
+        def close():
+            try:
+                sink.close()
+            except Exception as exc:  # noqa: BLE001
+                self._say("warning", f"closing rerun: {exc}")
+        thread = threading.Thread(target=close, name="rerun-close", daemon=True)
+        self._rerun_threads.append(thread)
+        thread.start()
+
+    def stop_rerun(self, wait: bool = False) -> None:
+        """Close the dashboard; its last flush runs off the pacing thread unless ``wait``."""
+        self._rerun_generation += 1                     # an opening in flight is superseded
         viewer, self.viewer = self.viewer, None
-        if viewer in self.sinks:
+        if viewer is not None and viewer in self.sinks:
             self.sinks.remove(viewer)
-        try:
-            viewer.close()
-        except Exception as exc:  # noqa: BLE001
-            self._say("warning", f"closing rerun: {exc}")
+        if wait:
+            for thread in self._rerun_threads:
+                thread.join(timeout=10.0)
+            self._rerun_threads = []
+            while self._rerun_opened:
+                _, late, _ = self._rerun_opened.popleft()
+                if late is not None:
+                    late.close()
+            if viewer is not None:
+                try:
+                    viewer.close()
+                except Exception as exc:  # noqa: BLE001
+                    self._say("warning", f"closing rerun: {exc}")
+        elif viewer is not None:
+            self._close_in_background(viewer)
+        self._rerun_threads = [t for t in self._rerun_threads if t.is_alive()]
 
     def stop_recording(self) -> None:
         """Finalise the current recording, if any."""
@@ -477,8 +561,12 @@ class BearingSimNode(Node):
             "sinks": ",".join(type(s).__name__ for s in self.sinks) or "none",
             "recording": (str(self.recording.recorder.path) if self.recording else
                           (f"failed: {self.recording_error}" if self.recording_error else "off")),
+            "record_root": str(self.record_root),
+            "record_min_free_bytes": self.config.rig.record_min_free_bytes,
+            "record_free_bytes": self.recording.free if self.recording else -1,
             "rerun": (self.config.rig.rerun if self.viewer else
-                      (f"failed: {self.viewer_error}" if self.viewer_error else "off")),
+                      (f"failed: {self.viewer_error}" if self.viewer_error else
+                       ("opening" if self.config.rig.rerun != "off" else "off"))),
         }
         out = messages.diagnostics(hw, sim, [(level, f"{hw}: rig", text, values)])
         self._pubs["/diagnostics"].publish(to_msg(out))
@@ -494,7 +582,7 @@ class BearingSimNode(Node):
     def close(self) -> None:
         """Finalise every sink (recordings are closed with their index)."""
         self.stop_recording()
-        self.stop_rerun()
+        self.stop_rerun(wait=True)
         for sink in self.sinks:
             try:
                 sink.close()
