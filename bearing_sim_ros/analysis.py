@@ -39,9 +39,10 @@ class Spectrum:
     amplitude: np.ndarray  # units of the input
 
     def window(self, lo: float, hi: float) -> tuple[np.ndarray, np.ndarray]:
-        """(freqs, amplitude) with lo <= f <= hi."""
-        sel = (self.freqs >= lo) & (self.freqs <= hi)
-        return self.freqs[sel], self.amplitude[sel]
+        """(freqs, amplitude) with lo <= f <= hi (``freqs`` ascend, so two binary searches)."""
+        i = int(np.searchsorted(self.freqs, lo, side="left"))
+        j = int(np.searchsorted(self.freqs, hi, side="right"))
+        return self.freqs[i:j], self.amplitude[i:j]
 
 
 def _band(fs: float, band) -> tuple[float, float]:

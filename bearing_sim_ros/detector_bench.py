@@ -106,10 +106,21 @@ def run_case(base: Config, case: Case, factory, *, seconds: float, onset: float,
     return Result(case, verdict, false_alarms, before, delay)
 
 
-def default_cases(quick: bool = False) -> list[Case]:
-    sizes = (2e-4, 5e-4)
-    speeds = (200.0, 300.0, 400.0) if not quick else (300.0,)
-    noises = (0.05, 0.3) if not quick else (0.05,)
+#: Benchmark grids: defect sizes (m), speeds (rad/s) and sensor noise levels (m/s^2).
+GRIDS = {
+    # The paper's rig: two sizes, three speeds.
+    "paper": ((2e-4, 5e-4), (200.0, 300.0, 400.0), (0.05, 0.3)),
+    # CWRU's drive-end sizes (0.007, 0.014, 0.021 in) and speeds (1797 ... 1730 rpm).
+    "cwru": ((1.778e-4, 3.556e-4, 5.334e-4), (188.18, 185.56, 183.26, 181.16), (0.05, 0.3)),
+}
+
+
+def default_cases(quick: bool = False, grid: str = "paper") -> list[Case]:
+    if grid not in GRIDS:
+        raise ValueError(f"--grid {grid!r}: one of {', '.join(GRIDS)}")
+    sizes, speeds, noises = GRIDS[grid]
+    if quick:
+        speeds, noises = speeds[1:2], noises[:1]
     cases = [Case("none", 0.0, w, n) for w, n in itertools.product(speeds, noises)]
     cases += [Case(k, d, w, n) for k, d, w, n in
               itertools.product(("outer", "inner", "ball"), sizes, speeds, noises)]
@@ -158,10 +169,16 @@ def format_report(results, seconds: float, onset: float, wall: float) -> str:
     correct = sum(counts[(k, k)] for k in kinds)
     windows = sum(r.windows_before for r in results)
     alarms = sum(r.false_alarms for r in results)
+    no_ball = [r for r in results if r.case.kind != "ball"]
+    ball = [r for r in results if r.case.kind == "ball"]
     delays = [r.delay for r in results if r.case.kind != "none" and r.delay is not None]
     missed = sum(1 for r in results if r.case.kind != "none" and r.delay is None)
-    lines += ["", f"accuracy       {100.0 * correct / len(results):.1f} % ({correct}/{len(results)})",
-              f"false alarms   {alarms} of {windows} healthy windows"]
+    lines += ["", f"accuracy       {100.0 * correct / len(results):.1f} % ({correct}/{len(results)})"]
+    for label, group in (("  without ball", no_ball), ("  ball alone", ball)):
+        if group and len(group) < len(results):
+            ok = sum(r.verdict == r.case.kind for r in group)
+            lines.append(f"{label} {100.0 * ok / len(group):.1f} % ({ok}/{len(group)})")
+    lines.append(f"false alarms   {alarms} of {windows} healthy windows")
     if delays:
         lines.append(f"detection delay after onset: median {statistics.median(delays):.2f} s, "
                      f"max {max(delays):.2f} s ({missed} never found)")
@@ -175,8 +192,8 @@ def format_report(results, seconds: float, onset: float, wall: float) -> str:
 
 def main_benchmark(base: Config, detector: str | None, seconds: float, onset: float,
                    quick: bool, out, workers: int | None = None,
-                   scheduler: str | None = None) -> list[Result]:
-    cases = default_cases(quick)
+                   scheduler: str | None = None, grid: str = "paper") -> list[Result]:
+    cases = default_cases(quick, grid)
     start = time.perf_counter()
     results = run_benchmark(base, detector, cases, seconds=seconds, onset=onset,
                             workers=workers, scheduler=scheduler)

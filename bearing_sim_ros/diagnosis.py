@@ -1,4 +1,4 @@
-"""A reference bearing-fault detector: envelope analysis, order-normalised.
+"""A reference bearing-fault detector: kurtogram band, order-tracked envelope, line evidence.
 
 The logic shared by the ``envelope_detector`` node and ``bearing-sim
 benchmark-detector``. No ROS here. It is also the template for a detector of
@@ -7,29 +7,49 @@ your own: anything with ``push(t0, samples, angle, speed)`` and
 
 How it decides, over a sliding window (1 s by default):
 
-1. **Is there a fault?** The kurtosis of the band-passed acceleration (1-20 kHz,
-   500 Hz up below 20 kHz sampling, always below Nyquist) is near 3 for a
-   healthy bearing: its vibration is smooth, or Gaussian once a sensor's noise
-   is on it. Impacts from a spall make it large. At or above
-   ``kurtosis_threshold`` (6) the window is faulty. (A noise-free healthy rig
-   reaches 5.3 at some speeds: its faint contact transients are spiky.)
-2. **Which one?** The envelope is resampled onto a uniform shaft-angle grid
-   (order tracking from the joint state), so lines sit at fixed orders even
-   while the speed changes. Each fault type is scored by the amplitude of its
-   lines relative to the envelope's mean:
-   * inner: BPFI and the sidebands BPFI +- f_R (the spall turns with the shaft);
-   * outer: BPFO;
-   * ball: 2 BSF, its sidebands 2 BSF +- FTF and the FTF line (the spall's ball
-     goes round with the cage).
-
-   A healthy bearing always has a BPFO line (varying compliance), which is why
-   the line alone is not the evidence: the kurtosis gate comes first.
-3. **Confidence** is the product of how clearly the kurtosis clears its
-   threshold and the margin of the best score over the second.
+1. **Where to listen: a kurtogram.** Impacts ring a structural resonance, and
+   where they do the signal is impulsive; elsewhere it is smooth or Gaussian.
+   The spectral kurtosis ``SK(f) = <|X(t, f)|^4> / <|X(t, f)|^2>^2 - 2`` of a
+   short-time Fourier transform is 0 for Gaussian noise and large where
+   impulses are (Antoni, "The spectral kurtosis: a useful tool for
+   characterising non-stationary signals", MSSP 2006). :func:`kurtogram`
+   evaluates it on a plane of window lengths ``N = 8 ... 1024`` (the frequency
+   resolution ``fs/N`` halving at each level, as in the fast kurtogram's
+   dyadic tree) and returns the band ``f +- fs/N`` of the largest value. The
+   band must lie above 500 Hz (shaft harmonics) and below 0.45 fs, be wide
+   enough to keep the sidebands the decision needs, and carry at least
+   ``min_band_rms`` (0.02 m/s^2): spectral kurtosis is blind to level, and in a
+   noise-free simulation a healthy bearing's faint clearance contacts make
+   "impulsive" bands at 1/100 of a fault's level. With no such band the window
+   is healthy: there is nothing a sensor could resolve.
+2. **Fault or not, and which: lines.** The band-passed signal's envelope is
+   resampled onto a uniform shaft-angle grid (order tracking from the joint
+   state), so lines sit at fixed orders through run-ups. For each fault family
+   the SNR of its lines over the local floor (model.md's recipe: median within
+   +-25 Hz, leaving out +-3 Hz) is averaged:
+   * outer: BPFO, 2 BPFO, 3 BPFO (a fixed spall: a clean train and its harmonics);
+   * inner: BPFI, BPFI +- f_R, 2 BPFI (the spall turns with the shaft);
+   * ball: 2 BSF, 2 BSF +- FTF, FTF (the spall's ball goes round with the cage).
+   The best family is the verdict if its evidence reaches ``line_threshold``
+   (12 dB), else the window is healthy. A healthy bearing always has a BPFO
+   line: its stiffness varies as the balls pass (varying compliance). Where
+   impacts ring, the kurtogram's band leaves it out, but a healthy window has
+   no such band, and then the line and its harmonics reach 15 dB on the noisy
+   paper rig and 20 dB on the noise-free one. So the outer family must clear
+   ``outer_threshold`` (20 dB) in a band whose spectral kurtosis is at least
+   ``outer_min_sk`` (2): compliance makes lines, not impacts. Measured: healthy
+   windows with 20 dB of BPFO lines have SK 0.4 at most; outer faults have SK
+   4.7 at least (the CWRU-like rig at 400 rad/s), 34 and more on the paper's.
+3. **Supporting evidence.** The band's spectral kurtosis and the band-passed
+   kurtosis are reported, and raise the confidence, but decide nothing: the
+   kurtosis of a large fault falls as its impacts overlap.
+4. **Confidence** combines how far the evidence clears the threshold, its
+   margin over the next family, and the spectral kurtosis.
 """
 
 from __future__ import annotations
 
+import functools
 import math
 from collections import deque
 from dataclasses import dataclass, field
@@ -40,9 +60,19 @@ from scipy import signal, stats
 from . import analysis
 from .physics.kinematics import Frequencies, frequency_ratios
 
-__all__ = ["EnvelopeDetector", "Verdict", "KINDS"]
+__all__ = ["EnvelopeDetector", "Verdict", "Band", "KINDS", "kurtogram", "spectral_kurtosis"]
 
 KINDS = ("none", "outer", "inner", "ball")
+
+
+@dataclass(frozen=True)
+class Band:
+    """A demodulation band chosen by the kurtogram."""
+
+    lo: float           # Hz
+    hi: float           # Hz
+    kurtosis: float     # spectral kurtosis at its centre (0 for Gaussian noise)
+    nperseg: int        # STFT window length that found it
 
 
 @dataclass(frozen=True)
@@ -51,18 +81,91 @@ class Verdict:
 
     kind: str                      # none, outer, inner or ball
     confidence: float              # 0..1
-    kurtosis: float
-    scores: dict                   # fault kind -> line score (relative to the envelope mean)
-    snr: dict                      # line name -> SNR (dB) in the order-normalised spectrum
+    kurtosis: float                # of the band-passed signal (3 for Gaussian)
+    scores: dict                   # fault kind -> evidence: mean line SNR of its family (dB)
+    snr: dict                      # line name -> SNR (dB) in the order-tracked spectrum
     speed: float                   # mean shaft speed over the window (rad/s)
     t_start: float                 # s, simulation time
     t_end: float
     order_normalised: bool = True
     notes: tuple = field(default_factory=tuple)
+    band: tuple = (0.0, 0.0)       # Hz, the demodulation band
+    spectral_kurtosis: float = 0.0
 
     @property
     def faulty(self) -> bool:
         return self.kind != "none"
+
+
+#: STFT window lengths of the kurtogram (frequency resolution fs/N).
+LEVELS = (8, 16, 32, 64, 128, 256, 512, 1024)
+#: Candidate bands, most impulsive first, whose level is measured by a real filter.
+MAX_CHECKS = 8
+
+
+def spectral_kurtosis(x: np.ndarray, fs: float, nperseg: int):
+    """(frequencies Hz, SK, band RMS) of ``x`` from a Hann STFT of ``nperseg`` samples.
+
+    50 % overlap. The band RMS is that of ``x`` within +-fs/N of each bin, from
+    Parseval (in the units of ``x``), to tell an impulsive band from numerical dust.
+    """
+    win = signal.get_window("hann", nperseg)
+    f, _, z = signal.stft(x, fs, window=win, nperseg=nperseg, noverlap=nperseg // 2,
+                          boundary=None, padded=False, detrend=False)
+    p = np.abs(z) ** 2
+    mean = p.mean(axis=1)
+    sk = (p * p).mean(axis=1) / np.maximum(mean * mean, 1e-300) - 2.0
+    # x's variance per unit of mean |Z|^2 (one-sided, scipy's "spectrum" scaling).
+    gain = 2.0 * win.sum() ** 2 / (nperseg * (win * win).sum())
+    neighbours = np.convolve(mean, [0.5, 1.0, 0.5], mode="same")
+    return f, np.where(mean > 0, sk, 0.0), np.sqrt(gain * neighbours)
+
+
+def kurtogram(x: np.ndarray, fs: float, *, min_bandwidth: float = 0.0, fmin: float = 500.0,
+              fmax: float | None = None, levels=LEVELS, min_rms: float = 0.0) -> Band:
+    """The band ``f +- fs/N`` where the spectral kurtosis of ``x`` is largest.
+
+    Args:
+        x: the signal (1-D).
+        fs: its sample rate (Hz).
+        min_bandwidth: narrowest band to consider (Hz): it must hold the
+            sidebands of the lines to be demodulated.
+        fmin, fmax: the band must lie within (Hz; fmax defaults to 0.45 fs).
+        levels: STFT window lengths to try.
+        min_rms: a band whose band-passed RMS is below this (units of ``x``)
+            is passed over: spectral kurtosis is blind to level, and a band of
+            numerical dust can be "impulsive".
+
+    Returns the fallback ``Band(fmin, fmax, 0.0, 0)`` when no band qualifies.
+    """
+    fmax = 0.45 * fs if fmax is None else fmax
+    candidates = []
+    for n in levels:
+        half = fs / n
+        if n > x.size // 4 or 2 * half < min_bandwidth:
+            continue
+        f, sk, rms = spectral_kurtosis(x, fs, n)
+        # The Parseval estimate errs high next to strong low-frequency content (window
+        # leakage), so it only screens; the real filter decides below.
+        ok = (f - half >= fmin) & (f + half <= fmax) & (rms >= 0.5 * min_rms)
+        candidates += [Band(float(f[i] - half), float(f[i] + half), float(sk[i]), n)
+                       for i in np.flatnonzero(ok)]
+    candidates.sort(key=lambda b: -b.kurtosis)
+    for band in candidates[:MAX_CHECKS]:
+        if min_rms <= 0.0 or np.std(signal.sosfilt(_sos(band.lo, band.hi, fs), x)) >= min_rms:
+            return band
+    return Band(fmin, fmax, 0.0, 0)
+
+
+#: The lines of each fault family, as (name, order of f_R) from the ratios.
+def _families(r: Frequencies) -> dict:
+    return {
+        "outer": [("bpfo", r.bpfo), ("2bpfo", 2 * r.bpfo), ("3bpfo", 3 * r.bpfo)],
+        "inner": [("bpfi", r.bpfi), ("bpfi-fr", r.bpfi - 1.0), ("bpfi+fr", r.bpfi + 1.0),
+                  ("2bpfi", 2 * r.bpfi)],
+        "ball": [("two_bsf", r.two_bsf), ("two_bsf-ftf", r.two_bsf - r.ftf),
+                 ("two_bsf+ftf", r.two_bsf + r.ftf), ("ftf", r.ftf)],
+    }
 
 
 class EnvelopeDetector:
@@ -72,20 +175,32 @@ class EnvelopeDetector:
         ratios: characteristic frequencies divided by f_R (``frequency_ratios``).
         sample_rate: Hz.
         window: analysed span (s).
-        kurtosis_threshold: a window at or above this is faulty.
-        band: envelope band (Hz); default 1-20 kHz (500 Hz up below 20 kHz sampling).
+        line_threshold: a family whose mean line SNR reaches this (dB) is a fault.
+        outer_threshold: the same for the outer family, above the healthy
+            varying-compliance BPFO line (dB).
+        outer_min_sk: and the outer family needs a band at least this impulsive
+            (spectral kurtosis): compliance makes lines, not impacts.
+        band: a fixed demodulation band (Hz) instead of the kurtogram's.
         min_speed: below this (rad/s) nothing is judged.
+        min_band_rms: the kurtogram passes over quieter bands (m/s^2): about
+            a good accelerometer's noise in a band a kilohertz or two wide. A
+            noise-free simulation's healthy contact transients (0.001-0.008
+            m/s^2 in their band) are below it; the faults here are above 0.2.
     """
 
     def __init__(self, ratios: Frequencies, sample_rate: float, *, window: float = 1.0,
-                 kurtosis_threshold: float = 6.0, band=None, min_speed: float = 20.0):
+                 line_threshold: float = 12.0, outer_threshold: float = 20.0,
+                 outer_min_sk: float = 2.0, band=None,
+                 min_speed: float = 20.0, min_band_rms: float = 0.02):
         self.ratios = ratios
         self.fs = float(sample_rate)
         self.window = float(window)
-        self.kurtosis_threshold = float(kurtosis_threshold)
-        lo = 1000.0 if self.fs >= 20000 else 500.0
-        self.band = band or (lo, min(20000.0, 0.45 * self.fs))
+        self.line_threshold = float(line_threshold)
+        self.outer_threshold = float(outer_threshold)
+        self.outer_min_sk = float(outer_min_sk)
+        self.band = band
         self.min_speed = min_speed
+        self.min_band_rms = float(min_band_rms)
         self._blocks: deque = deque()
         self._samples = 0
 
@@ -149,52 +264,65 @@ class EnvelopeDetector:
         if speed < self.min_speed:
             return Verdict("none", 0.0, math.nan, {}, {}, speed, t_start, t_end,
                            notes=("shaft too slow to judge",))
-        band = self.band
-        bp = _bandpass(x, self.fs, *band)
+        f_r = speed / (2 * math.pi)
+        families = _families(self.ratios)
+        top_line = max(order for lines in families.values() for _, order in lines[:3]) * f_r
+        if self.band is not None:
+            band = Band(float(self.band[0]), float(self.band[1]), math.nan, 0)
+        else:
+            # Wide enough for the sidebands of the first lines, on both sides of the carrier.
+            band = kurtogram(x, self.fs, min_bandwidth=2.0 * top_line,
+                             min_rms=self.min_band_rms)
+            if band.nperseg == 0:
+                return Verdict("none", 1.0, math.nan, {}, {}, speed, t_start, t_end,
+                               notes=(f"no band above {self.min_band_rms:g} m/s^2: nothing "
+                                      "a sensor could resolve",))
+        bp = _bandpass(x, self.fs, band.lo, band.hi)
         kurt = float(stats.kurtosis(bp, fisher=False))
         env = np.abs(signal.hilbert(bp))
         # Order tracking: the envelope on a uniform angle grid with as many points.
         grid = np.linspace(theta[0], theta[-1], theta.size)
         env_theta = np.interp(grid, theta, env)
-        spec = _spectrum(env_theta - env_theta.mean(), speed / (2 * math.pi), theta.size,
-                         grid[1] - grid[0])
-        m = float(env.mean()) or 1e-300
-        f_r = speed / (2 * math.pi)
-        r = self.ratios
+        spec = _spectrum(env_theta - env_theta.mean(), f_r, theta.size, grid[1] - grid[0])
+        snr = {name: analysis.line_snr(spec, order * f_r, tol=1.0)
+               for lines in families.values() for name, order in lines}
+        scores = {kind: float(np.mean([snr[name] for name, _ in lines]))
+                  for kind, lines in families.items()}
+        # Evidence over each family's own threshold decides and ranks.
+        over = {kind: scores[kind] - (self.outer_threshold if kind == "outer" else
+                                      self.line_threshold) for kind in scores}
+        if band.kurtosis < self.outer_min_sk:
+            # BPFO lines in a band without impulses are the healthy compliance, not a spall.
+            over["outer"] = min(over["outer"], -1.0)
+        ranked = sorted(over, key=over.get, reverse=True)
+        best, second = over[ranked[0]], over[ranked[1]]
+        notes = (f"band {band.lo:.0f}-{band.hi:.0f} Hz (spectral kurtosis {band.kurtosis:.1f})",)
+        clear = 1.0 / (1.0 + math.exp(-best / 3.0))
+        if best < 0.0:
+            return Verdict("none", 1.0 - clear, kurt, scores, snr, speed, t_start, t_end,
+                           notes=notes, band=(band.lo, band.hi),
+                           spectral_kurtosis=band.kurtosis)
+        margin = min(max((best - second) / 10.0, 0.0), 1.0)
+        impulsive = 1.0 if not math.isfinite(band.kurtosis) else min(band.kurtosis / 3.0, 1.0)
+        conf = clear * (0.5 + 0.5 * margin) * (0.5 + 0.5 * impulsive)
+        return Verdict(ranked[0], conf, kurt, scores, snr, speed, t_start, t_end, notes=notes,
+                       band=(band.lo, band.hi), spectral_kurtosis=band.kurtosis)
 
-        def a(order):
-            return analysis.line_amplitude(spec, order * f_r) / m
 
-        scores = {
-            "inner": a(r.bpfi) + 0.5 * (a(r.bpfi - 1.0) + a(r.bpfi + 1.0)),
-            "outer": a(r.bpfo),
-            "ball": a(r.two_bsf) + 0.5 * (a(r.two_bsf - r.ftf) + a(r.two_bsf + r.ftf)) + a(r.ftf),
-        }
-        snr = {name: analysis.line_snr(spec, order * f_r) for name, order in
-               (("bpfo", r.bpfo), ("bpfi", r.bpfi), ("two_bsf", r.two_bsf), ("ftf", r.ftf))}
-        ranked = sorted(scores, key=scores.get, reverse=True)
-        gate = min(max((kurt - self.kurtosis_threshold) / self.kurtosis_threshold + 0.5, 0.0),
-                   1.0)
-        if kurt < self.kurtosis_threshold:
-            conf = min(max((self.kurtosis_threshold - kurt) / (self.kurtosis_threshold - 3.0),
-                           0.0), 1.0)
-            return Verdict("none", conf, kurt, scores, snr, speed, t_start, t_end,
-                           notes=(f"band {band[0]:g}-{band[1]:g} Hz",))
-        best, second = scores[ranked[0]], scores[ranked[1]]
-        margin = 1.0 - second / best if best > 0 else 0.0
-        return Verdict(ranked[0], gate * margin, kurt, scores, snr, speed, t_start, t_end,
-                       notes=(f"band {band[0]:g}-{band[1]:g} Hz",))
+@functools.lru_cache(maxsize=256)
+def _sos(lo: float, hi: float, fs: float) -> np.ndarray:
+    """4th-order Butterworth band-pass (designs are cached: bands repeat window to window)."""
+    return signal.butter(4, [lo, hi], btype="bandpass", fs=fs, output="sos")
 
 
 def _bandpass(x: np.ndarray, fs: float, lo: float, hi: float) -> np.ndarray:
-    sos = signal.butter(4, [lo, hi], btype="bandpass", fs=fs, output="sos")
-    return signal.sosfiltfilt(sos, x - x.mean())
+    return signal.sosfiltfilt(_sos(lo, hi, fs), x - x.mean())
 
 
 def _spectrum(env: np.ndarray, f_r: float, n: int, dtheta: float) -> analysis.Spectrum:
     """Amplitude spectrum over angle, with its axis expressed in Hz at the mean speed."""
     win = np.hanning(n)
-    nfft = 8 * n
+    nfft = 4 * n
     amp = np.abs(np.fft.rfft(env * win, n=nfft)) * 2.0 / win.sum()
     orders = np.fft.rfftfreq(nfft, dtheta / (2 * math.pi))     # cycles per revolution
     return analysis.Spectrum(orders * f_r, amp)

@@ -7,10 +7,12 @@ import time
 
 import numpy as np
 import pytest
+from scipy import signal, stats
 
 from bearing_sim_ros import cli
 from bearing_sim_ros.config import load_config
-from bearing_sim_ros.diagnosis import EnvelopeDetector
+from bearing_sim_ros import analysis
+from bearing_sim_ros.diagnosis import EnvelopeDetector, kurtogram
 from bearing_sim_ros.rig import Rig
 from bearing_sim_ros.scenario import loads_scenario
 
@@ -42,7 +44,67 @@ def test_offline_verdicts_on_the_ready_made_configs(kind):
     found = verdicts(load_config(ROOT / "config" / f"{CONFIGS[kind]}.yaml"), 3.0)
     assert len(found) >= 4 and {v.kind for v in found} == {kind}
     if kind != "none":
-        assert found[-1].confidence > 0.5 and found[-1].kurtosis > 6
+        # Impulsive in the band the kurtogram chose; a clear margin over the threshold.
+        assert found[-1].confidence > 0.5 and found[-1].spectral_kurtosis > 5
+        assert found[-1].scores[kind] > 20
+    else:
+        assert all(v.spectral_kurtosis < 5 for v in found)
+
+
+def impulse_train(fs, rate_hz, band, noise, rng, tone_hz=9000.0):
+    """1 s of impacts at ``rate_hz`` whose energy lies in ``band`` (Hz), in white noise, with
+    a strong steady tone elsewhere (which a kurtogram must ignore: it is not impulsive)."""
+    x = np.zeros(fs)
+    x[(np.arange(0.0, 1.0, 1.0 / rate_hz) * fs).astype(int)] = 1.0
+    sos = signal.butter(4, band, btype="bandpass", fs=fs, output="sos")
+    y = signal.sosfilt(sos, x)
+    y /= y.std()
+    t = np.arange(fs) / fs
+    return y + noise * rng.standard_normal(fs) + 5 * noise * np.sin(2 * np.pi * tone_hz * t)
+
+
+@pytest.mark.parametrize("band", [(2000.0, 3500.0), (5000.0, 7000.0), (12000.0, 16000.0)])
+@pytest.mark.parametrize("noise", [0.5, 2.0])
+def test_kurtogram_finds_the_band_of_an_impulse_train(band, noise):
+    fs = 48000
+    rng = np.random.default_rng(7)
+    x = impulse_train(fs, 107.0, band, noise, rng)
+    found = kurtogram(x, fs, min_bandwidth=600.0)
+    centre = 0.5 * (found.lo + found.hi)
+    overlap = min(found.hi, band[1]) - max(found.lo, band[0])
+    assert band[0] <= centre <= band[1] and overlap >= 0.5 * (found.hi - found.lo), found
+    assert found.kurtosis > 4
+    # Gaussian noise alone: no band is impulsive.
+    assert abs(kurtogram(rng.standard_normal(fs), fs, min_bandwidth=600.0).kurtosis) < 0.5
+    # Demodulated there, the 107 Hz train stands far above the envelope's floor.
+    spec = analysis.envelope_spectrum(x, fs, band=(found.lo, found.hi))
+    assert analysis.line_snr(spec, 107.0) > 20
+
+
+CWRU = ROOT / "config" / "cwru_6205_de_12k.yaml"
+
+
+@pytest.mark.parametrize("kind,inches", [("outer", 0.007), ("outer", 0.021), ("inner", 0.007),
+                                         ("inner", 0.021), ("ball", 0.014), ("none", 0.0)])
+def test_verdicts_on_the_cwru_like_preset(kind, inches):
+    cfg = load_config(CWRU, {"fault.type": kind, "fault.diameter": max(inches, 0.007) * 0.0254,
+                             "sensor.noise_stddev": 0.3})
+    found = verdicts(cfg, 2.5)
+    assert found and {v.kind for v in found} == {kind}, [(v.kind, v.scores) for v in found]
+
+
+def test_a_large_outer_fault_with_low_kurtosis_is_found():
+    """0.021 in at 6 o'clock: impacts overlap and ring through the mount, the broad-band
+    kurtosis stays under 4 (a kurtosis gate of 6 missed it), the lines do not."""
+    cfg = load_config(CWRU, {"fault.type": "outer", "fault.diameter": 5.334e-4})
+    rig = Rig(cfg)
+    blocks = [rig.step()[0] for _ in range(75)]
+    x = np.concatenate([b["right/accel"][:, 1] for b in blocks])[-12000:]
+    sos = signal.butter(4, [500.0, 5400.0], btype="bandpass", fs=12000, output="sos")
+    assert stats.kurtosis(signal.sosfiltfilt(sos, x - x.mean()), fisher=False) < 4
+    found = verdicts(cfg, 2.5)
+    assert {v.kind for v in found} == {"outer"}
+    assert found[-1].scores["outer"] > 30
 
 
 def test_order_normalisation_keeps_the_verdict_through_a_run_up():
@@ -201,3 +263,31 @@ def test_detector_works_unchanged_on_a_replayed_bag(listener, tmp_path):
         code, out = stop(det)
     assert replay.returncode == 0 and code == 0, out
     assert {v["verdict"] for v in right(got)} == {"outer"}
+
+
+def test_raw_cdr_blocks_decode_like_messages():
+    """The detector reads blocks as raw CDR; that must equal decoding the message, and refuse
+    bytes that are not a block."""
+    import array
+
+    from rclpy.serialization import serialize_message
+    from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+
+    from bearing_sim_ros.io import blocks, cdr
+
+    x = np.random.default_rng(3).standard_normal((960, 2))
+    fields = blocks.encode(2.5, 48000.0, 41, 3, x)
+    msg = Float64MultiArray()
+    msg.layout.dim = [MultiArrayDimension(label=d["label"], size=d["size"], stride=d["stride"])
+                      for d in fields["layout"]["dim"]]
+    msg.layout.data_offset = fields["layout"]["data_offset"]
+    msg.data = array.array("d", np.asarray(fields["data"]).tobytes())
+    for raw in (serialize_message(msg), cdr.encode("std_msgs/msg/Float64MultiArray", fields)):
+        got = blocks.decode_cdr(raw)
+        want = blocks.decode(msg)
+        assert (got.t0, got.sample_rate, got.seq, got.dropped) == (2.5, 48000.0, 41, 3)
+        assert np.array_equal(got.samples, want.samples) and np.array_equal(got.samples, x)
+    raw = cdr.encode("std_msgs/msg/Float64MultiArray", fields)
+    for bad in (b"", raw[:40], b"\x00\x00" + raw[2:], raw[:-8]):
+        with pytest.raises(blocks.BlockFormatError):
+            blocks.decode_cdr(bad)

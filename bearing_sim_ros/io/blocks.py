@@ -103,3 +103,45 @@ def decode(msg) -> DecodedBlock:
     t0, fs, seq, dropped = arr[:DATA_OFFSET]
     return DecodedBlock(float(t0), float(fs), int(seq), int(dropped),
                         arr[DATA_OFFSET:].reshape(n, c))
+
+
+def decode_cdr(data: bytes) -> DecodedBlock:
+    """A block straight from its serialized Float64MultiArray (CDR, little endian).
+
+    What ``decode`` does for a message object, without building one: a
+    subscriber with ``raw=True`` saves rclpy's deserialization, and the samples
+    are a view on the bytes.
+
+    Raises:
+        BlockFormatError: not a little-endian CDR Float64MultiArray in the block encoding.
+    """
+    buf = memoryview(data)
+    if len(buf) < 8 or bytes(buf[:2]) != b"\x00\x01":
+        raise BlockFormatError("not a little-endian CDR message")
+    pos = 4                                    # alignment counts from here
+
+    def u32(at: int) -> tuple[int, int]:
+        at += -(at - 4) % 4
+        if at + 4 > len(buf):
+            raise BlockFormatError("message ends inside its layout")
+        return int.from_bytes(buf[at:at + 4], "little"), at + 4
+
+    count, pos = u32(pos)
+    if count > 16:
+        raise BlockFormatError(f"layout.dim has {count} entries")
+    dims = []
+    for _ in range(count):
+        n, pos = u32(pos)
+        label = bytes(buf[pos:pos + max(n - 1, 0)]).decode("utf-8", "replace")
+        pos += n
+        size, pos = u32(pos)
+        stride, pos = u32(pos)
+        dims.append((label, size, stride))
+    offset, pos = u32(pos)
+    length, pos = u32(pos)
+    pos += -(pos - 4) % 8
+    if pos + 8 * length > len(buf):
+        raise BlockFormatError(f"data declares {length} values, the message holds fewer")
+    arr = np.frombuffer(buf, dtype="<f8", count=length, offset=pos)
+    return decode({"layout": {"dim": [{"label": a, "size": b, "stride": c} for a, b, c in dims],
+                              "data_offset": offset}, "data": arr})

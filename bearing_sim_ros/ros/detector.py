@@ -26,7 +26,7 @@ from std_msgs.msg import Float64MultiArray
 
 from ..diagnosis import EnvelopeDetector
 from ..io import messages
-from ..io.blocks import BlockFormatError, decode
+from ..io.blocks import BlockFormatError, decode_cdr
 from ..physics.kinematics import Frequencies, frequency_ratios
 from .convert import diagnostic_values, to_msg
 from .lifecycle import spin_until_shutdown
@@ -53,8 +53,16 @@ class EnvelopeDetectorNode(Node):
                       "direction)")).value
         self.window = p("window", 1.0, d(description="analysed span [s]")).value
         self.hop = p("hop", 0.5, d(description="data between verdicts [s]")).value
-        self.kurtosis_threshold = p("kurtosis_threshold", 6.0, d(
-            description="band-passed kurtosis at or above which a window is faulty")).value
+        self.line_threshold = p("line_threshold", 12.0, d(
+            description="mean line SNR of a fault family at or above which it is found [dB]"
+        )).value
+        self.outer_threshold = p("outer_threshold", 20.0, d(
+            description="the same for the outer family, above a healthy bearing's "
+                        "varying-compliance BPFO line [dB]")).value
+        self.outer_min_sk = p("outer_min_sk", 2.0, d(
+            description="spectral kurtosis the band needs for an outer-race verdict")).value
+        self.min_band_rms = p("min_band_rms", 0.02, d(
+            description="quietest band the kurtogram may choose [m/s^2]")).value
         self.geometry_source = p("geometry_source", "parameters", d(
             description="parameters or ground_truth")).value
         geo = [p(name, default, d(description=desc)).value for name, default, desc in (
@@ -82,9 +90,10 @@ class EnvelopeDetectorNode(Node):
         self.gaps = 0
 
         for b in self.bearings:
+            # Raw CDR: the samples become a numpy view, no message object is built.
             self.create_subscription(Float64MultiArray, f"{self.rig}/{b}/accel",
                                      lambda m, b=b: self._on_block(b, m),
-                                     qos_profile_sensor_data)
+                                     qos_profile_sensor_data, raw=True)
         self.create_subscription(JointState, f"{self.rig}/shaft/joint_state", self._on_joint,
                                  qos_profile_sensor_data)
         if self.geometry_source == "ground_truth":
@@ -131,7 +140,7 @@ class EnvelopeDetectorNode(Node):
 
     def _on_block(self, bearing: str, msg) -> None:
         try:
-            block = decode(msg)
+            block = decode_cdr(msg)
         except BlockFormatError as exc:
             self.get_logger().warning(f"{bearing}: {exc}", throttle_duration_sec=10.0)
             return
@@ -150,7 +159,8 @@ class EnvelopeDetectorNode(Node):
         if det is None or det.fs != block.sample_rate:
             det = self.detectors[bearing] = EnvelopeDetector(
                 self.ratios, block.sample_rate, window=self.window,
-                kurtosis_threshold=self.kurtosis_threshold)
+                line_threshold=self.line_threshold, outer_threshold=self.outer_threshold,
+                outer_min_sk=self.outer_min_sk, min_band_rms=self.min_band_rms)
         det.push(block.t0, block.samples[:, AXES[self.axis]], *shaft)
         t_end = block.t_end
         if det.ready and t_end - self.last_eval.get(bearing, -1e9) >= self.hop - 1e-9:
@@ -166,12 +176,15 @@ class EnvelopeDetectorNode(Node):
         self.verdicts[bearing] = verdict
         if before is None or before.kind != verdict.kind:
             self.get_logger().info(f"{bearing} bearing: {LABEL[verdict.kind]} (confidence "
-                                   f"{verdict.confidence:.2f}, kurtosis {verdict.kurtosis:.1f}) "
-                                   f"at t = {verdict.t_end:.2f} s")
+                                   f"{verdict.confidence:.2f}, band {verdict.band[0]:.0f}-"
+                                   f"{verdict.band[1]:.0f} Hz, spectral kurtosis "
+                                   f"{verdict.spectral_kurtosis:.1f}) at t = {verdict.t_end:.2f} s")
         values = {"verdict": verdict.kind, "confidence": round(verdict.confidence, 4),
                   "kurtosis": round(verdict.kurtosis, 3), "speed_rad_s": verdict.speed,
                   "window_start_s": verdict.t_start, "window_end_s": verdict.t_end,
-                  "order_normalised": verdict.order_normalised}
+                  "order_normalised": verdict.order_normalised,
+                  "band_lo_hz": round(verdict.band[0], 1), "band_hi_hz": round(verdict.band[1], 1),
+                  "spectral_kurtosis": round(verdict.spectral_kurtosis, 3)}
         values.update({f"score_{k}": round(v, 5) for k, v in verdict.scores.items()})
         values.update({f"snr_{k}_db": round(v, 2) for k, v in verdict.snr.items()})
         level = messages.WARN if verdict.faulty else messages.OK
