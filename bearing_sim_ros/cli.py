@@ -163,13 +163,14 @@ def _run_blocks(args, cfg, rig, n_blocks, sink, viewers, spool) -> None:
 
     session = rig.session
     n = cfg.sampling.block_size
+    need_messages = sink is not None        # the viewers and the spool read the block itself
     started = time.perf_counter()
     try:
         with tqdm(total=n_blocks * n, unit_scale=1.0 / cfg.sampling.rate, disable=args.quiet,
                   bar_format="{l_bar}{bar}| {n:.2f}/{total:.2f} s simulated "
                              "[{elapsed}<{remaining}]", file=sys.stderr) as bar:
             for _ in range(n_blocks):
-                block, messages = rig.step()
+                block, messages = rig.step(messages=need_messages)
                 if sink is not None:
                     sink.write(block, messages)
                 for v in viewers:
@@ -228,6 +229,8 @@ def _run_blocks(args, cfg, rig, n_blocks, sink, viewers, spool) -> None:
 
 
 def _open_rerun(args, cfg):
+    if not (args.rrd or args.rerun):
+        return []                      # and rerun, scipy.signal and the dashboard stay unloaded
     from .io.rerun_sink import RerunError, RerunSink
 
     viewers = []

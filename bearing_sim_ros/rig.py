@@ -54,10 +54,17 @@ class Rig:
         self.config = config
         self.hardware_id = hardware_id
         self.session = Session(config)
-        self.stream = MessageStream(config, hardware_id=hardware_id)
+        self._stream: MessageStream | None = None
         self.scenario = scenario
         self.events: list[dict] = []
         self.listeners: list[Callable[[dict], None]] = []
+
+    @property
+    def stream(self) -> MessageStream:
+        """The rig's message stream, made at first use (``simulate --out`` never needs it)."""
+        if self._stream is None:
+            self._stream = MessageStream(self.config, hardware_id=self.hardware_id)
+        return self._stream
 
     def before_block(self) -> None:
         """Apply the scenario events due at the next block (call before advancing)."""
@@ -69,10 +76,19 @@ class Rig:
             for listener in list(self.listeners):   # told, not logged: the scenario replays
                 listener(event)
 
-    def step(self, n_samples: int | None = None) -> tuple[Block, list[OutMessage]]:
-        """Advance one block; returns it with every message it produces."""
+    def step(self, n_samples: int | None = None, messages: bool = True
+             ) -> tuple[Block, list[OutMessage]]:
+        """Advance one block; returns it with every message it produces.
+
+        ``messages=False`` builds none (an empty list): for a caller whose sinks
+        read the block alone, such as ``simulate --out``. The stream's own state
+        (IMU filters, ground-truth timing) then does not advance, so a rig must
+        not switch between the two while it runs.
+        """
         self.before_block()
         block = self.session.advance(n_samples)
+        if not messages:
+            return block, []
         return block, self.stream.block_messages(block, self.session.ground_truth())
 
     # -- runtime changes ----------------------------------------------------------------
@@ -117,9 +133,10 @@ class Rig:
             self.session.set_max_acceleration(new.speed.max_acceleration)
         if new.sensor != old.sensor:
             self.session.set_sensor(new.sensor)
-            self.stream.set_sensor(new.sensor)
-        if new.rig.imu_rate != old.rig.imu_rate:
-            self.stream.set_imu_rate(new.rig.imu_rate)
+            if self._stream is not None:          # a stream made later starts from new
+                self._stream.set_sensor(new.sensor)
+        if new.rig.imu_rate != old.rig.imu_rate and self._stream is not None:
+            self._stream.set_imu_rate(new.rig.imu_rate)
         data_changes = {k: after[k] for k in changed if k in DATA_KEYS}
         if data_changes:
             self._event("config", changes=json.dumps(data_changes, sort_keys=True))

@@ -15,7 +15,6 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy import signal
 
 from .config import Config
 from .physics import kernel
@@ -389,6 +388,7 @@ class Session:
         kappa = self._cage_ratio
         if self._slip_gain == 0.0:
             return w * kappa, acc * kappa
+        from scipy import signal  # lazily: only the rigs with slip pay for it
         # First-order Gauss-Markov slip, one value per simulated sample, state carried.
         noise = self._rngs["slip"].standard_normal(m) * self._slip_gain
         eps, _ = signal.lfilter([1.0], [1.0, -self._slip_phi], noise,

@@ -72,7 +72,7 @@ def test_sample_rate_option(tmp_path):
     (["--set", "rotor.shaft_stiffness=1e12"], "largest stable sampling.max_step is 5.06e-06 s"),
     (["--set", "bearing.contact_stiffness=1e3"],
      "bearing.contact_stiffness = 1000.0: too soft to carry the static load"),
-    (["--set", "bearing.contact_stiffness=1e16"], "no static equilibrium found"),
+    (["--set", "bearing.contact_stiffness=1e16"], "the largest stable sampling.max_step is"),
     # Passes the linear check, leaves the model's range once it runs.
     (["--set", "rotor.eccentricity=1e-3", "speed.initial=1000"], "integration diverged"),
 ])

@@ -78,3 +78,30 @@ def test_the_paper_case_has_ample_margin():
     # sets a limit far above one sample.
     assert limit.frequency == pytest.approx(792.15, abs=0.5)
     assert limit.max_step > 20 / cfg.sampling.rate
+
+
+def test_no_static_equilibrium_is_one_clear_error(monkeypatch):
+    """Where no rest state exists (here accelerations no position can cancel), say so."""
+    cfg = paper_config()
+    model = RotorBearingModel(cfg.rotor, cfg.bearing)
+    real = model.derivative
+
+    def unbalanced(y, *args, **kwargs):
+        dy, force = real(y, *args, **kwargs)
+        dy[6:12] = 1.0 + 1e12 * np.asarray(y[:6]) ** 2     # >= 1 m/s^2 everywhere
+        return dy, force
+
+    monkeypatch.setattr(model, "derivative", unbalanced)
+    with pytest.raises(ParameterError, match="no static equilibrium found"):
+        model.static_equilibrium()
+
+
+def test_damped_newton_finds_the_rest_state_of_stiff_contacts():
+    """Where scipy's hybrid solver gave up (1e16 N/m^1.5), Newton with halving converges."""
+    cfg = paper_config(bearing__contact_stiffness=1e16)
+    model = RotorBearingModel(cfg.rotor, cfg.bearing)
+    y0 = model.static_equilibrium()
+    dy, force = model.derivative(y0)
+    assert np.max(np.abs(dy[6:12])) < 1e-6
+    load = (cfg.rotor.bearing_mass_right + 0.5 * cfg.rotor.disk_mass) * cfg.rotor.gravity
+    assert force[3] == pytest.approx(load, rel=1e-6)

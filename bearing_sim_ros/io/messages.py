@@ -17,7 +17,6 @@ from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
-from scipy import signal
 
 from . import blocks
 from ..physics.kinematics import frequency_ratios
@@ -81,6 +80,7 @@ class Decimator:
     """
 
     def __init__(self, sample_rate: int, out_rate: float, channels: int):
+        from scipy import signal  # lazily: only the rigs that filter pay
         factor = sample_rate / out_rate
         if abs(factor - round(factor)) > 1e-9 * factor or round(factor) < 1:
             raise ValueError(f"imu_rate = {out_rate!r}: must divide sampling.rate = "
@@ -95,6 +95,7 @@ class Decimator:
 
     def process(self, start: int, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(global sample indices kept, filtered values there) for samples from ``start``."""
+        from scipy import signal  # lazily: only the rigs that filter pay
         y, self.zi = signal.sosfilt(self.sos, x, axis=0, zi=self.zi)
         first = (-start) % self.factor
         keep = np.arange(first, x.shape[0], self.factor)

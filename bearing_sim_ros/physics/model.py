@@ -19,7 +19,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import optimize
 
 from . import kernel
 from .defects import DefectTable, build_table
@@ -60,6 +59,31 @@ def rk4_stable_scale(direction: complex) -> float:
         else:
             lo = mid
     return lo
+
+
+def _damped_newton(residual, newton_step, q, *, tol: float, iterations: int = 60):
+    """Newton's method with step halving; the root, or None if it does not converge."""
+    try:
+        f = residual(q)
+        for _ in range(iterations):
+            norm = float(np.max(np.abs(f)))
+            if not math.isfinite(norm):
+                return None
+            if norm < tol:
+                return q
+            _, step = newton_step(q)
+            for _ in range(30):                    # halve until the residual falls
+                trial = q - step
+                f_trial = residual(trial)
+                if float(np.max(np.abs(f_trial))) < norm:
+                    break
+                step = 0.5 * step
+            else:
+                return None
+            q, f = trial, f_trial
+    except np.linalg.LinAlgError:
+        return None
+    return None
 
 
 @dataclass(frozen=True)
@@ -147,20 +171,27 @@ class RotorBearingModel:
                 dy, _ = self.derivative(y, phic=cage_angle)
                 return dy[6:12]
 
-            sol = optimize.root(residual, guess / scale, method="hybr", tol=1e-14)
-            q = sol.x
-            # Polish with Newton steps on the finite-difference Jacobian.
-            for _ in range(5):
+            def newton_step(q):
                 f = residual(q)
                 jac = np.empty((6, 6))
                 for i in range(6):
                     dq = np.zeros(6)
                     dq[i] = 1e-7
                     jac[:, i] = (residual(q + dq) - residual(q - dq)) / 2e-7
+                return f, np.linalg.solve(jac, f)
+
+            # Damped Newton from the guess; scipy's hybrid solver (a 0.4 s import) only
+            # if that fails. The same five polishing steps follow either way.
+            q = _damped_newton(residual, newton_step, guess / scale, tol=1e-9 * r.gravity)
+            if q is None:
+                from scipy import optimize
+                q = optimize.root(residual, guess / scale, method="hybr", tol=1e-14).x
+            for _ in range(5):
                 try:
-                    q = q - np.linalg.solve(jac, f)
+                    _, step = newton_step(q)
                 except np.linalg.LinAlgError:
                     break               # flat to double precision: keep the root found
+                q = q - step
             y0 = np.concatenate([q * scale, np.zeros(6)])
             rest = residual(q)              # accelerations left over (m/s^2)
             if not (np.all(np.isfinite(y0)) and np.max(np.abs(rest)) < 1e-3 * max(r.gravity,

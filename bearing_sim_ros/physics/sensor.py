@@ -12,7 +12,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy import signal
 
 from .params import SensorParams
 
@@ -67,6 +66,7 @@ class Accelerometer:
         p = self.params
         out = p.sensitivity * np.asarray(true_accel, dtype=np.float64) + self.bias
         if p.dynamic_bias_stddev > 0.0:
+            from scipy import signal  # lazily: only the rigs that filter pay
             w = self._rng["drift"].standard_normal(out.shape) * self._drift_gain
             drift, self._drift_state = signal.lfilter([1.0], self._drift_a, w, axis=0,
                                                       zi=self._drift_state)
@@ -89,6 +89,7 @@ class MountResonance:
     """
 
     def __init__(self, frequency: float, damping: float, sample_rate: float, channels: int):
+        from scipy import signal  # lazily: only the rigs that filter pay
         if not 0 < frequency < 0.45 * sample_rate:
             raise ValueError(f"sensor.mount_frequency = {frequency!r}: must be > 0 and below "
                              f"0.45 x the simulated rate ({0.45 * sample_rate:g} Hz)")
@@ -99,6 +100,7 @@ class MountResonance:
         self.zi = np.zeros((self.sos.shape[0], 2, channels))
 
     def apply(self, x: np.ndarray) -> np.ndarray:
+        from scipy import signal  # lazily: only the rigs that filter pay
         y, self.zi = signal.sosfilt(self.sos, x, axis=0, zi=self.zi)
         return y
 
@@ -121,6 +123,7 @@ class Daq:
         self.step = 2.0 * full_scale / 2 ** bits if bits else 0.0
         self.clipped = 0
         if self.factor > 1:
+            from scipy import signal  # lazily: only the rigs that filter pay
             self.sos = signal.butter(8, 0.4 * out_rate, fs=out_rate * factor, output="sos")
             self.zi = np.zeros((self.sos.shape[0], 2, channels))
 
@@ -128,6 +131,7 @@ class Daq:
         """Anti-alias and keep every factor-th sample (x starts at an output sample)."""
         if self.factor == 1:
             return x
+        from scipy import signal  # lazily: only the rigs that filter pay
         y, self.zi = signal.sosfilt(self.sos, x, axis=0, zi=self.zi)
         return y[:: self.factor]
 
