@@ -133,23 +133,27 @@ def cmd_simulate(args) -> int:
     viewers = _open_rerun(args, cfg)
     for v in viewers:
         rig.listeners.append(v.on_event)
-    # --out and --plot spool every channel to disk block by block: memory stays one
-    # block whatever the duration.
-    spool = None
+    # --out goes block by block straight into the NPZ; --plot alone spools to disk. Memory
+    # stays one block whatever the duration.
+    out = None
     if args.out is not None or args.plot is not None:
-        from .datasets.writers import ChannelSpool
-        from .simulation import OUTPUT_CHANNELS
+        from .datasets.writers import ChannelSpool, NpzWriter
+        from .simulation import CHANNEL_COLUMNS
 
-        spool = ChannelSpool(Path(args.out or args.plot).resolve().parent, n_blocks * n,
-                             ("t",) + OUTPUT_CHANNELS)
+        try:
+            out = (NpzWriter(args.out, n_blocks * n, CHANNEL_COLUMNS) if args.out else
+                   ChannelSpool(Path(args.plot).resolve().parent, n_blocks * n,
+                                tuple(CHANNEL_COLUMNS)))
+        except OSError as exc:
+            raise CliError(f"cannot write {args.out or args.plot!r}: {exc.strerror or exc}") \
+                from None
     try:
-        _run_blocks(args, cfg, rig, n_blocks, sink, viewers, spool)
-        if spool is not None:
-            spool.finish()
-            _write_outputs(args, cfg, session, spool)
+        _run_blocks(args, cfg, rig, n_blocks, sink, viewers, out)
+        if out is not None:
+            _write_outputs(args, cfg, session, out)
     finally:
-        if spool is not None:
-            spool.discard()
+        if out is not None:
+            out.discard()
     served = [v for v in viewers if v.mode == "serve"]
     if served:
         _serve_until_interrupted(served)
@@ -265,21 +269,23 @@ def _serve_until_interrupted(viewers) -> None:
             v.close()
 
 
-def _write_outputs(args, cfg, session, spool) -> None:
-    """--out (streamed from the spool into the NPZ) and --plot (read from the spool)."""
-    from .datasets.writers import write_npz
-
+def _write_outputs(args, cfg, session, out) -> None:
+    """Finish --out (the NPZ written block by block) and draw --plot (from it, or the spool)."""
     if args.out:
         try:
-            write_npz(Path(args.out), spool, {"config": np.array(cfg.to_yaml()),
-                                              "version": np.array(__version__)})
+            out.finish({"config": np.array(cfg.to_yaml()), "version": np.array(__version__)})
         except OSError as exc:
             raise CliError(f"cannot write {args.out!r}: {exc.strerror or exc}") from None
         print(f"wrote {args.out}", file=sys.stderr)
     if args.plot:
         from .plot import figure3
 
-        data = {name: spool.load(name) for name in spool.channels}
+        if args.out:
+            with np.load(args.out) as z:
+                data = {name: z[name] for name in ("t", "right/velocity")}
+        else:
+            out.finish()
+            data = {name: out.load(name) for name in out.channels}
         _write_atomic(Path(args.plot), lambda tmp: figure3(data, cfg, session.ground_truth(),
                                                            tmp))
         print(f"wrote {args.plot}", file=sys.stderr)

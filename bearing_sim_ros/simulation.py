@@ -27,7 +27,8 @@ from .physics.defects import parse_defect
 from .physics.sensor import SensorChain, streams
 
 __all__ = ["Session", "Block", "GroundTruth", "FaultState", "SpeedCommandError",
-           "IntegratorError", "CHANNELS", "OUTPUT_CHANNELS", "defects_from"]
+           "IntegratorError", "CHANNELS", "OUTPUT_CHANNELS", "CHANNEL_COLUMNS",
+           "defects_from"]
 
 #: Channel name -> (kernel output columns, unit). ``<b>/accel`` is added by the sensor model.
 CHANNELS = {
@@ -48,6 +49,10 @@ CHANNELS = {
 BEARING_NAMES = ("left", "right")
 #: Every channel of a Block, in a fixed order.
 OUTPUT_CHANNELS = tuple(CHANNELS) + ("left/accel", "right/accel")
+#: Columns of each channel (0 for a 1-D one), ``t`` first: the shape of an NPZ run.
+CHANNEL_COLUMNS = {"t": 0, **{name: (0 if len(CHANNELS[name][0]) == 1 else
+                                     len(CHANNELS[name][0])) if name in CHANNELS else 2
+                              for name in OUTPUT_CHANNELS}}
 
 
 class SpeedCommandError(ValueError):

@@ -1,6 +1,7 @@
 """Offline speed of the paper case, against a naive transcription, in one run.
 
     .venv/bin/python benchmarks/bench_offline.py [--seconds 10]
+    .venv/bin/python benchmarks/bench_offline.py --against REV [--rounds 3]
 
 Prints:
   * real-time factor of the paper case (48 kHz, all channels, one core);
@@ -113,12 +114,99 @@ def startup(cache_dir: str | None) -> float:
     return float(out.stdout.strip().splitlines()[-1])
 
 
+# -- same-run comparison against another revision ----------------------------------------
+
+SESSION_RTF = """
+import os, sys, time
+os.sched_setaffinity(0, {{sorted(os.sched_getaffinity(0))[0]}})
+from bearing_sim_ros.config import load_config
+from bearing_sim_ros.simulation import Session
+s = Session(load_config({config!r})); s.advance()
+t = time.perf_counter()
+for _ in s.run({seconds}):
+    pass
+print({seconds} / (time.perf_counter() - t))
+"""
+
+FIRST_BLOCK = """
+import time; t = time.perf_counter()
+from bearing_sim_ros.config import load_config
+from bearing_sim_ros.simulation import Session
+Session(load_config({config!r})).advance(); print(time.perf_counter() - t)
+"""
+
+
+def _in_tree(tree: Path, args: list[str], **kw) -> subprocess.CompletedProcess:
+    """Run Python with ``tree`` first on the path (and as cwd, which would shadow it)."""
+    env = dict(os.environ, PYTHONPATH=str(tree))
+    return subprocess.run([sys.executable, *args], cwd=tree, env=env, capture_output=True,
+                          text=True, check=True, **kw)
+
+
+def measure_tree(tree: Path, seconds: float) -> dict:
+    """One round of the three figures for the code in ``tree``."""
+    config = str(tree / "config" / "paper_jis6306.yaml")
+    rtf = float(_in_tree(tree, ["-c", SESSION_RTF.format(config=config, seconds=seconds)])
+                .stdout.split()[-1])
+    with tempfile.TemporaryDirectory() as tmp:
+        start = time.perf_counter()
+        _in_tree(tree, ["-m", "bearing_sim_ros.cli", "simulate", "--config", config, "-d", "10",
+                        "--out", str(Path(tmp) / "run.npz"), "-q"],
+                 preexec_fn=lambda: os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]}))
+        whole = time.perf_counter() - start
+    first = float(_in_tree(tree, ["-c", FIRST_BLOCK.format(config=config)]).stdout.split()[-1])
+    return {"session": rtf, "simulate": whole, "first": first}
+
+
+def against(rev: str, rounds: int, seconds: float) -> None:
+    """This tree and ``rev`` (a git worktree of it), measured in alternation."""
+    with tempfile.TemporaryDirectory() as tmp:
+        other = Path(tmp) / "rev"
+        subprocess.run(["git", "worktree", "add", "--detach", "-f", str(other), rev], cwd=ROOT,
+                       check=True, capture_output=True)
+        try:
+            label = subprocess.run(["git", "rev-parse", "--short", rev], cwd=ROOT, check=True,
+                                   capture_output=True, text=True).stdout.strip()
+            trees = {"this tree": ROOT, label: other}
+            for tree in trees.values():        # compile each tree's kernel cache first
+                measure_tree(tree, 1.0)
+            results = {name: [] for name in trees}
+            for r in range(rounds):
+                for name, tree in trees.items():
+                    results[name].append(measure_tree(tree, seconds))
+                    m = results[name][-1]
+                    print(f"  round {r + 1} {name:>9}: session {m['session']:5.1f}x real time, "
+                          f"simulate -d 10 --out {m['simulate']:.2f} s, first block "
+                          f"{m['first']:.2f} s", flush=True)
+            med = {name: {k: statistics.median(m[k] for m in rs) for k in rs[0]}
+                   for name, rs in results.items()}
+            new, old = med["this tree"], med[label]
+            print(f"median of {rounds} alternating rounds, one pinned core:")
+            print(f"  session            : {new['session']:.1f}x vs {old['session']:.1f}x real "
+                  f"time -> {new['session'] / old['session']:.2f}x faster")
+            print(f"  simulate -d 10 --out: {new['simulate']:.2f} s vs {old['simulate']:.2f} s "
+                  f"-> {old['simulate'] / new['simulate']:.2f}x faster")
+            print(f"  warm start to first block: {new['first']:.2f} s vs {old['first']:.2f} s "
+                  f"-> {new['first'] / old['first']:.2f} of it")
+        finally:
+            subprocess.run(["git", "worktree", "remove", "--force", str(other)], cwd=ROOT,
+                           capture_output=True)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=10.0, help="simulated span")
     parser.add_argument("--naive-seconds", type=float, default=0.02)
     parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--against", metavar="REV", help="measure this tree and REV in "
+                        "alternation (session, simulate -d 10 --out, first block) and print "
+                        "the ratios; nothing else")
+    parser.add_argument("--rounds", type=int, default=3, help="alternating rounds for --against")
     args = parser.parse_args()
+    if args.against:
+        print(f"this tree against {args.against}: paper case, 48 kHz")
+        against(args.against, args.rounds, args.seconds)
+        return
     pin_one_core()
     cfg = load_config(PAPER)
     print(f"paper case: {cfg.sampling.rate} Hz, block {cfg.sampling.block_size}, "

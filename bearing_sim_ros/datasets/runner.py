@@ -4,8 +4,8 @@
 the :class:`~.design.RunSpec` (plain data) and the dataset directory, which
 every worker must see at the same path. It drives the same :class:`~..rig.Rig`
 as the node and ``simulate`` (so scenarios behave alike), but builds no ROS
-messages, and spools each block to disk as it comes, so a run's memory does
-not grow with its duration.
+messages, and writes each block to disk as it comes (straight into the NPZ;
+through a spool for MAT), so a run's memory does not grow with its duration.
 
 A run that fails (a config that diverges, a full disk) is reported in its row
 with ``status: failed`` and the error, never raised: one bad run must not
@@ -23,7 +23,8 @@ import numpy as np
 
 from .. import __version__
 from .design import RunSpec
-from .writers import G, ChannelSpool, _atomic, write_mat, write_npz
+from ..simulation import CHANNEL_COLUMNS
+from .writers import G, ChannelSpool, NpzWriter, _atomic, write_mat
 
 __all__ = ["execute", "sha256_of", "TRUTH_COLUMNS"]
 
@@ -60,7 +61,7 @@ def execute(spec: RunSpec, out_dir: str) -> dict:
 
     out = Path(out_dir)
     row = base_row(spec)
-    spool = None
+    writer = None
     try:
         cfg = loads(spec.base_yaml, source="base").with_overrides(spec.overrides)
         scenario = loads_scenario(spec.scenario_yaml, spec.scenario_name) \
@@ -69,23 +70,25 @@ def execute(spec: RunSpec, out_dir: str) -> dict:
         session = rig.session
         n = cfg.sampling.block_size
         n_blocks = max(1, math.ceil(round(spec.duration * cfg.sampling.rate, 6) / n))
-        keep = ("t",) + spec.channels if spec.fmt == "npz" else ("right/accel", "left/accel")
-        tmp = out / ".tmp"
-        tmp.mkdir(exist_ok=True)
-        spool = ChannelSpool(tmp, n_blocks * n, keep)
+        target = out / spec.file
+        if spec.fmt == "npz":         # written in place, block by block
+            writer = NpzWriter(target, n_blocks * n, {name: CHANNEL_COLUMNS[name] for name in
+                                                     ("t",) + spec.channels})
+        else:                          # writered, then handed to scipy's MAT writer
+            tmp = out / ".tmp"
+            tmp.mkdir(exist_ok=True)
+            writer = ChannelSpool(tmp, n_blocks * n, ("right/accel", "left/accel"))
         for _ in range(n_blocks):
             rig.before_block()
             block = session.advance()
-            spool.append({**block.channels, "t": block.t})
-        spool.finish()
-        target = out / spec.file
+            writer.append({**block.channels, "t": block.t})
         if spec.fmt == "npz":
-            write_npz(target, spool, {"config": np.array(cfg.to_yaml()),
-                                      "version": np.array(__version__),
-                                      "run_id": np.array(spec.run_id)})
+            writer.finish({"config": np.array(cfg.to_yaml()), "version": np.array(__version__),
+                          "run_id": np.array(spec.run_id)})
         else:
-            write_mat(target, spec.index, spool.load("right/accel")[:, 1] / G,
-                      spool.load("left/accel")[:, 1] / G,
+            writer.finish()
+            write_mat(target, spec.index, writer.load("right/accel")[:, 1] / G,
+                      writer.load("left/accel")[:, 1] / G,
                       cfg.speed.initial * 60.0 / (2.0 * math.pi),
                       f"MATLAB 5.0 MAT-file, bearing_sim_ros {__version__}, run {spec.run_id}")
         truth = session.ground_truth()
@@ -112,8 +115,8 @@ def execute(spec: RunSpec, out_dir: str) -> dict:
         text = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
         row.update({"status": "failed", "error": f"{type(exc).__name__}: {text}"})
     finally:
-        if spool is not None:
-            spool.discard()
+        if writer is not None:
+            writer.discard()
     return row
 
 

@@ -1,21 +1,21 @@
 """Run files written block by block, with bounded memory, atomically and reproducibly.
 
-A run's channels arrive one block at a time. :class:`ChannelSpool` appends
-each channel's rows to a raw ``.npy`` file of its own (the header is written
-first, since the run's length is known), so memory holds one block, never the
-run. :func:`write_npz` then streams the spooled files into an ``.npz`` (the
-uncompressed zip ``numpy.savez`` writes, readable by ``numpy.load``), and
-:func:`write_mat` into a MATLAB v5 file in the CWRU layout. Both write to a
-hidden temporary name beside the target and rename it into place, so an
-interrupted run never leaves a partial file under the real name.
+A run's channels arrive one block at a time. :class:`NpzWriter` writes them
+straight into an ``.npz`` (a stored zip, as ``numpy.savez`` makes): every
+member's span is reserved up front, since the run's length is known, so
+memory holds one block and the data are written once. For CWRU's MAT layout,
+:class:`ChannelSpool` appends each channel to a raw ``.npy`` of its own and
+:func:`write_mat` hands those to scipy. Every file is written under a hidden
+temporary name beside the target and renamed into place, so an interrupted
+run never leaves a partial file under the real name.
 
 Files are bit-identical for identical inputs: zip members carry a fixed date,
 and the MAT header's creation text (which scipy fills with the time of day) is
 replaced by a fixed one.
 
-No HDF5 or Zarr: the formats users asked for are NPZ and CWRU's MAT, numpy
-writes ``.npy`` members sequentially, and a spool of raw arrays is all the
-chunking a run of known length needs.
+No HDF5 or Zarr: the formats users asked for are NPZ and CWRU's MAT, and a
+zip of stored ``.npy`` members with reserved spans is all the chunking a run of
+known length needs.
 """
 
 from __future__ import annotations
@@ -23,17 +23,16 @@ from __future__ import annotations
 import io
 import os
 import shutil
+import struct
 import tempfile
-import zipfile
+import zlib
 from pathlib import Path
 
 import numpy as np
 
-__all__ = ["ChannelSpool", "write_npz", "write_mat", "ZIP_DATE", "G"]
+__all__ = ["ChannelSpool", "NpzWriter", "write_mat", "G"]
 
-ZIP_DATE = (1980, 1, 1, 0, 0, 0)   # the earliest zip date: no wall clock in the file
 G = 9.80665                        # m/s^2 per g
-COPY_CHUNK = 1 << 20               # bytes per copy step
 
 
 class ChannelSpool:
@@ -105,26 +104,133 @@ def _atomic(path: Path, write) -> None:
             tmp.unlink()
 
 
-def _member(zf: zipfile.ZipFile, name: str) -> zipfile.ZipInfo:
-    info = zipfile.ZipInfo(f"{name}.npy", date_time=ZIP_DATE)
-    info.compress_type = zipfile.ZIP_STORED
-    info.external_attr = 0o644 << 16
-    return info
+_LOCAL = struct.Struct("<IHHHHHIIIHH")          # local file header, fixed part
+_CENTRAL = struct.Struct("<IHHHHHHIIIHHHHHII")   # central directory header, fixed part
+_ZIP64_LOCAL = struct.Struct("<HHQQ")            # zip64 extra: sizes
+_ZIP64_CENTRAL = struct.Struct("<HHQQQ")         # zip64 extra: sizes and header offset
+_ZIP64_END = struct.Struct("<IQHHIIQQQQ")
+_ZIP64_LOCATOR = struct.Struct("<IIQI")
+_END = struct.Struct("<IHHHHIIH")
+_DOS_DATE = (1 << 5) | 1                         # 1980-01-01, time 00:00
+_FULL = 0xFFFFFFFF
 
 
-def write_npz(path, spool: ChannelSpool, extras: dict | None = None) -> None:
-    """Stream the spooled channels (and small ``extras`` arrays) into ``path`` (.npz)."""
-    def write(tmp):
-        with zipfile.ZipFile(tmp, "w", zipfile.ZIP_STORED, allowZip64=True) as zf:
-            for name in spool.channels:
-                with zf.open(_member(zf, name), "w", force_zip64=True) as dst, \
-                        open(spool.path(name), "rb") as src:
-                    shutil.copyfileobj(src, dst, COPY_CHUNK)
+class NpzWriter:
+    """An ``.npz`` written in place, block by block: every member's size is known up front.
+
+    ``numpy.savez`` writes one member after another, so a run whose channels
+    arrive together would have to be spooled and copied. Here each ``.npy``
+    member gets its zip header and its reserved span at once, and every block
+    is written straight into its members' spans (``os.pwrite``), the CRC-32
+    accumulating as it goes; :meth:`finish` patches the CRCs in, adds small
+    extra arrays and writes the zip64 central directory. The result is a plain
+    stored zip (``numpy.load``, ``zipfile`` and ``unzip`` read it), written
+    under a temporary name and renamed into place, with fixed dates so that
+    equal data give equal bytes. Halves the disk traffic of the spool-and-copy
+    path, and needs no second copy of the run anywhere.
+
+    Args:
+        path: the final ``.npz``.
+        n_samples: rows of every channel.
+        columns: channel name -> columns (0 for a 1-D channel).
+    """
+
+    def __init__(self, path, n_samples: int, columns: dict):
+        self.path = Path(path)
+        self.tmp = self.path.with_name(f".{self.path.name}.partial")
+        self.n = int(n_samples)
+        self.fd = os.open(self.tmp, os.O_RDWR | os.O_CREAT | os.O_TRUNC, 0o644)
+        self.members: list[dict] = []
+        self._by_name: dict[str, dict] = {}
+        offset = 0
+        try:
+            for name, cols in columns.items():
+                shape = (self.n,) if cols == 0 else (self.n, cols)
+                header = _npy_header(shape)
+                m = {"name": f"{name}.npy".encode(), "offset": offset, "header": header,
+                     "size": len(header) + 8 * int(np.prod(shape)), "written": 0,
+                     "crc": zlib.crc32(header)}
+                local = self._local(m, crc=0)
+                m["data"] = offset + len(local)
+                os.pwrite(self.fd, local + header, offset)
+                offset = m["data"] + m["size"]
+                self.members.append(m)
+                self._by_name[name] = m
+            os.ftruncate(self.fd, offset)      # the spans exist; blocks fill them in
+        except BaseException:
+            self.discard()
+            raise
+        self.end = offset
+
+    @staticmethod
+    def _local(m: dict, crc: int) -> bytes:
+        extra = _ZIP64_LOCAL.pack(1, 16, m["size"], m["size"])
+        return _LOCAL.pack(0x04034B50, 45, 0, 0, 0, _DOS_DATE, crc, _FULL, _FULL,
+                           len(m["name"]), len(extra)) + m["name"] + extra
+
+    def append(self, arrays: dict) -> None:
+        """Write the next rows of every channel (arrays of shape (m,) or (m, k))."""
+        for name, m in self._by_name.items():
+            data = np.ascontiguousarray(arrays[name], dtype="<f8").data
+            pos = len(m["header"]) + m["written"]
+            if pos + data.nbytes > m["size"]:
+                raise ValueError(f"{name}: more than the {self.n} rows announced")
+            os.pwrite(self.fd, data, m["data"] + pos)
+            m["crc"] = zlib.crc32(data, m["crc"])
+            m["written"] += data.nbytes
+
+    def finish(self, extras: dict | None = None) -> None:
+        """Close the zip (with ``extras``, small arrays) and rename it into place."""
+        try:
+            for m in self.members:
+                if len(m["header"]) + m["written"] != m["size"]:
+                    raise ValueError(f"{m['name'].decode()}: {m['written'] // 8} values written"
+                                     f", {(m['size'] - len(m['header'])) // 8} announced")
+                os.pwrite(self.fd, self._local(m, m["crc"]), m["offset"])
+            pos = self.end
             for name, value in (extras or {}).items():
                 buf = io.BytesIO()
                 np.lib.format.write_array(buf, np.asanyarray(value), allow_pickle=False)
-                zf.writestr(_member(zf, name), buf.getvalue())
-    _atomic(Path(path), write)
+                body = buf.getvalue()
+                m = {"name": f"{name}.npy".encode(), "offset": pos, "size": len(body),
+                     "crc": zlib.crc32(body)}
+                local = self._local(m, m["crc"])
+                os.pwrite(self.fd, local + body, pos)
+                pos += len(local) + len(body)
+                self.members.append(m)
+            central = b"".join(
+                _CENTRAL.pack(0x02014B50, 45 | (3 << 8), 45, 0, 0, 0, _DOS_DATE, m["crc"],
+                              _FULL, _FULL, len(m["name"]), 28, 0, 0, 0, 0o644 << 16, _FULL)
+                + m["name"] + _ZIP64_CENTRAL.pack(1, 24, m["size"], m["size"], m["offset"])
+                for m in self.members)
+            count = len(self.members)
+            tail = (_ZIP64_END.pack(0x06064B50, 44, 45, 45, 0, 0, count, count, len(central),
+                                    pos)
+                    + _ZIP64_LOCATOR.pack(0x07064B50, 0, pos + len(central), 1)
+                    + _END.pack(0x06054B50, 0, 0, min(count, 0xFFFF), min(count, 0xFFFF),
+                                min(len(central), _FULL), _FULL, 0))
+            os.pwrite(self.fd, central + tail, pos)
+            os.ftruncate(self.fd, pos + len(central) + len(tail))
+            os.close(self.fd)
+            self.fd = -1
+            os.replace(self.tmp, self.path)
+        finally:
+            self.discard()
+
+    def discard(self) -> None:
+        """Drop the partial file (after finish, nothing is left to drop)."""
+        if self.fd >= 0:
+            os.close(self.fd)
+            self.fd = -1
+        if self.tmp.exists():
+            self.tmp.unlink()
+
+
+def _npy_header(shape: tuple) -> bytes:
+    buf = io.BytesIO()
+    np.lib.format.write_array_header_1_0(buf, {"descr": "<f8", "fortran_order": False,
+                                               "shape": shape})
+    return buf.getvalue()
 
 
 def write_mat(path, run_number: int, drive_end: np.ndarray, fan_end: np.ndarray,
