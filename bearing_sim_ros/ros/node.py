@@ -23,6 +23,7 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
+from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -92,14 +93,20 @@ class BearingSimNode(Node):
         self._rerun_threads: list[threading.Thread] = []
 
         qos_opts = QoSOverridingOptions.with_default_policies
-        self._pubs = {topic: self.create_publisher(MSG_CLASSES[kind], f"~/{topic}", PUBLISHER_QOS,
-                                                   qos_overriding_options=qos_opts())
+
+        def publisher(kind, topic):
+            # No QoS event handlers: each one is a waitable that rclpy adds to the wait
+            # set on every spin, which made the executor the node's largest cost. A
+            # subscriber with incompatible QoS still warns on its own side.
+            return self.create_publisher(
+                kind, topic, PUBLISHER_QOS, qos_overriding_options=qos_opts(),
+                event_callbacks=PublisherEventCallbacks(use_default_callbacks=False))
+
+        self._pubs = {topic: publisher(MSG_CLASSES[kind], f"~/{topic}")
                       for topic, kind in messages.TOPICS.items()}
-        self._pubs["/diagnostics"] = self.create_publisher(
-            DiagnosticArray, "/diagnostics", PUBLISHER_QOS, qos_overriding_options=qos_opts())
+        self._pubs["/diagnostics"] = publisher(DiagnosticArray, "/diagnostics")
         if self.config.rig.publish_clock:
-            self._pubs["/clock"] = self.create_publisher(
-                ClockMsg, "/clock", PUBLISHER_QOS, qos_overriding_options=qos_opts())
+            self._pubs["/clock"] = publisher(ClockMsg, "/clock")
         self.create_subscription(Float64, "~/speed_cmd", self._on_speed_cmd, PUBLISHER_QOS)
         self.add_on_set_parameters_callback(self._validate_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
