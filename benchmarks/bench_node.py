@@ -16,7 +16,8 @@ every topic), subscribes to every topic from this process, and reports:
 
 Extra arguments after ``--`` go to the node, e.g. ``-- -p imu_rate:=1000.0``.
 ``--record`` measures twice in one run, without and with ``record_path``, and
-prints the recording overhead.
+prints the recording overhead. ``--against REV`` measures this tree and REV (a
+git worktree of it) in alternation and prints the CPU ratio.
 """
 
 from __future__ import annotations
@@ -63,10 +64,20 @@ def main() -> None:
                         help="also measure with recording on, and print the overhead")
     parser.add_argument("--full", action="store_true",
                         help="measure plain, + recording, + recording and rerun serve")
+    parser.add_argument("--against", metavar="REV",
+                        help="measure this tree and REV (a git worktree of it) in alternation, "
+                             "plain, and print the CPU ratio")
+    parser.add_argument("--rounds", type=int, default=2, help="alternating rounds (--against)")
     parser.add_argument("node_args", nargs="*")
     args = parser.parse_args()
     rclpy.init()
     import tempfile
+    if args.against:
+        try:
+            against(args)
+        finally:
+            rclpy.try_shutdown()
+        return
     try:
         base = measure(args, args.node_args)
         if args.record or args.full:
@@ -89,12 +100,37 @@ def main() -> None:
         rclpy.try_shutdown()
 
 
-def measure(args, node_args) -> float:
-    """Run the node once with ``node_args``; print the figures; return CPU %."""
+def against(args) -> None:
+    """The node from this tree and from ``args.against``, alternately; the CPU ratio."""
+    import statistics
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        other = Path(tmp) / "rev"
+        subprocess.run(["git", "worktree", "add", "--detach", "-f", str(other), args.against],
+                       cwd=ROOT, check=True, capture_output=True)
+        try:
+            trees = {"this tree": None, args.against: other}
+            cpu = {name: [] for name in trees}
+            for r in range(args.rounds):
+                for name, tree in trees.items():
+                    print(f"-- round {r + 1}, {name}")
+                    cpu[name].append(measure(args, args.node_args, tree=tree))
+            new, old = (statistics.median(v) for v in cpu.values())
+            print(f"median CPU: this tree {new:.1f} %, {args.against} {old:.1f} % of one core "
+                  f"-> {new / old:.2f} of it")
+        finally:
+            subprocess.run(["git", "worktree", "remove", "--force", str(other)], cwd=ROOT,
+                           capture_output=True)
+
+
+def measure(args, node_args, tree: Path | None = None) -> float:
+    """Run the node once with ``node_args`` (from ``tree``'s code if given); return CPU %."""
     exe = Path(sys.executable).parent / "bearing_sim_node"
+    env = dict(os.environ, PYTHONPATH=str(tree)) if tree is not None else None
     proc = subprocess.Popen([str(exe), "--ros-args", "--params-file", str(PAPER),
                              *node_args], stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT, text=True)
+                            stderr=subprocess.STDOUT, text=True, env=env)
     node = Node("bench_probe")
     qos = QoSProfile(reliability=ReliabilityPolicy.RELIABLE,
                      history=HistoryPolicy.KEEP_LAST, depth=100)
