@@ -14,7 +14,6 @@ import collections
 import math
 import os
 import sys
-import threading
 import time
 from pathlib import Path
 
@@ -40,6 +39,7 @@ from ..physics.params import ParameterError
 from ..rig import Rig
 from ..simulation import IntegratorError, SpeedCommandError
 from .convert import MSG_CLASSES, to_msg
+from .dashboard import Dashboard
 from .lifecycle import spin_until_shutdown
 from .parameters import declare_all
 
@@ -84,13 +84,9 @@ class BearingSimNode(Node):
         self._wall = wall_clock
         self.recording: RecordingSink | None = None
         self.recording_error = ""
-        self.viewer = None
-        self.viewer_error = ""
+        self.dashboard = Dashboard(self._say)
         # Runtime record paths and rerun save targets stay under this (read-only) directory.
         self.record_root = Path(config.rig.record_root or os.getcwd()).resolve()
-        self._rerun_opened: collections.deque = collections.deque()   # (generation, sink, error)
-        self._rerun_generation = 0
-        self._rerun_threads: list[threading.Thread] = []
 
         qos_opts = QoSOverridingOptions.with_default_policies
 
@@ -212,8 +208,10 @@ class BearingSimNode(Node):
 
     def step(self):
         """Advance one block and hand it to every publisher and sink; returns the block."""
-        if self._rerun_opened:
-            self._adopt_rerun()
+        if self.dashboard.pending:
+            sink = self.dashboard.adopt()
+            if sink is not None:
+                self.sinks.append(sink)
         try:
             self.rig.before_block()
         except ParameterError as exc:          # a scenario event that cannot apply
@@ -256,8 +254,7 @@ class BearingSimNode(Node):
                     self.recording = None
                     self.recording_error = str(exc)
                 if sink is self.viewer:
-                    self.viewer = None
-                    self.viewer_error = str(exc)
+                    self.dashboard.failed(exc)
                 try:
                     sink.close()
                 except Exception:  # noqa: BLE001
@@ -412,98 +409,25 @@ class BearingSimNode(Node):
         return True
 
     def start_rerun(self, background: bool = True) -> None:
-        """Open the rerun dashboard from the ``rerun*`` parameters; a failure only warns.
-
-        It opens on a thread of its own, since reaching a viewer or starting the
-        server can take seconds: the pacing thread never waits, and the sink
-        joins the others at the first block after it is ready. A previous
-        dashboard's close (which may hold its port) finishes first. At start-up
-        a ``save`` dashboard opens in place (``background=False``), so the file
-        has every block.
-        """
-        from ..io.rerun_sink import RerunSink
-
-        c = self.config.rig
-        self._rerun_generation += 1
-        generation = self._rerun_generation
-        args = (self.config, c.rerun, c.rerun_target)
-        kwargs = dict(port=c.rerun_port, web_port=c.rerun_web_port,
-                      decimation=c.rerun_decimation, allow_remote=c.rerun_allow_remote)
-
-        closing = [t for t in self._rerun_threads if t.name == "rerun-close" and t.is_alive()]
-
-        def open_sink():
-            for t in closing:
-                t.join(timeout=10.0)
-            try:
-                sink, error = RerunSink(*args, **kwargs), ""
-            except Exception as exc:  # noqa: BLE001 - any failure is reported, never raised
-                sink, error = None, str(exc)
-            self._rerun_opened.append((generation, sink, error))
-
-        self.viewer_error = ""
-        if not background:
-            open_sink()
-            self._adopt_rerun()
-            return
-        thread = threading.Thread(target=open_sink, name=f"rerun-{c.rerun}", daemon=True)
-        self._rerun_threads.append(thread)
-        thread.start()
-
-    def _adopt_rerun(self) -> None:
-        """Take a sink the opening thread finished (on the pacing thread, between blocks)."""
-        while self._rerun_opened:
-            generation, sink, error = self._rerun_opened.popleft()
-            if generation != self._rerun_generation:         # superseded by a later change
-                if sink is not None:
-                    self._close_in_background(sink)
-                continue
-            mode = self.config.rig.rerun
-            if sink is None:
-                self.viewer, self.viewer_error = None, error
-                self.get_logger().warning(f"rerun {mode} failed: {error}; the rig goes on "
-                                          "without it")
-                continue
-            self.viewer, self.viewer_error = sink, ""
+        """Open the rerun dashboard (off the pacing thread unless ``background=False``)."""
+        sink = self.dashboard.start(self.config, background)
+        if sink is not None:
             self.sinks.append(sink)
-            where = {"save": sink.path, "connect": sink.url}.get(mode)
-            if mode == "serve":
-                where = (f"{sink.url} (127.0.0.1 only): `rerun --connect {sink.url}`"
-                         + (f", or open {sink.web_url}" if sink.web_url else ""))
-            self.get_logger().info(f"rerun {mode}: {where}")
-
-    def _close_in_background(self, sink) -> None:
-        def close():
-            try:
-                sink.close()
-            except Exception as exc:  # noqa: BLE001
-                self._say("warning", f"closing rerun: {exc}")
-        thread = threading.Thread(target=close, name="rerun-close", daemon=True)
-        self._rerun_threads.append(thread)
-        thread.start()
 
     def stop_rerun(self, wait: bool = False) -> None:
         """Close the dashboard; its last flush runs off the pacing thread unless ``wait``."""
-        self._rerun_generation += 1                     # an opening in flight is superseded
-        viewer, self.viewer = self.viewer, None
-        if viewer is not None and viewer in self.sinks:
-            self.sinks.remove(viewer)
-        if wait:
-            for thread in self._rerun_threads:
-                thread.join(timeout=10.0)
-            self._rerun_threads = []
-            while self._rerun_opened:
-                _, late, _ = self._rerun_opened.popleft()
-                if late is not None:
-                    late.close()
-            if viewer is not None:
-                try:
-                    viewer.close()
-                except Exception as exc:  # noqa: BLE001
-                    self._say("warning", f"closing rerun: {exc}")
-        elif viewer is not None:
-            self._close_in_background(viewer)
-        self._rerun_threads = [t for t in self._rerun_threads if t.is_alive()]
+        sink = self.dashboard.stop(wait)
+        if sink is not None and sink in self.sinks:
+            self.sinks.remove(sink)
+
+    @property
+    def viewer(self):
+        """The rerun sink in use, or None."""
+        return self.dashboard.sink
+
+    @property
+    def viewer_error(self) -> str:
+        return self.dashboard.error
 
     def stop_recording(self) -> None:
         """Finalise the current recording, if any."""
@@ -571,9 +495,7 @@ class BearingSimNode(Node):
             "record_root": str(self.record_root),
             "record_min_free_bytes": self.config.rig.record_min_free_bytes,
             "record_free_bytes": self.recording.free if self.recording else -1,
-            "rerun": (self.config.rig.rerun if self.viewer else
-                      (f"failed: {self.viewer_error}" if self.viewer_error else
-                       ("opening" if self.config.rig.rerun != "off" else "off"))),
+            "rerun": self.dashboard.status(self.config.rig.rerun),
         }
         out = messages.diagnostics(hw, sim, [(level, f"{hw}: rig", text, values)])
         self._pubs["/diagnostics"].publish(to_msg(out))
