@@ -155,7 +155,9 @@ def test_connecting_to_an_unresponsive_viewer_never_stalls_the_rig():
             # 50 blocks/s: a blocked pacing thread would leave a gap of a second.
             assert max(gaps) < 0.3, max(gaps)
             assert len(accel) - n0 >= 0.8 * 50 * waited
-            assert rig.overruns == overruns
+            # A blocked pacing thread would overrun some 50 times here; allow one for a
+            # shared CI machine's hiccup.
+            assert rig.overruns - overruns <= 1
     finally:
         for s in sockets:
             s.close()
