@@ -64,7 +64,8 @@ def test_a_lost_block_is_counted_in_the_next_preamble_and_on_diagnostics():
             return real(data)
 
         pub.publish = fail_once
-        spin(lambda: state["failed"] is not None and len(rec[topic]) >= 12)
+        spin(lambda: state["failed"] is not None and
+             any(decode(m).seq >= state["failed"] + 5 for m in rec[topic]))
         blocks = [decode(m) for m in rec[topic]]
         seqs = [b.seq for b in blocks]
         lost = state["failed"]

@@ -207,6 +207,12 @@ class RerunSink:
             raise RerunError(f"rerun = {mode!r}: one of save, serve, connect (or off for none)")
         if decimation < 1:
             raise RerunError(f"rerun_decimation = {decimation!r}: must be >= 1")
+        if mode == "connect":
+            # Cheap checks first: a wrong or silent target fails before any of the
+            # Python-heavy set-up below (which competes for the GIL with the rig).
+            url = target or f"rerun+http://127.0.0.1:{port}/proxy"
+            check_target(url, allow_remote)
+            _check_reachable(url)
         import rerun as rr
         import rerun.blueprint as rrb
 
@@ -231,9 +237,7 @@ class RerunSink:
             self.path = str(target)
             self.rec.save(self.path, default_blueprint=blueprint)
         elif mode == "connect":
-            self.url = target or f"rerun+http://127.0.0.1:{port}/proxy"
-            check_target(self.url, allow_remote)
-            _check_reachable(self.url)
+            self.url = url
             self.rec.connect_grpc(self.url, default_blueprint=blueprint)
         else:
             self._start_server(port, web_port, memory_limit)
