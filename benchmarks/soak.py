@@ -1,0 +1,125 @@
+"""Soak: the live node with every sink, for minutes or hours; RSS slope, gaps and overruns.
+
+    .venv/bin/python benchmarks/soak.py --minutes 60 [--no-record] [--no-rerun]
+
+Starts ``bearing_sim_node`` on the paper's case in real time with recording
+(into a temporary directory, removed at the end) and rerun serving on
+127.0.0.1, subscribes to the right accelerometer, and every ``--every``
+seconds samples the node's RSS (from /proc), the blocks received and their
+``seq`` gaps, and the node's overruns from ``/diagnostics``. It prints the
+samples as it goes, then the RSS slope after the warm-up (least squares, MB
+per hour), the gaps and the overruns per minute.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+os.environ.setdefault("ROS_DOMAIN_ID", str(100 + os.getpid() % 100))
+
+import rclpy  # noqa: E402
+from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
+from rclpy.node import Node  # noqa: E402
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
+from std_msgs.msg import Float64MultiArray  # noqa: E402
+
+from bearing_sim_ros.io.blocks import decode  # noqa: E402
+from bearing_sim_ros.ros.convert import diagnostic_values  # noqa: E402
+
+PAPER = ROOT / "config" / "paper_jis6306.yaml"
+
+
+def rss_mb(pid: int) -> float:
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        if line.startswith("VmRSS:"):
+            return int(line.split()[1]) / 1024
+    return float("nan")
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--minutes", type=float, default=60.0)
+    p.add_argument("--warmup", type=float, default=2.0, help="minutes left out of the slope")
+    p.add_argument("--every", type=float, default=30.0, help="s between samples")
+    p.add_argument("--no-record", action="store_true")
+    p.add_argument("--no-rerun", action="store_true")
+    a = p.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        args = ["--ros-args", "--params-file", str(PAPER)]
+        if not a.no_record:
+            args += ["-p", f"record_path:={Path(tmp) / 'bag'}", "-p",
+                     "record_max_duration:=60.0", "-p", f"record_root:={tmp}"]
+        if not a.no_rerun:
+            args += ["-p", "rerun:=serve", "-p", "rerun_port:=9897"]
+        node_proc = subprocess.Popen([str(Path(sys.executable).parent / "bearing_sim_node"),
+                                      *args], stdout=subprocess.DEVNULL,
+                                     stderr=subprocess.DEVNULL)
+        rclpy.init()
+        node = Node("soak_probe")
+        qos = QoSProfile(reliability=ReliabilityPolicy.RELIABLE,
+                         history=HistoryPolicy.KEEP_LAST, depth=200)
+        state = {"blocks": 0, "gaps": 0, "last": None, "overruns": 0}
+
+        def on_block(msg):
+            seq = decode(msg).seq
+            if state["last"] is not None and seq != state["last"] + 1:
+                state["gaps"] += seq - state["last"] - 1
+            state["last"] = seq
+            state["blocks"] += 1
+
+        def on_diag(msg):
+            values = diagnostic_values(msg.status[0])
+            if "overruns" in values:
+                state["overruns"] = int(values["overruns"])
+
+        node.create_subscription(Float64MultiArray, "/bearing_sim/right/accel", on_block, qos)
+        node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, 10)
+        samples = []
+        start = time.monotonic()
+        try:
+            next_sample = start
+            while time.monotonic() - start < 60.0 * a.minutes:
+                rclpy.spin_once(node, timeout_sec=0.1)
+                if time.monotonic() >= next_sample:
+                    t = (time.monotonic() - start) / 60.0
+                    samples.append((t, rss_mb(node_proc.pid), state["blocks"], state["gaps"],
+                                    state["overruns"]))
+                    print(f"  {t:7.2f} min: RSS {samples[-1][1]:7.1f} MB, blocks "
+                          f"{state['blocks']}, gaps {state['gaps']}, overruns "
+                          f"{state['overruns']}", flush=True)
+                    next_sample += a.every
+        finally:
+            node_proc.send_signal(signal.SIGINT)
+            try:
+                node_proc.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                node_proc.kill()
+            node.destroy_node()
+            rclpy.try_shutdown()
+    arr = np.array(samples)
+    late = arr[arr[:, 0] >= a.warmup]
+    slope = np.polyfit(late[:, 0], late[:, 1], 1)[0] * 60.0 if len(late) >= 3 else float("nan")
+    minutes = arr[-1, 0]
+    print(f"soak: {minutes:.1f} min, sinks: {'MCAP ' if not a.no_record else ''}"
+          f"{'rerun serve' if not a.no_rerun else ''}")
+    print(f"  RSS {late[0, 1]:.1f} -> {late[-1, 1]:.1f} MB after {a.warmup:g} min of warm-up; "
+          f"slope {slope:+.2f} MB per hour (least squares over {len(late)} samples)")
+    print(f"  blocks {int(arr[-1, 2])}, seq gaps {int(arr[-1, 3])}, overruns "
+          f"{int(arr[-1, 4])} ({arr[-1, 4] / minutes:.1f} per minute)")
+
+
+if __name__ == "__main__":
+    main()
