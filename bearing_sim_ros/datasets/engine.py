@@ -32,7 +32,7 @@ from pathlib import Path
 
 from .design import Design
 from .runner import base_row, execute, resumable
-from .writers import _atomic
+from .writers import write_atomically
 
 __all__ = ["cluster", "run_design", "write_manifest", "Summary", "EngineError"]
 
@@ -116,8 +116,8 @@ def write_manifest(out: Path, rows: list[dict]) -> None:
             values = [None if v is None else float(v) for v in values]
         columns[name] = values
     table = pa.table(columns)
-    _atomic(out / "manifest.parquet", lambda p: pq.write_table(table, p))
-    _atomic(out / "manifest.csv", lambda p: pacsv.write_csv(table, p))
+    write_atomically(out / "manifest.parquet", lambda p: pq.write_table(table, p))
+    write_atomically(out / "manifest.csv", lambda p: pacsv.write_csv(table, p))
 
 
 def _clean(out: Path) -> None:
@@ -135,7 +135,7 @@ def run_design(design: Design, out_dir, *, workers: int | None = None,
     out = Path(out_dir).resolve()
     (out / "runs").mkdir(parents=True, exist_ok=True)
     _clean(out)                                         # what an interrupted invocation left
-    _atomic(out / "design.yaml", lambda p: Path(p).write_text(design.text))
+    write_atomically(out / "design.yaml", lambda p: Path(p).write_text(design.text))
 
     rows: dict[str, dict] = {}
     todo = []

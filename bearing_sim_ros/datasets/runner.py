@@ -24,7 +24,7 @@ import numpy as np
 from .. import __version__
 from .design import RunSpec
 from ..simulation import CHANNEL_COLUMNS
-from .writers import G, ChannelSpool, NpzWriter, _atomic, write_mat
+from .writers import G, ChannelSpool, NpzWriter, write_atomically, write_mat
 
 __all__ = ["execute", "sha256_of", "TRUTH_COLUMNS"]
 
@@ -110,7 +110,7 @@ def execute(spec: RunSpec, out_dir: str) -> dict:
         })
         sidecar = target.with_suffix(".json")
         payload = json.dumps({"digest": spec.digest(), "row": row}, sort_keys=True, default=repr)
-        _atomic(sidecar, lambda p: Path(p).write_text(payload))
+        write_atomically(sidecar, lambda p: Path(p).write_text(payload))
     except Exception as exc:  # noqa: BLE001 - a failed run is data, not a crash
         text = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
         row.update({"status": "failed", "error": f"{type(exc).__name__}: {text}"})

@@ -30,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["ChannelSpool", "NpzWriter", "write_mat", "G"]
+__all__ = ["ChannelSpool", "NpzWriter", "write_mat", "write_atomically", "G"]
 
 G = 9.80665                        # m/s^2 per g
 
@@ -92,7 +92,7 @@ class ChannelSpool:
         shutil.rmtree(self.dir, ignore_errors=True)
 
 
-def _atomic(path: Path, write) -> None:
+def write_atomically(path: Path, write) -> None:
     """``write(tmp)`` then rename onto ``path``; the temporary is removed on any failure."""
     path = Path(path)
     tmp = path.with_name(f".{path.name}.partial")
@@ -255,4 +255,4 @@ def write_mat(path, run_number: int, drive_end: np.ndarray, fan_end: np.ndarray,
         text = header.encode("ascii", "replace")[:116].ljust(116, b" ")
         with open(tmp, "r+b") as fh:
             fh.write(text)
-    _atomic(Path(path), write)
+    write_atomically(Path(path), write)
