@@ -71,12 +71,12 @@ def execute(spec: RunSpec, out_dir: str) -> dict:
         n = cfg.sampling.block_size
         n_blocks = max(1, math.ceil(round(spec.duration * cfg.sampling.rate, 6) / n))
         target = out / spec.file
+        tmp = out / ".tmp"            # partial files never sit in runs/, even if killed
+        tmp.mkdir(exist_ok=True)
         if spec.fmt == "npz":         # written in place, block by block
             writer = NpzWriter(target, n_blocks * n, {name: CHANNEL_COLUMNS[name] for name in
-                                                     ("t",) + spec.channels})
-        else:                          # writered, then handed to scipy's MAT writer
-            tmp = out / ".tmp"
-            tmp.mkdir(exist_ok=True)
+                                                     ("t",) + spec.channels}, tmp_dir=tmp)
+        else:                          # spooled, then handed to scipy's MAT writer
             writer = ChannelSpool(tmp, n_blocks * n, ("right/accel", "left/accel"))
         for _ in range(n_blocks):
             rig.before_block()

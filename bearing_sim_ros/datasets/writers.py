@@ -133,11 +133,14 @@ class NpzWriter:
         path: the final ``.npz``.
         n_samples: rows of every channel.
         columns: channel name -> columns (0 for a 1-D channel).
+        tmp_dir: where the partial file is written (default: beside ``path``).
     """
 
-    def __init__(self, path, n_samples: int, columns: dict):
+    def __init__(self, path, n_samples: int, columns: dict, tmp_dir=None):
         self.path = Path(path)
-        self.tmp = self.path.with_name(f".{self.path.name}.partial")
+        # The partial file lives beside the target, or in ``tmp_dir`` (same file system),
+        # so that a killed writer leaves nothing in the target's directory.
+        self.tmp = Path(tmp_dir or self.path.parent) / f".{self.path.name}.partial"
         self.n = int(n_samples)
         self.fd = os.open(self.tmp, os.O_RDWR | os.O_CREAT | os.O_TRUNC, 0o644)
         self.members: list[dict] = []
