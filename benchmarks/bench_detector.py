@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import signal
 import subprocess
 import sys
 import time
@@ -23,6 +22,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "test"))
 
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 os.environ.setdefault("ROS_DOMAIN_ID", str(100 + os.getpid() % 100))
@@ -32,6 +32,7 @@ from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 
 from bearing_sim_ros.ros.convert import diagnostic_values  # noqa: E402
+from rig_harness import stop  # noqa: E402 - SIGINT, then kill after a timeout
 
 BIN = Path(sys.executable).parent
 
@@ -72,12 +73,7 @@ def main() -> None:
         wall, cpu = time.monotonic() - wall0, cpu_seconds(det.pid) - cpu0
     finally:
         for proc in (det, rig):
-            proc.send_signal(signal.SIGINT)
-        for proc in (det, rig):
-            try:
-                proc.wait(timeout=20)
-            except subprocess.TimeoutExpired:
-                proc.kill()
+            stop(proc)
         node.destroy_node()
         rclpy.try_shutdown()
     per = {}

@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import signal
 import subprocess
 import sys
 import tempfile
@@ -26,6 +25,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "test"))
 
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 os.environ.setdefault("ROS_DOMAIN_ID", str(100 + os.getpid() % 100))
@@ -38,6 +38,7 @@ from std_msgs.msg import Float64MultiArray  # noqa: E402
 
 from bearing_sim_ros.io.blocks import decode  # noqa: E402
 from bearing_sim_ros.ros.convert import diagnostic_values  # noqa: E402
+from rig_harness import stop  # noqa: E402 - SIGINT, then kill after a timeout
 
 PAPER = ROOT / "config" / "paper_jis6306.yaml"
 
@@ -102,11 +103,7 @@ def main() -> None:
                           f"{state['overruns']}", flush=True)
                     next_sample += a.every
         finally:
-            node_proc.send_signal(signal.SIGINT)
-            try:
-                node_proc.wait(timeout=30)
-            except subprocess.TimeoutExpired:
-                node_proc.kill()
+            stop(node_proc, timeout=30)
             node.destroy_node()
             rclpy.try_shutdown()
     arr = np.array(samples)
