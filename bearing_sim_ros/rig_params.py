@@ -35,8 +35,9 @@ class RigParams(Validated):
     record_min_free_bytes: int = spec(256 * 2**20, "B", "read-only: recording stops cleanly, as "
                                       "on a full disk, when its disk has less free space (0 = "
                                       "never)", ge=0, le=2**62)
-    record_max_bytes: int = spec(0, "B", "start a new .mcap file after this size (0 = never)",
-                                 ge=0, le=2**62)
+    record_max_bytes: int = spec(1 << 30, "B", "start a new .mcap file after this size (0 = "
+                                 "never: an open file's index then holds about 1 kB of memory "
+                                 "per chunk, some 15 MB an hour at 48 kHz)", ge=0, le=2**62)
     record_max_duration: float = spec(0.0, "s", "start a new .mcap file after this span of "
                                       "simulation time (0 = never)", ge=0, le=1e7)
     record_compression: str = spec("none", "", "MCAP chunk compression (zstd saves about 7 % "

@@ -3,7 +3,8 @@
     .venv/bin/python benchmarks/soak.py --minutes 60 [--no-record] [--no-rerun]
 
 Starts ``bearing_sim_node`` on the paper's case in real time with recording
-(into a temporary directory, removed at the end) and rerun serving on
+(into a temporary directory; each finished 1 GiB file is deleted as the soak
+goes, so the disk holds at most two) and rerun serving on
 127.0.0.1, subscribes to the right accelerometer, and every ``--every``
 seconds samples the node's RSS (from /proc), the blocks received and their
 ``seq`` gaps, and the node's overruns from ``/diagnostics``. It prints the
@@ -50,6 +51,16 @@ def rss_mb(pid: int) -> float:
     return float("nan")
 
 
+def prune(bag: Path) -> int:
+    """Delete the bag's finished .mcap files (all but the newest); returns their bytes."""
+    files = sorted(bag.glob("*.mcap"), key=lambda f: int(f.stem.rsplit("_", 1)[1]))
+    freed = 0
+    for f in files[:-1]:
+        freed += f.stat().st_size
+        f.unlink()
+    return freed
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--minutes", type=float, default=60.0)
@@ -61,8 +72,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         args = ["--ros-args", "--params-file", str(PAPER)]
         if not a.no_record:
-            args += ["-p", f"record_path:={Path(tmp) / 'bag'}", "-p",
-                     "record_max_duration:=60.0", "-p", f"record_root:={tmp}"]
+            args += ["-p", f"record_path:={Path(tmp) / 'bag'}", "-p", f"record_root:={tmp}"]
         if not a.no_rerun:
             args += ["-p", "rerun:=serve", "-p", "rerun_port:=9897"]
         node_proc = subprocess.Popen([str(Path(sys.executable).parent / "bearing_sim_node"),
@@ -89,12 +99,16 @@ def main() -> None:
         node.create_subscription(Float64MultiArray, "/bearing_sim/right/accel", on_block, qos)
         node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, 10)
         samples = []
+        recorded = 0
         start = time.monotonic()
         try:
             next_sample = start
             while time.monotonic() - start < 60.0 * a.minutes:
                 rclpy.spin_once(node, timeout_sec=0.1)
                 if time.monotonic() >= next_sample:
+                    if node_proc.poll() is not None:
+                        sys.exit(f"soak: the node exited with {node_proc.returncode}")
+                    recorded += prune(Path(tmp) / "bag")
                     t = (time.monotonic() - start) / 60.0
                     samples.append((t, rss_mb(node_proc.pid), state["blocks"], state["gaps"],
                                     state["overruns"]))
@@ -104,6 +118,7 @@ def main() -> None:
                     next_sample += a.every
         finally:
             stop(node_proc, timeout=30)
+            recorded += sum(f.stat().st_size for f in (Path(tmp) / "bag").glob("*.mcap"))
             node.destroy_node()
             rclpy.try_shutdown()
     arr = np.array(samples)
@@ -114,6 +129,8 @@ def main() -> None:
           f"{'rerun serve' if not a.no_rerun else ''}")
     print(f"  RSS {late[0, 1]:.1f} -> {late[-1, 1]:.1f} MB after {a.warmup:g} min of warm-up; "
           f"slope {slope:+.2f} MB per hour (least squares over {len(late)} samples)")
+    if not a.no_record:
+        print(f"  recorded {recorded / 1e9:.2f} GB (finished files deleted as it went)")
     print(f"  blocks {int(arr[-1, 2])}, seq gaps {int(arr[-1, 3])}, overruns "
           f"{int(arr[-1, 4])} ({arr[-1, 4] / minutes:.1f} per minute)")
 

@@ -110,7 +110,10 @@ class _CommitFile:
             self.size = self.committed
 
     def close(self) -> None:
-        os.close(self.fd)
+        """Close the file once; later calls do nothing (the fd number may be reused)."""
+        fd, self.fd = self.fd, -1
+        if fd >= 0:
+            os.close(fd)
 
 
 @dataclass
@@ -351,6 +354,12 @@ class BagRecorder:
         except OSError as exc:
             self._fail(exc)
         f.stream.close()
+        # The writer holds an index entry for every chunk of the file (about 1 kB each):
+        # a finished file keeps only its name, times and count, so a recording split into
+        # files holds a bounded amount of memory however long it runs.
+        f.writer = None
+        f.channels.clear()
+        f.schemas.clear()
 
     def close(self) -> None:
         """Finalise: index and summary in the last file, metadata.yaml complete."""

@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import logging
 import math
+import os
 import shutil
 import socket
 import subprocess
@@ -52,6 +53,7 @@ log = logging.getLogger("bearing_sim_ros.rerun")
 MODES = RERUN_MODES
 BEARINGS = ("left", "right")
 TIMELINE = "sim_time"
+SERVER_NICE = 10      # the served viewer buffer runs below the rig's priority
 
 # entity -> (channel, display scale, unit)
 SIGNALS = {
@@ -150,7 +152,15 @@ def _check_reachable(url: str, timeout: float = 1.0) -> None:
 
 
 def _die_with_parent() -> None:
-    """In the child: get SIGTERM when the rig's process dies, however it dies (Linux)."""
+    """In the child: get SIGTERM when the rig's process dies, however it dies (Linux).
+
+    And yield the CPU to the rig: the server only buffers for viewers, while the
+    rig's pacing thread has a deadline every block.
+    """
+    try:
+        os.nice(SERVER_NICE)
+    except OSError:
+        pass
     try:
         import ctypes
         import signal as _signal

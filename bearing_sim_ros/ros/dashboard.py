@@ -13,6 +13,7 @@ No rclpy here: the node passes a ``say(level, text)`` logger.
 from __future__ import annotations
 
 import collections
+import gc
 import threading
 
 __all__ = ["Dashboard"]
@@ -43,6 +44,7 @@ class Dashboard:
         and :meth:`adopt` hands it over once it is ready.
         """
         from ..io.rerun_sink import RerunSink
+        from ..io.sink_thread import ThreadedSink
 
         c = config.rig
         self.mode = c.rerun
@@ -56,7 +58,11 @@ class Dashboard:
             for t in closing:
                 t.join(timeout=10.0)
             try:
-                sink, error = RerunSink(config, c.rerun, c.rerun_target, **kwargs), ""
+                # Batches go out on a writer thread: the pacing thread only queues blocks.
+                sink = ThreadedSink(RerunSink(config, c.rerun, c.rerun_target, **kwargs),
+                                    name="rerun-writer")
+                error = ""
+                gc.freeze()     # rerun's modules, just imported, live as long as the node
             except Exception as exc:  # noqa: BLE001 - any failure is reported, never raised
                 sink, error = None, str(exc)
             self._opened.append((generation, sink, error))

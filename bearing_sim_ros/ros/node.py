@@ -11,6 +11,7 @@ Falling behind is reported on ``/diagnostics`` and in the log, never hidden.
 from __future__ import annotations
 
 import collections
+import gc
 import math
 import os
 import sys
@@ -35,6 +36,7 @@ from ..io import messages
 from ..io.recorder import (BagRecorder, RecorderError, RecordingSink, check_record_path,
                            path_under_root, recording_metadata)
 from ..io.rerun_sink import RerunError, check_target
+from ..io.sink_thread import ThreadedSink
 from ..physics.params import ParameterError
 from ..rig import Rig
 from ..simulation import IntegratorError, SpeedCommandError
@@ -52,6 +54,7 @@ MAX_CATCH_UP = 5      # blocks per tick when behind
 MAX_LAG = 1.0         # wall seconds behind before pacing is re-anchored
 BURST = 0.02          # wall seconds of work per tick when real_time_factor is 0
 LATENCY_WINDOW = 3000  # blocks kept for latency percentiles
+SWITCH_INTERVAL = 5e-4  # s, the most the pacing thread waits for the GIL at a hand-over
 
 
 class BearingSimNode(Node):
@@ -136,6 +139,15 @@ class BearingSimNode(Node):
             f"{c.sampling.block_size} at {c.sampling.block_rate:g} Hz, real_time_factor "
             f"{c.rig.real_time_factor:g}; topics under {self.get_fully_qualified_name()}/")
         self._warn_unloaded()
+        # Start-up leaves some 190 000 objects (rclpy, numpy, numba) that live as long as
+        # the node; a full collection walking them takes 0.1 s on the pacing thread (five
+        # blocks late), about once a minute. Frozen, collections only walk newer objects.
+        gc.collect()
+        gc.freeze()
+        # The writer threads run Python too; when the pacing thread wakes it waits for the
+        # GIL up to the switch interval (5 ms by default) at every hand-over, several per
+        # block. 0.5 ms keeps a block's hand-overs well inside its period.
+        sys.setswitchinterval(min(sys.getswitchinterval(), SWITCH_INTERVAL))
 
     # -- pacing -------------------------------------------------------------------------
 
@@ -400,7 +412,11 @@ class BearingSimNode(Node):
             return False
         for event in self.rig.events:       # what happened before the recording began
             recorder.add_event(event)
-        self.recording = RecordingSink(recorder, node=fqn, min_free_bytes=c.record_min_free_bytes)
+        # Chunk writes and metadata.yaml go to a writer thread: the pacing thread only
+        # queues each block (and waits, counted, if the disk falls behind).
+        self.recording = ThreadedSink(
+            RecordingSink(recorder, node=fqn, min_free_bytes=c.record_min_free_bytes),
+            name="record-writer")
         self.sinks.append(self.recording)
         self.recording_error = ""
         rate = 6 * self.config.sampling.rate * 2 * 8 / 1e6
@@ -496,6 +512,9 @@ class BearingSimNode(Node):
             "record_min_free_bytes": self.config.rig.record_min_free_bytes,
             "record_free_bytes": self.recording.free if self.recording else -1,
             "rerun": self.dashboard.status(self.config.rig.rerun),
+            # Blocks for which the pacing thread had to wait for a sink's writer thread.
+            "record_writer_waits": self.recording.waits if self.recording else 0,
+            "rerun_writer_waits": getattr(self.viewer, "waits", 0),
         }
         out = messages.diagnostics(hw, sim, [(level, f"{hw}: rig", text, values)])
         self._pubs["/diagnostics"].publish(to_msg(out))

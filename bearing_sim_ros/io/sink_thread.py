@@ -1,0 +1,154 @@
+"""A sink's work on a thread of its own, so the pacing thread never waits on a disk or a viewer.
+
+A recorder finishing a chunk (a 1 MB ``pwrite``, its index, ``metadata.yaml``)
+or the rerun sink sending a batch takes 10 to 50 ms now and then: longer than
+a block period. :class:`ThreadedSink` puts each call (``set_truth``, ``write``,
+``on_event``) on a bounded queue that one writer thread works through in
+order, so the sink sees exactly the calls it would have seen, and the caller
+only pays for the hand-over.
+
+*Falling behind.* When the queue is full, the caller waits for room (nothing
+is ever dropped) and :attr:`waits` counts it; after ``stall`` seconds without
+room it raises :class:`SinkStalled`, and the caller drops the sink as it would
+one that failed. *Errors* raised by the sink in the thread come back to the
+caller at its next call. :meth:`close` works off the queue, then closes the
+sink; a SIGKILL costs the sink's own unwritten data plus the calls still
+queued (none in steady state, at most ``max_blocks`` blocks).
+"""
+
+from __future__ import annotations
+
+import queue
+import threading
+import time
+
+__all__ = ["ThreadedSink", "SinkStalled"]
+
+_STOP = object()
+
+
+class SinkStalled(RuntimeError):
+    """The writer thread made no room in the queue for ``stall`` seconds."""
+
+
+class ThreadedSink:
+    """Runs ``sink``'s calls in order on a writer thread.
+
+    Args:
+        sink: an object with ``write(block, messages)`` and ``close()``, and
+            optionally ``set_truth(truth)`` and ``on_event(event)``.
+        max_blocks: calls the queue holds (about one per block and one for its
+            ground truth); 20 is 0.2 s at the default 50 blocks/s.
+        stall: seconds the caller waits for room before :class:`SinkStalled`.
+        name: the thread's name.
+
+    Other attributes are the wrapped sink's (``recorder``, ``path``, ``url``...).
+    """
+
+    def __init__(self, sink, *, max_blocks: int = 20, stall: float = 5.0,
+                 name: str = "sink-writer"):
+        self.inner = sink
+        self.stall = float(stall)
+        self.waits = 0              # calls that found the queue full
+        self.high_water = 0         # most calls ever queued at once
+        self.error: BaseException | None = None
+        self._failed: BaseException | None = None
+        self._queue: queue.Queue = queue.Queue(maxsize=max(1, int(max_blocks)))
+        self._closed = False
+        self._thread = threading.Thread(target=self._run, name=name, daemon=True)
+        self._thread.start()
+
+    def __getattr__(self, name):
+        # Only reached for names this class lacks: the wrapped sink's attributes.
+        if name == "inner":
+            raise AttributeError(name)
+        return getattr(self.inner, name)
+
+    # -- the caller's side --------------------------------------------------------------
+
+    def write(self, block, messages) -> None:
+        self._put("write", block, messages)
+
+    def set_truth(self, truth) -> None:
+        if hasattr(self.inner, "set_truth"):
+            self._put("set_truth", truth)
+
+    def on_event(self, event: dict) -> None:
+        if hasattr(self.inner, "on_event"):
+            self._put("on_event", event)
+
+    @property
+    def queued(self) -> int:
+        """Calls waiting for the writer thread now."""
+        return self._queue.qsize()
+
+    def drain(self, timeout: float = 10.0) -> None:
+        """Wait until every queued call has run (and raise what one of them raised)."""
+        deadline = time.monotonic() + timeout
+        while self._queue.unfinished_tasks and time.monotonic() < deadline:
+            if not self._thread.is_alive():
+                break
+            time.sleep(0.001)
+        self._raise()
+
+    def close(self, timeout: float = 60.0) -> None:
+        """Run what is queued, then close the sink (in this thread, after the writer ends).
+
+        Raises:
+            SinkStalled: the writer thread is still busy after ``timeout`` s; the
+                sink is left open rather than closed under a write in progress.
+        """
+        if self._closed:
+            return
+        self._closed = True
+        if self._thread.is_alive():
+            self._queue.put(_STOP)
+            self._thread.join(timeout)
+            if self._thread.is_alive():
+                raise SinkStalled(f"{type(self.inner).__name__}: its writer thread is still "
+                                  f"busy after {timeout:g} s; not closed")
+        self.inner.close()
+
+    def _put(self, method: str, *args) -> None:
+        self._raise()
+        if self._closed:
+            raise RuntimeError(f"{type(self.inner).__name__} is closed")
+        item = (method, args)
+        try:
+            self._queue.put_nowait(item)
+        except queue.Full:
+            self.waits += 1
+            try:
+                self._queue.put(item, timeout=self.stall)
+            except queue.Full:
+                raise SinkStalled(f"{type(self.inner).__name__} fell {self.stall:g} s behind "
+                                  "(its writer thread made no progress)") from None
+        self.high_water = max(self.high_water, self._queue.qsize())
+
+    def _raise(self) -> None:
+        if self.error is not None:
+            error, self.error = self.error, None
+            self._failed = error
+            raise error
+        if self._failed is not None:    # once failed, every later call says so
+            raise RuntimeError(f"{type(self.inner).__name__} failed earlier: {self._failed}")
+
+    # -- the writer thread --------------------------------------------------------------
+
+    def _run(self) -> None:
+        failed = False
+        while True:
+            item = self._queue.get()
+            try:
+                if item is _STOP:
+                    return
+                if failed:
+                    continue            # the caller hears of the error and drops the sink
+                method, args = item
+                try:
+                    getattr(self.inner, method)(*args)
+                except BaseException as exc:  # noqa: BLE001 - handed to the caller
+                    self.error = exc
+                    failed = True
+            finally:
+                self._queue.task_done()

@@ -1,0 +1,163 @@
+"""Sinks on a writer thread: nothing lost or reordered, errors and stalls reported, memory bounded."""
+
+import gc
+import signal
+import threading
+import time
+import tracemalloc
+
+import numpy as np
+import pytest
+
+from bearing_sim_ros.io.recorder import BagRecorder, RecorderError
+from bearing_sim_ros.io.sink_thread import SinkStalled, ThreadedSink
+
+from bag_helpers import block_arrays, rosbags_messages
+from conftest import PAPER
+
+
+class Calls:
+    """A sink that notes every call; ``gate`` (when set) holds its first write."""
+
+    def __init__(self, gate=None, fail_at=None):
+        self.calls, self.closed, self.gate, self.fail_at = [], False, gate, fail_at
+        self.thread = None
+
+    def set_truth(self, truth):
+        self.calls.append(("truth", truth))
+
+    def write(self, block, messages):
+        self.thread = threading.current_thread()
+        if self.gate is not None and len(self.calls) == 0:
+            assert self.gate.wait(10.0)
+        if self.fail_at is not None and block == self.fail_at:
+            raise OSError(28, "No space left on device")
+        self.calls.append(("write", block))
+
+    def on_event(self, event):
+        self.calls.append(("event", event))
+
+    def close(self):
+        self.closed = True
+
+
+def test_calls_arrive_in_order_and_the_caller_does_not_wait_for_the_sink():
+    gate = threading.Event()
+    inner = Calls(gate=gate)
+    sink = ThreadedSink(inner, max_blocks=64)
+    expected = []
+    for k in range(20):
+        sink.set_truth(k)
+        sink.write(k, None)
+        expected += [("truth", k), ("write", k)]
+        if k == 7:
+            sink.on_event({"kind": "speed"})
+            expected.append(("event", {"kind": "speed"}))
+    # The sink is still held in its first write, yet every call has returned.
+    assert inner.calls in ([], [("truth", 0)])
+    assert sink.waits == 0 and sink.queued >= 39
+    gate.set()
+    sink.drain()
+    assert inner.calls == expected
+    assert inner.thread is not threading.current_thread()
+    sink.close()
+    assert inner.closed
+
+
+def test_a_full_queue_makes_the_caller_wait_and_counts_it_but_loses_nothing():
+    gate = threading.Event()
+    inner = Calls(gate=gate)
+    sink = ThreadedSink(inner, max_blocks=4)
+    threading.Timer(0.2, gate.set).start()
+    t0 = time.monotonic()
+    for k in range(12):
+        sink.write(k, None)
+    assert time.monotonic() - t0 >= 0.15          # it waited for the gate
+    assert sink.waits >= 1 and sink.high_water <= 4
+    sink.close()
+    assert [c[1] for c in inner.calls] == list(range(12))
+
+
+def test_a_stalled_sink_is_reported_not_waited_for_forever():
+    gate = threading.Event()
+    sink = ThreadedSink(Calls(gate=gate), max_blocks=2, stall=0.2)
+    with pytest.raises(SinkStalled, match="fell 0.2 s behind"):
+        for k in range(10):
+            sink.write(k, None)
+    gate.set()
+    sink.close()
+
+
+def test_an_error_in_the_writer_reaches_the_caller_and_later_calls_are_refused():
+    inner = Calls(fail_at=3)
+    sink = ThreadedSink(inner)
+    with pytest.raises(OSError, match="No space"):
+        for k in range(50):
+            sink.write(k, None)
+            time.sleep(0.002)
+    assert [c[1] for c in inner.calls] == [0, 1, 2]     # nothing after the failure ran
+    with pytest.raises(RuntimeError, match="failed earlier: .*No space"):
+        sink.write(99, None)
+    sink.close()
+    assert inner.closed
+
+
+def test_attributes_are_the_wrapped_sinks():
+    inner = Calls()
+    inner.path = "/tmp/x.rrd"
+    sink = ThreadedSink(inner)
+    assert sink.path == "/tmp/x.rrd" and sink.inner is inner
+    with pytest.raises(AttributeError):
+        sink.no_such_attribute
+    sink.close()
+
+
+def test_a_recording_split_into_files_holds_bounded_memory(tmp_path):
+    """A finished file must not keep its chunk index: memory may not grow with the files."""
+    rec = BagRecorder(tmp_path / "bag", {"config": "x"}, chunk_size=4096, max_bytes=64 * 1024)
+    payload = bytes(900)
+
+    def write(n_files):
+        start = len(rec.files)
+        k = 0
+        while len(rec.files) < start + n_files:
+            rec.write(f"/t{k % 6}", "std_msgs/msg/Float64MultiArray", k * 1e-3, payload)
+            k += 1
+
+    write(5)
+    gc.collect()
+    tracemalloc.start()
+    write(2)
+    gc.collect()
+    before = tracemalloc.get_traced_memory()[0]
+    write(30)                      # 30 files of 16 chunks: ~500 kB of index if kept
+    gc.collect()
+    grown = tracemalloc.get_traced_memory()[0] - before
+    tracemalloc.stop()
+    rec.close()
+    assert len(rec.files) >= 37
+    assert grown < 60_000, f"{grown} B held for 30 finished files"
+
+
+@pytest.mark.ros
+def test_the_node_killed_while_recording_loses_at_most_the_chunk_and_the_queue(tmp_path):
+    from rig_harness import start_node, stop
+    bag = tmp_path / "nodekill"
+    proc = start_node("--params-file", str(PAPER), "-p", f"record_path:={bag}",
+                      "-p", f"record_root:={tmp_path}")
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline:
+        files = list(bag.glob("*.mcap")) if bag.exists() else []
+        if files and files[0].stat().st_size > 12e6:
+            break
+        time.sleep(0.05)
+    stop(proc, sig=signal.SIGKILL)
+    size = (bag / "nodekill_0.mcap").stat().st_size
+    msgs = rosbags_messages(bag)
+    data = sum(len(m[3].data) * 8 for m in msgs if m[1] == "std_msgs/msg/Float64MultiArray")
+    # On disk: everything but the chunk in progress (1 MiB) and the blocks queued (20
+    # calls, 10 blocks of 6 x 960 doubles = 0.46 MB), plus one block's messages.
+    assert data > size - 2.5e6
+    for topic in ("/bearing_sim/right/accel", "/bearing_sim/left/displacement"):
+        _, seq, _ = block_arrays(msgs, topic)
+        assert seq.size > 100 and np.array_equal(seq, np.arange(seq.size))
