@@ -20,7 +20,7 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 export AMENT_PREFIX_PATH ?= $(abspath $(VENV))
 export PYTHONDONTWRITEBYTECODE ?=
 
-.PHONY: run test bench venv clean
+.PHONY: run test bench mutation venv clean
 
 venv: $(STAMP)
 
@@ -41,6 +41,14 @@ run: $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/python -m pytest $(PYTEST_ARGS)
+
+# Mutation testing of the core (about an hour on 2 cores; not part of make test).
+# MODULES="bearing_sim_ros/io/blocks.py ..." limits it; results in mutation/RESULTS.md.
+MODULES ?=
+LANES ?= 2
+mutation: $(STAMP)
+	$(BIN)/python -m pip install --quiet -r requirements-mutation.txt
+	$(BIN)/python mutation/run.py --lanes $(LANES) $(MODULES)
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_offline.py

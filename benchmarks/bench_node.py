@@ -15,7 +15,9 @@ every topic), subscribes to every topic from this process, and reports:
 * lost blocks (gaps in ``seq``) and the ``dropped`` counter.
 
 Extra arguments after ``--`` go to the node, e.g. ``-- -p imu_rate:=1000.0``.
-``--record`` measures twice in one run, without and with ``record_path``, and
+``--rigs N`` starts 1, 2, ... N rigs (namespaces ``/rig0``...) pinned to one
+core (``--core``, the probe runs on the others) and reports how many keep real
+time with 0 lost blocks. ``--record`` measures twice in one run, without and with ``record_path``, and
 prints the recording overhead. ``--against REV`` measures this tree and REV (a
 git worktree of it) in alternation and prints the CPU ratio.
 """
@@ -68,10 +70,20 @@ def main() -> None:
                         help="measure this tree and REV (a git worktree of it) in alternation, "
                              "plain, and print the CPU ratio")
     parser.add_argument("--rounds", type=int, default=2, help="alternating rounds (--against)")
+    parser.add_argument("--rigs", type=int, metavar="N",
+                        help="start 1, 2, ... N rigs in namespaces /rig0.. on one core and "
+                             "report how many keep real time with 0 lost blocks")
+    parser.add_argument("--core", type=int, default=0, help="the core the rigs share (--rigs)")
     parser.add_argument("node_args", nargs="*")
     args = parser.parse_args()
     rclpy.init()
     import tempfile
+    if args.rigs:
+        try:
+            rigs(args)
+        finally:
+            rclpy.try_shutdown()
+        return
     if args.against:
         try:
             against(args)
@@ -122,6 +134,89 @@ def against(args) -> None:
         finally:
             subprocess.run(["git", "worktree", "remove", "--force", str(other)], cwd=ROOT,
                            capture_output=True)
+
+
+def rigs(args) -> None:
+    """1..N rigs sharing one core: which counts keep real time with nothing lost."""
+    cores = sorted(os.sched_getaffinity(0))
+    if args.core not in cores:
+        sys.exit(f"--core {args.core}: this process may use cores {cores}")
+    others = [c for c in cores if c != args.core]
+    if others:                        # the probe must not steal from the rigs' core
+        os.sched_setaffinity(0, others)
+    exe = Path(sys.executable).parent / "bearing_sim_node"
+    carried = 0
+    print(f"rigs on core {args.core}: paper case, 48 kHz, every topic, real time, "
+          f"{args.seconds:g} s measured after {args.warmup:g} s; probe on cores {others}")
+    for n in range(1, args.rigs + 1):
+        procs = [subprocess.Popen(
+            ["taskset", "-c", str(args.core), str(exe), "--ros-args", "--params-file",
+             str(PAPER), "-r", f"__ns:=/rig{k}", *args.node_args],
+            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL) for k in range(n)]
+        node = Node(f"rigs_probe_{n}")
+        qos = QoSProfile(reliability=ReliabilityPolicy.RELIABLE,
+                         history=HistoryPolicy.KEEP_LAST, depth=100)
+        seqs = {k: [] for k in range(n)}
+        diags = {}
+        for k in range(n):
+            node.create_subscription(MSG_CLASSES[messages.FLOAT64_MULTI_ARRAY],
+                                     f"/rig{k}/bearing_sim/right/accel",
+                                     lambda m, k=k: seqs[k].append(decode(m).seq), qos)
+
+        def on_diag(msg):
+            for st in msg.status:
+                diags[st.hardware_id] = diagnostic_values(st)
+
+        node.create_subscription(MSG_CLASSES[messages.DIAGNOSTIC_ARRAY], "/diagnostics",
+                                 on_diag, qos)
+        try:
+            deadline = time.monotonic() + 120
+            while any(not v for v in seqs.values()) and time.monotonic() < deadline:
+                rclpy.spin_once(node, timeout_sec=0.1)
+            end_warm = time.monotonic() + args.warmup
+            while time.monotonic() < end_warm:
+                rclpy.spin_once(node, timeout_sec=0.05)
+            first = {k: len(v) for k, v in seqs.items()}
+            cpu0 = [cpu_seconds(p.pid) for p in procs]
+            wall0 = time.monotonic()
+            sim0 = {h: float(d["sim_time_s"]) for h, d in diags.items()}
+            while time.monotonic() < wall0 + args.seconds:
+                rclpy.spin_once(node, timeout_sec=0.05)
+            wall = time.monotonic() - wall0
+            cpu = [100 * (cpu_seconds(p.pid) - c) / wall for p, c in zip(procs, cpu0)]
+            sim1 = {h: float(d["sim_time_s"]) for h, d in diags.items()}
+        finally:
+            for p in procs:
+                p.send_signal(signal.SIGINT)
+            for p in procs:
+                try:
+                    p.wait(timeout=30)
+                except subprocess.TimeoutExpired:
+                    p.kill()
+            node.destroy_node()
+        lost = received = 0
+        for k, v in seqs.items():
+            window = np.array(v[first[k]:])
+            received += window.size
+            lost += int(np.sum(np.diff(window) - 1)) if window.size > 1 else 0
+        # Each rig's achieved rate: simulated seconds over wall seconds between two
+        # /diagnostics; blocks expected from wall time alone catch a rig that stalled.
+        expected = n * 50.0 * wall
+        rtf = [(sim1[h] - sim0[h]) / wall for h in sim1 if h in sim0]
+        dropped = sum(int(d["dropped_blocks"]) for d in diags.values())
+        overruns = sum(int(d["overruns"]) for d in diags.values())
+        ok = lost == 0 and dropped == 0 and received >= 0.98 * expected and \
+            len(rtf) == n and min(rtf) >= 0.98
+        print(f"  {n} rig{'s' if n > 1 else ' '}: CPU {sum(cpu):5.1f} % of the core "
+              f"({', '.join(f'{c:.0f}' for c in cpu)}), blocks {received} of {expected:.0f} "
+              f"expected, lost {lost}, dropped {dropped}, overruns {overruns}, achieved RTF "
+              f"min {min(rtf) if rtf else float('nan'):.3f} -> {'ok' if ok else 'NOT real time'}",
+              flush=True)
+        if not ok:
+            break
+        carried = n
+    print(f"one core carries {carried} real-time rig{'s' if carried != 1 else ''} at 48 kHz "
+          "with 0 lost blocks")
 
 
 def measure(args, node_args, tree: Path | None = None) -> float:

@@ -1,0 +1,244 @@
+"""Mutation testing of the core with cosmic-ray; writes mutation/RESULTS.md.
+
+    .venv/bin/python mutation/run.py [MODULE ...] [--lanes 2] [--report-only]
+
+For each module of ``mutation/plan.toml`` (or those named), in a copy of the
+working tree (never the checkout itself: a run that is killed leaves a mutant
+only in the copy), cosmic-ray writes each mutant into the source file on disk,
+runs the module's test subset, and restores it. Modules run ``--lanes`` at a
+time, each lane in its own copy with its own numba cache. Each module's
+outcome goes to ``mutation/results/<module>.json``; ``RESULTS.md`` is rebuilt
+from every stored result, so modules can be run one at a time.
+
+A surviving mutant is either killed by a new test or listed in
+``mutation/equivalent.toml`` with a one-line reason; an entry matches by module,
+operator, the text of the mutated line and (if given) the enclosing function, so
+it outlives edits elsewhere.
+"""
+
+from __future__ import annotations
+
+import argparse
+import concurrent.futures
+import json
+import os
+
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+import tomllib
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+HERE = ROOT / "mutation"
+RESULTS = HERE / "results"
+BIN = Path(sys.executable).parent
+
+
+def load_plan() -> dict:
+    with open(HERE / "plan.toml", "rb") as f:
+        return tomllib.load(f)
+
+
+def load_equivalents() -> list[dict]:
+    path = HERE / "equivalent.toml"
+    if not path.exists():
+        return []
+    with open(path, "rb") as f:
+        entries = tomllib.load(f).get("equivalent", [])
+    for e in entries:
+        for key in ("module", "operator", "line", "reason"):
+            if not e.get(key):
+                sys.exit(f"mutation/equivalent.toml: an entry lacks {key!r}: {e}")
+    return entries
+
+
+def copy_tree(dest: Path) -> None:
+    """The working tree as git sees it (tracked and untracked-not-ignored files)."""
+    files = subprocess.run(["git", "ls-files", "-co", "--exclude-standard", "-z"], cwd=ROOT,
+                           check=True, capture_output=True).stdout.split(b"\0")
+    for name in filter(None, files):
+        src = ROOT / name.decode()
+        if src.is_file():
+            target = dest / name.decode()
+            target.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(src, target)
+
+
+def slug(module: str) -> str:
+    return module.replace("/", ".").removesuffix(".py")
+
+
+def run_module(module: str, spec: dict, exclude: list[str], lane: Path) -> dict:
+    """Mutate ``module`` in the copy at ``lane``; returns its result record."""
+    env = dict(os.environ, PYTHONPATH=str(lane), NUMBA_CACHE_DIR=str(lane / ".numba"),
+               ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONDONTWRITEBYTECODE="1")
+    tests = " ".join(spec["tests"])
+    command = (f"{BIN / 'python'} -m pytest -x -q -p no:cacheprovider "
+               f"-o addopts=--doctest-modules {tests}")
+    # The unmutated subset, twice: the first run fills the numba cache.
+    for _ in range(2):
+        t0 = time.monotonic()
+        res = subprocess.run(command, shell=True, cwd=lane, env=env, capture_output=True,
+                             text=True)
+        baseline = time.monotonic() - t0
+    if res.returncode != 0:
+        raise RuntimeError(f"{module}: its tests fail unmutated:\n{res.stdout[-3000:]}")
+    timeout = max(30.0, 4.0 * baseline + 20.0)
+    cfg = lane / "cosmic-ray.toml"
+    exclude_toml = ", ".join(json.dumps(e) for e in exclude)
+    cfg.write_text(f'''[cosmic-ray]
+module-path = "{module}"
+timeout = {timeout:.0f}
+excluded-modules = []
+test-command = {json.dumps(command)}
+
+[cosmic-ray.distributor]
+name = "local"
+
+[cosmic-ray.filters.operators-filter]
+exclude-operators = [{exclude_toml}]
+''')
+    db = lane / "session.sqlite"
+    if db.exists():
+        db.unlink()
+    t0 = time.monotonic()
+    for step in ([BIN / "cosmic-ray", "init", cfg, db],
+                 [BIN / "cr-filter-operators", db, cfg],
+                 [BIN / "cr-filter-pragma", db],
+                 [BIN / "cosmic-ray", "exec", cfg, db]):
+        subprocess.run([str(s) for s in step], cwd=lane, env=env, check=True,
+                       capture_output=True)
+    dump = subprocess.run([str(BIN / "cosmic-ray"), "dump", str(db)], cwd=lane, env=env,
+                          check=True, capture_output=True, text=True).stdout
+    source = (lane / module).read_text().splitlines()
+    mutants = []
+    for line in dump.splitlines():
+        item, result = json.loads(line)
+        if result is None or result["worker_outcome"] == "skipped":
+            continue
+        m = item["mutations"][0]
+        row = m["start_pos"][0]
+        mutants.append({
+            "operator": m["operator_name"], "occurrence": m["occurrence"], "line_no": row,
+            "function": m.get("definition_name") or "",
+            "line": source[row - 1].strip(),
+            "outcome": result["test_outcome"] or result["worker_outcome"],
+            "diff": "\n".join(d for d in (result.get("diff") or "").splitlines()
+                              if d.startswith(("+", "-")) and not d.startswith(("+++", "---"))),
+        })
+    return {"module": module, "target": spec.get("target", 80), "tests": spec["tests"],
+            "baseline_s": round(baseline, 2), "wall_s": round(time.monotonic() - t0, 1),
+            "mutants": mutants}
+
+
+def summarize(record: dict, equivalents: list[dict]) -> dict:
+    eq = [e for e in equivalents if e["module"] == record["module"]]
+    counts = {"killed": 0, "survived": 0, "incompetent": 0, "equivalent": 0, "other": 0}
+    survivors = []
+    for m in record["mutants"]:
+        outcome = m["outcome"]
+        if outcome == "survived":
+            where = m.get("function", "")
+            reason = next((e["reason"] for e in eq if e["operator"] == m["operator"]
+                           and e["line"].strip() == m["line"]
+                           and e.get("function", where) == where), None)
+            if reason is not None:
+                counts["equivalent"] += 1
+                m["equivalent"] = reason
+            else:
+                counts["survived"] += 1
+                survivors.append(m)
+        elif outcome in counts:
+            counts[outcome] += 1
+        else:                       # a timeout or crash: the tests did not pass it
+            counts["killed"] += 1
+    live = counts["killed"] + counts["survived"]
+    rate = 100.0 * counts["killed"] / live if live else 100.0
+    return {"counts": counts, "rate": rate, "survivors": survivors}
+
+
+def write_report() -> None:
+    equivalents = load_equivalents()
+    records = [json.loads(p.read_text()) for p in sorted(RESULTS.glob("*.json"))]
+    lines = ["# Mutation testing results", "",
+             "Made by `make mutation` (`mutation/run.py`, cosmic-ray); do not edit by hand.",
+             "Kill rate = killed / (killed + survived); incompetent mutants (ones that do not",
+             "even import) and equivalent ones (`mutation/equivalent.toml`) are left out.", "",
+             "| module | mutants | killed | survived | equivalent | incompetent | kill rate "
+             "| target | tests' time | run time |", "|---|---|---|---|---|---|---|---|---|---|"]
+    detail = []
+    for r in records:
+        s = summarize(r, equivalents)
+        c = s["counts"]
+        ok = "met" if s["rate"] >= r["target"] else "**not met**"
+        lines.append(f"| `{r['module']}` | {len(r['mutants'])} | {c['killed']} | "
+                     f"{c['survived']} | {c['equivalent']} | {c['incompetent']} | "
+                     f"{s['rate']:.1f} % | {r['target']} % ({ok}) | {r['baseline_s']} s | "
+                     f"{r['wall_s'] / 60:.1f} min |")
+        if s["survivors"]:
+            detail += ["", f"## Survivors in `{r['module']}`", ""]
+            for m in s["survivors"]:
+                detail.append(f"- line {m['line_no']} ({m.get('function') or 'module'}) "
+                              f"`{m['operator']}`: `{m['line']}`"
+                              + (f"  \n  `{m['diff']}`" if m["diff"] else ""))
+    eq_lines = []
+    for r in records:
+        for m in r["mutants"]:
+            if m.get("equivalent"):
+                eq_lines.append(f"- `{r['module']}` line {m['line_no']} `{m['operator']}`: "
+                                f"{m['equivalent']}")
+    if eq_lines:
+        detail += ["", "## Equivalent mutants", "", *eq_lines]
+    (HERE / "RESULTS.md").write_text("\n".join(lines + detail) + "\n")
+    print("\n".join(lines))
+
+
+def main() -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("modules", nargs="*", help="modules of plan.toml (default: all)")
+    p.add_argument("--lanes", type=int, default=2, help="modules mutated at once")
+    p.add_argument("--report-only", action="store_true", help="rebuild RESULTS.md only")
+    a = p.parse_args()
+    if shutil.which("cosmic-ray", path=str(BIN)) is None:
+        sys.exit("cosmic-ray is not installed: make mutation installs it "
+                 "(requirements-mutation.txt)")
+    plan = load_plan()
+    load_equivalents()              # a malformed file fails before an hour of work
+    RESULTS.mkdir(exist_ok=True)
+    if not a.report_only:
+        modules = a.modules or list(plan["modules"])
+        unknown = [m for m in modules if m not in plan["modules"]]
+        if unknown:
+            sys.exit(f"not in mutation/plan.toml: {', '.join(unknown)}")
+        exclude = plan["operators"]["exclude"]
+        with tempfile.TemporaryDirectory(prefix="mutation-") as tmp:
+            lanes = []
+            for k in range(max(1, a.lanes)):
+                lane = Path(tmp) / f"lane{k}"
+                copy_tree(lane)
+                lanes.append(lane)
+            free = list(lanes)
+
+            def job(module):
+                lane = free.pop()
+                try:
+                    record = run_module(module, plan["modules"][module], exclude, lane)
+                finally:
+                    free.append(lane)
+                (RESULTS / f"{slug(module)}.json").write_text(json.dumps(record, indent=1))
+                s = summarize(record, load_equivalents())
+                print(f"{module}: {len(record['mutants'])} mutants, kill rate "
+                      f"{s['rate']:.1f} %, {record['wall_s'] / 60:.1f} min", flush=True)
+
+            with concurrent.futures.ThreadPoolExecutor(len(lanes)) as pool:
+                for f in [pool.submit(job, m) for m in modules]:
+                    f.result()
+    write_report()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
