@@ -65,7 +65,8 @@ def main() -> None:
     parser.add_argument("--record", action="store_true",
                         help="also measure with recording on, and print the overhead")
     parser.add_argument("--full", action="store_true",
-                        help="measure plain, + recording, + recording and rerun serve")
+                        help="measure plain, + recording, + recording and rerun serve "
+                             "(with --against: plain and recording + rerun serve)")
     parser.add_argument("--against", metavar="REV",
                         help="measure this tree and REV (a git worktree of it) in alternation, "
                              "plain, and print the CPU ratio")
@@ -113,7 +114,11 @@ def main() -> None:
 
 
 def against(args) -> None:
-    """The node from this tree and from ``args.against``, alternately; the CPU ratio."""
+    """The node from this tree and from ``args.against``, alternately; the CPU ratio.
+
+    Plain, and with ``--full`` also with MCAP and rerun serve, each variant
+    alternating between the trees in every round.
+    """
     import statistics
     import tempfile
 
@@ -123,14 +128,23 @@ def against(args) -> None:
                        cwd=ROOT, check=True, capture_output=True)
         try:
             trees = {"this tree": None, args.against: other}
-            cpu = {name: [] for name in trees}
+            variants = {"plain": lambda d: []}
+            if args.full:
+                variants["MCAP + rerun serve"] = lambda d: [
+                    "-p", f"record_path:={Path(d) / 'bag'}",
+                    "-p", "rerun:=serve", "-p", "rerun_port:=9899"]
+            cpu = {(v, name): [] for v in variants for name in trees}
             for r in range(args.rounds):
-                for name, tree in trees.items():
-                    print(f"-- round {r + 1}, {name}")
-                    cpu[name].append(measure(args, args.node_args, tree=tree))
-            new, old = (statistics.median(v) for v in cpu.values())
-            print(f"median CPU: this tree {new:.1f} %, {args.against} {old:.1f} % of one core "
-                  f"-> {new / old:.2f} of it")
+                for v, extra in variants.items():
+                    for name, tree in trees.items():
+                        print(f"-- round {r + 1}, {v}, {name}")
+                        with tempfile.TemporaryDirectory() as d:
+                            cpu[v, name].append(measure(args, [*args.node_args, *extra(d)],
+                                                        tree=tree))
+            for v in variants:
+                new, old = (statistics.median(cpu[v, name]) for name in trees)
+                print(f"median CPU, {v}: this tree {new:.1f} %, {args.against} {old:.1f} % of "
+                      f"one core -> {new / old:.2f} of it")
         finally:
             subprocess.run(["git", "worktree", "remove", "--force", str(other)], cwd=ROOT,
                            capture_output=True)
