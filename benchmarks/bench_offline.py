@@ -50,6 +50,36 @@ def session_rtf(cfg, seconds: float) -> float:
     return seconds / (time.perf_counter() - start)
 
 
+def profile(cfg, seconds: float) -> dict:
+    """Where a session's time goes: the kernel (per RK4 right-hand side) and the rest."""
+    from bearing_sim_ros import simulation
+
+    real = simulation.kernel.advance
+    spent = [0.0]
+
+    def timed(*args):
+        t0 = time.perf_counter()
+        steps = real(*args)
+        spent[0] += time.perf_counter() - t0
+        return steps
+
+    session = Session(cfg)
+    session.advance()
+    simulation.kernel.advance = timed
+    try:
+        steps0 = session.steps
+        start = time.perf_counter()
+        for _ in session.run(seconds):
+            pass
+        total = time.perf_counter() - start
+    finally:
+        simulation.kernel.advance = real
+    steps = session.steps - steps0
+    return {"total": total, "kernel": spent[0], "steps": steps,
+            "rhs_ns": 1e9 * spent[0] / (4 * steps), "outside": 1.0 - spent[0] / total,
+            "steps_per_sample": steps / (seconds * cfg.sampling.rate)}
+
+
 def recording_rate(cfg, seconds: float) -> tuple[float, float]:
     """(simulated s per wall s, MB per simulated s) of the CLI's --record path."""
     from bearing_sim_ros.io.recorder import BagRecorder, RecordingSink, recording_metadata
@@ -193,6 +223,13 @@ def against(rev: str, rounds: int, seconds: float) -> None:
                            capture_output=True)
 
 
+def print_profile(cfg, seconds: float) -> None:
+    p = profile(cfg, seconds)
+    print(f"  profile          : {p['rhs_ns']:.0f} ns per right-hand side (4 per RK4 step, "
+          f"{p['steps_per_sample']:.2f} steps per sample, defect-window breaks included); "
+          f"{100 * p['outside']:.1f} % of the session's time outside the kernel")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=10.0, help="simulated span")
@@ -202,7 +239,12 @@ def main() -> None:
                         "alternation (session, simulate -d 10 --out, first block) and print "
                         "the ratios; nothing else")
     parser.add_argument("--rounds", type=int, default=3, help="alternating rounds for --against")
+    parser.add_argument("--profile", action="store_true", help="only the kernel profile")
     args = parser.parse_args()
+    if args.profile:
+        pin_one_core()
+        print_profile(load_config(PAPER), args.seconds)
+        return
     if args.against:
         print(f"this tree against {args.against}: paper case, 48 kHz")
         against(args.against, args.rounds, args.seconds)
@@ -219,6 +261,7 @@ def main() -> None:
     print(f"  naive solve_ivp  : {naive:9.3f}x real time  (RK45, numpy rhs, max_step 5 us, "
           f"{args.naive_seconds:g} s)")
     print(f"  speed-up         : {rtf / naive:7.0f}x")
+    print_profile(cfg, args.seconds)
     rec_rate, mb = recording_rate(cfg, args.seconds)
     print(f"  with --record    : {rec_rate:7.1f}x real time  ({rec_rate / rtf:.2f} of the plain "
           f"rate; {mb:.2f} MB per simulated s, compression {cfg.rig.record_compression})")

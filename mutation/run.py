@@ -225,7 +225,9 @@ def main() -> int:
             def job(module):
                 lane = free.pop()
                 try:
-                    record = run_module(module, plan["modules"][module], exclude, lane)
+                    # The plan as it is now: a test added during a long run counts.
+                    record = run_module(module, load_plan()["modules"][module], exclude,
+                                        lane)
                 finally:
                     free.append(lane)
                 (RESULTS / f"{slug(module)}.json").write_text(json.dumps(record, indent=1))
