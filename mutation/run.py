@@ -12,8 +12,8 @@ from every stored result, so modules can be run one at a time.
 
 A surviving mutant is either killed by a new test or listed in
 ``mutation/equivalent.toml`` with a one-line reason; an entry matches by module,
-operator, the text of the mutated line and (if given) the enclosing function, so
-it outlives edits elsewhere.
+operator, the text of the mutated line and, if given, the enclosing function
+and the mutated text, so it outlives edits elsewhere.
 """
 
 from __future__ import annotations
@@ -142,9 +142,12 @@ def summarize(record: dict, equivalents: list[dict]) -> dict:
         outcome = m["outcome"]
         if outcome == "survived":
             where = m.get("function", "")
+            mutated = next((d[1:].strip() for d in m["diff"].splitlines()
+                            if d.startswith("+")), "")
             reason = next((e["reason"] for e in eq if e["operator"] == m["operator"]
                            and e["line"].strip() == m["line"]
-                           and e.get("function", where) == where), None)
+                           and e.get("function", where) == where
+                           and e.get("mutant", mutated).strip() == mutated), None)
             if reason is not None:
                 counts["equivalent"] += 1
                 m["equivalent"] = reason
@@ -181,9 +184,10 @@ def write_report() -> None:
         if s["survivors"]:
             detail += ["", f"## Survivors in `{r['module']}`", ""]
             for m in s["survivors"]:
+                mutated = next((d[1:].strip() for d in m["diff"].splitlines()
+                                if d.startswith("+")), "?")
                 detail.append(f"- line {m['line_no']} ({m.get('function') or 'module'}) "
-                              f"`{m['operator']}`: `{m['line']}`"
-                              + (f"  \n  `{m['diff']}`" if m["diff"] else ""))
+                              f"`{m['operator']}`: `{m['line']}` -> `{mutated}`")
     eq_lines = []
     for r in records:
         for m in r["mutants"]:

@@ -65,3 +65,22 @@ def test_unbalance_follows_the_angle_during_a_ramp():
     spec = np.abs(np.fft.rfft((x[late] - x[late].mean()) * np.hanning(late.sum())))
     freqs = np.fft.rfftfreq(late.sum(), 1 / cfg.sampling.rate)
     assert freqs[np.argmax(spec)] == pytest.approx(400 / (2 * np.pi), abs=4)
+
+
+@pytest.mark.parametrize("start,target", [(100.0, 150.0), (150.0, 100.0)])
+def test_time_to_target_counts_down_at_the_ramp_rate(start, target):
+    ramp = SpeedRamp(initial=start, max_acceleration=100.0, sample_rate=1000)
+    ramp.set_target(target, at_sample=0)
+    assert ramp.time_to_target(0) == pytest.approx(0.5, rel=1e-12)
+    assert ramp.time_to_target(200) == pytest.approx(0.3, rel=1e-12)
+    assert ramp.time_to_target(800) == 0.0
+    assert ramp.speed_at(200) == pytest.approx(start + math.copysign(20.0, target - start))
+
+
+def test_speeds_before_a_set_point_are_the_speed_it_started_from():
+    ramp = SpeedRamp(initial=100.0, max_acceleration=1000.0, sample_rate=1000)
+    ramp.set_target(110.0, at_sample=50)
+    w, acc = ramp.profile(40, 20)
+    assert w[:11].tolist() == [100.0] * 11          # samples 40..50: not ramping yet
+    assert w[11:].tolist() == pytest.approx([100.0 + k for k in range(1, 10)])
+    assert acc[:10].tolist() == [0.0] * 10 and acc[10] == pytest.approx(1000.0)

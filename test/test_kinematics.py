@@ -47,6 +47,16 @@ def test_contact_angle_enters_through_cos():
     x = d / D * math.cos(a)
     assert r.bpfi == pytest.approx(NB / 2 * (1 + x))
     assert r.bsf == pytest.approx(D / (2 * d) * (1 - x * x))
+    # The cage ratio the kernel turns the cage with is the same FTF / f_R.
+    assert cage_ratio(D, d, a) == pytest.approx(0.5 * (1 - x), rel=1e-12) == r.ftf
+    assert cage_ratio(D, d, a) > cage_ratio(D, d, 0.0)
+
+
+def test_frequencies_are_values():
+    r = frequency_ratios(D, d, NB, 0.0)
+    with pytest.raises(AttributeError):
+        r.bpfi = 1.0
+    assert r.scaled(2.0).as_dict() == {k: 2.0 * v for k, v in r.as_dict().items()}
 
 
 def test_simulated_cage_turns_at_ftf():

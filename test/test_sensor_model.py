@@ -91,9 +91,10 @@ def test_clipping_is_symmetric():
     assert d.clipped == 2
 
 
-def test_the_anti_alias_filter_is_an_8th_order_butterworth_at_0_4_of_the_output_rate():
+@pytest.mark.parametrize("factor", [2, 4])
+def test_the_anti_alias_filter_is_an_8th_order_butterworth_at_0_4_of_the_output_rate(factor):
     """The documented filter: |H| = 1 / sqrt(1 + (tan(pi f / fs) / tan(pi fc / fs))^16)."""
-    out_rate, factor = 12_000.0, 4
+    out_rate = 12_000.0
     fs = out_rate * factor
     fc = 0.4 * out_rate
     for f in (3000.0, 4800.0, 5500.0):
@@ -123,9 +124,29 @@ def test_the_mount_is_the_base_excitation_transfer_function():
     assert gain < 0.3                 # well above resonance the mount isolates
 
 
-def test_a_mount_is_refused_above_0_45_of_the_rate_with_the_limit_named():
-    with pytest.raises(ValueError, match=r"0.45 x the simulated rate \(21600 Hz\)"):
-        MountResonance(30_000.0, 0.05, FS, 1)
+@pytest.mark.parametrize("f", [30_000.0, 0.45 * FS, 0.0, -5.0])
+def test_a_mount_is_refused_outside_0_to_0_45_of_the_rate_with_the_limit_named(f):
+    with pytest.raises(ValueError, match=r"must be > 0 and below 0.45 x the simulated rate "
+                                         r"\(21600 Hz\)"):
+        MountResonance(f, 0.05, FS, 1)
+
+
+def test_the_daq_converts_nothing_by_default():
+    x = np.array([[-1e6], [0.123456789], [1e6]])
+    assert np.array_equal(Daq(1, FS, 1).convert(x), x)
+
+
+def test_an_oversampled_chain_runs_its_mount_at_the_simulated_rate():
+    """Output at 12 kHz from 48 kHz: the mount still rings at f_mount (not at a quarter)."""
+    f_mount, out_rate, k = 2000.0, 12_000.0, 4
+    chain = SensorChain(SensorParams(mount_frequency=f_mount, mount_damping=0.02), out_rate,
+                        k, 1, streams(1))
+    impulse = np.zeros((k * 12_000, 1))
+    impulse[0] = 1.0
+    y = chain.measure(impulse)[:, 0]
+    spec = np.abs(np.fft.rfft(y[50:]))
+    freqs = np.fft.rfftfreq(y[50:].size, 1 / out_rate)
+    assert freqs[np.argmax(spec)] == pytest.approx(f_mount, rel=0.02)
 
 
 def test_a_low_mount_frequency_is_still_a_mount():
