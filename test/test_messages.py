@@ -57,6 +57,20 @@ def test_every_block_gives_the_topics_in_order_with_its_preamble():
         assert js.fields["velocity"] == [float(block.channels["shaft/speed"][0])]
 
 
+
+def test_the_joint_state_gives_the_speed_at_the_block_start_while_ramping():
+    cfg = paper_config()
+    session = Session(cfg)
+    stream = m.MessageStream(cfg)
+    session.set_speed(session.speed + 30.0)
+    block = session.advance()
+    speed = block.channels["shaft/speed"]
+    assert speed[1] > speed[0]
+    (js,) = [x for x in stream.block_messages(block, session.ground_truth())
+             if x.topic == "shaft/joint_state"]
+    assert js.fields["velocity"] == [float(speed[0])]
+
+
 def test_no_clock_and_no_imu_unless_asked():
     cfg = paper_config(imu_rate=0.0, publish_clock=False)
     session = Session(cfg)
@@ -82,8 +96,10 @@ def test_imu_samples_sit_on_the_global_grid_with_gravity_and_their_covariance():
             la = x.fields["linear_acceleration"]
             assert la["z"] == 0.0
             assert x.fields["orientation"] == {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}
-            assert x.fields["orientation_covariance"][0] == -1.0
-            assert x.fields["angular_velocity_covariance"][0] == -1.0
+            # REP 145: -1 in the first element marks a quantity not measured; rest 0.
+            assert x.fields["orientation_covariance"] == [-1.0] + [0.0] * 8
+            assert x.fields["angular_velocity_covariance"] == [-1.0] + [0.0] * 8
+            assert x.fields["angular_velocity"] == {"x": 0.0, "y": 0.0, "z": 0.0}
             cov = x.fields["linear_acceleration_covariance"]
             dec = m.Decimator(48000, 1000.0, 2)
             var = noise ** 2 * dec.noise_gain + drift ** 2
@@ -146,10 +162,11 @@ def test_ground_truth_cadence_steady_ramping_and_on_change():
 
     steady = gt_times(2.5)
     assert np.allclose(np.diff(steady), m.GT_PERIOD) and len(steady) == 3
-    session.set_speed(session.speed + 20.0)        # a new set-point goes out at once
-    ramp = gt_times(0.5)
-    assert ramp[0] == pytest.approx(2.52)
-    assert np.allclose(np.diff(ramp), m.GT_RAMP_PERIOD)
+    session.set_speed(session.speed + 60.0)        # a new set-point goes out at once
+    ramp = gt_times(0.5)                           # the ramp lasts 0.6 s at 100 rad/s^2
+    assert ramp == pytest.approx([2.52, 2.62, 2.72, 2.82, 2.92])
+    after = gt_times(1.5)                          # steady from 3.12 s: 1 s after the last
+    assert after == pytest.approx([3.02, 4.02])
 
 
 def test_ground_truth_names_the_fault_and_its_line():
@@ -203,6 +220,7 @@ def test_a_healthy_rig_says_so():
     v = values(main)
     assert main["level"] == m.OK and main["message"] == "healthy"
     assert v["fault.type"] == "none" and v["fault.onset_s"] == "-1.0"
+    assert v["fault.diameter_m"] == v["fault.depth_m"] == "0.0" and v["fault.bearing"] == ""
     assert v["fault_count"] == "0" and msg.time == 4.0
 
 
@@ -214,3 +232,57 @@ def test_diagnostic_values_are_plain_text_whatever_their_type():
     assert values(st) == {"b": "True", "i": "7", "f": "0.5", "s": "x", "p": "3", "q": "False"}
     assert st["level"] == m.ERROR and st["hardware_id"] == "/hw"
     assert msg.fields["header"]["stamp"] == m.stamp(1.25) and msg.topic == "/diagnostics"
+
+
+def test_the_levels_are_diagnostic_msgs_own():
+    assert (m.OK, m.WARN, m.ERROR) == (0, 1, 2)      # diagnostic_msgs/DiagnosticStatus
+
+
+def test_imu_covariance_uses_the_noise_gain_of_the_decimation_filter():
+    """sum h^2 of the filter, checked by Parseval and by white noise through it."""
+    from scipy import signal
+    dec = m.Decimator(48000, 1000.0, 2)
+    _, h = signal.sosfreqz(dec.sos, worN=1 << 16)
+    parseval = float(np.mean(np.abs(h) ** 2))       # (1/pi) integral over [0, pi]
+    assert dec.noise_gain == pytest.approx(parseval, rel=1e-3)
+    rng = np.random.default_rng(8)
+    _, y = m.Decimator(48000, 1000.0, 2).process(0, rng.normal(size=(480_000, 2)))
+    assert y[50:].var() == pytest.approx(dec.noise_gain, rel=0.05)
+
+
+def test_the_first_fault_leads_and_growing_faults_say_so():
+    import dataclasses
+    inner = Session(paper_config()).ground_truth()
+    outer = Session(paper_config(fault__type="outer", fault__diameter=0.002)).ground_truth()
+    both = dataclasses.replace(inner, faults=inner.faults + outer.faults,
+                               growing=frozenset({("outer", outer.faults[0].defect.bearing,
+                                                   None)}))
+    main, f0, f1 = m.MessageStream(paper_config()).ground_truth_message(both).fields["status"]
+    v = values(main)
+    assert v["fault.type"] == "inner" and v["fault_count"] == "2"
+    assert float(v["fault.diameter_m"]) == inner.faults[0].defect.diameter
+    assert v["health"] == "fault growing" and main["message"].endswith("(growing)")
+    assert values(f0)["growing"] == "False" and values(f1)["growing"] == "True"
+    lz = inner.faults[0].load_fraction
+    assert 0 < lz < 1
+    assert float(values(f0)["load_zone_fraction"]) == round(lz, 6)
+    assert float(values(f1)["load_zone_fraction"]) == 1.0     # outer at 270 deg: always loaded
+
+
+def test_a_growing_ball_is_known_by_its_ball():
+    import dataclasses
+    cfg = paper_config(fault__type="ball")
+    truth = Session(cfg).ground_truth()
+    d = truth.faults[0].defect
+    grown = dataclasses.replace(truth, growing=frozenset({("ball", d.bearing, d.ball_index)}))
+    _, f = m.MessageStream(cfg).ground_truth_message(grown).fields["status"]
+    assert values(f)["growing"] == "True"
+    other = dataclasses.replace(truth, growing=frozenset({("ball", d.bearing, None)}))
+    _, f = m.MessageStream(cfg).ground_truth_message(other).fields["status"]
+    assert values(f)["growing"] == "False"
+
+
+def test_messages_are_values():
+    msg = m.diagnostics("/hw", 0.0, [])
+    with pytest.raises(AttributeError):
+        msg.topic = "/elsewhere"
