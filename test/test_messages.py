@@ -76,6 +76,8 @@ def test_no_clock_and_no_imu_unless_asked():
     session = Session(cfg)
     out = m.MessageStream(cfg).block_messages(session.advance(), session.ground_truth())
     assert [x.topic for x in out] == FULL_RATE + ["shaft/joint_state", "ground_truth"]
+    # Called without a count, no block was lost.
+    assert all(blocks.decode(x.fields).dropped == 0 for x in out[:6])
 
 
 def test_imu_samples_sit_on_the_global_grid_with_gravity_and_their_covariance():
