@@ -25,7 +25,8 @@ def values(status):
 
 @pytest.mark.parametrize("t,sec,ns", [(0.0, 0, 0), (1.5, 1, 500_000_000),
                                       (2.9999999999, 3, 0), (12.000000001, 12, 1),
-                                      (0.02, 0, 20_000_000)])
+                                      (0.02, 0, 20_000_000),
+                                      (1000.9999995, 1000, 999_999_500)])
 def test_stamps_round_to_the_nanosecond(t, sec, ns):
     assert m.stamp(t) == {"sec": sec, "nanosec": ns}
 
@@ -288,3 +289,16 @@ def test_messages_are_values():
     msg = m.diagnostics("/hw", 0.0, [])
     with pytest.raises(AttributeError):
         msg.topic = "/elsewhere"
+
+
+def test_the_imu_filter_is_an_8th_order_butterworth_at_0_4_of_its_rate():
+    """|H| = 1 / sqrt(1 + (tan(pi f / fs) / tan(pi fc / fs))^16) beyond the corner too."""
+    fs, rate = 48000, 1000.0
+    fc = 0.4 * rate
+    for f in (450.0, 600.0):
+        _, y = m.Decimator(fs, rate, 2).process(
+            0, np.sin(2 * np.pi * f * np.arange(2 * fs) / fs)[:, None].repeat(2, axis=1))
+        gain = math.sqrt(2) * y[y.shape[0] // 2:, 0].std()
+        theory = 1 / math.sqrt(1 + (math.tan(math.pi * f / fs) / math.tan(math.pi * fc / fs))
+                               ** 16)
+        assert gain == pytest.approx(theory, rel=0.03), f
