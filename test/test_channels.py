@@ -166,3 +166,72 @@ def test_an_outer_defect_outside_the_load_zone_is_named_with_where_the_zone_is()
     assert "(270 deg)" in line
     assert session.ground_truth().faults[0].loaded is False
     assert Session(paper_config(fault__type="outer")).unloaded_faults() == []
+
+
+@pytest.mark.parametrize("bad", [0.0, -5.0, float("nan"), float("inf")])
+def test_a_ramp_rate_that_is_not_positive_and_finite_is_refused(bad):
+    from bearing_sim_ros.physics.params import ParameterError
+    session = Session(paper_config())
+    with pytest.raises(ParameterError, match=r"speed.max_acceleration = .*: must be > 0"):
+        session.set_max_acceleration(bad)
+
+
+def test_loads_at_the_bound_are_taken_and_just_beyond_refused():
+    from bearing_sim_ros.physics.params import ParameterError
+    session = Session(paper_config())
+    session.set_load(1e5, -1e5)
+    assert session.model.params[kernel.P["load_x"]] == 1e5
+    with pytest.raises(ParameterError, match="external_load_x"):
+        session.set_load(100000.5, 0.0)
+
+
+def test_with_an_ideal_sensor_the_accelerometer_reads_the_true_acceleration():
+    session = Session(paper_config(sensor__noise_stddev=0.0))
+    data = concatenate([session.advance(960) for _ in range(2)])
+    for b in ("left", "right"):
+        assert np.array_equal(data[f"{b}/accel"], data[f"{b}/accel_true"]), b
+
+
+def test_a_run_with_cage_slip_is_the_same_however_it_is_cut():
+    cfg = paper_config(bearing__slip_stddev=0.02, bearing__slip_correlation_time=0.005)
+
+    def cut(sizes):
+        session = Session(cfg)
+        session.set_speed(session.speed + 40.0)       # ramping, so the acceleration matters
+        return concatenate([session.advance(n) for n in sizes])
+
+    whole = cut([2400])
+    parts = cut([960, 7, 433, 1000])
+    for name in ("cage/angle", "right/accel", "shaft/speed"):
+        assert np.allclose(parts[name], whole[name], rtol=0, atol=1e-12 * np.abs(
+            whole[name]).max()), name
+    assert np.std(np.diff(np.unwrap(whole["cage/angle"]))) > 0     # slip is on
+
+
+def test_faults_at_start_have_onset_zero_and_a_left_defect_its_own_load_zone():
+    right = Session(paper_config()).ground_truth().faults[0]
+    left = Session(paper_config(fault__bearing="left")).ground_truth().faults[0]
+    assert right.onset == 0.0 == left.onset
+    assert left.defect.bearing == "left"
+    # A symmetric rotor: both journals sit alike, so their load zones match.
+    assert left.load_fraction == pytest.approx(right.load_fraction, rel=0.02)
+    assert 0 < left.load_fraction < 1
+
+
+def test_a_kept_defect_keeps_its_onset_and_a_ball_defect_moved_to_another_ball_does_not():
+    from bearing_sim_ros.simulation import defects_from
+    inner = Session(paper_config())
+    inner.advance(4800)
+    inner.set_faults(defects_from(paper_config(fault__ball_index=3).fault))   # inner again
+    assert inner.ground_truth().faults[0].onset == 0.0
+    ball = Session(paper_config(fault__type="ball", fault__ball_index=0))
+    ball.advance(4800)
+    ball.set_faults(defects_from(paper_config(fault__type="ball", fault__ball_index=3).fault))
+    assert ball.ground_truth().faults[0].onset == pytest.approx(0.1)
+
+
+def test_the_unloaded_message_gives_the_angle_in_degrees_from_0_to_360():
+    import math
+    session = Session(paper_config(fault__type="outer", fault__start_angle=-1.5 * math.pi))
+    (line,) = session.unloaded_faults()
+    assert "(90 deg) lies outside the load zone" in line
