@@ -235,3 +235,31 @@ def test_the_unloaded_message_gives_the_angle_in_degrees_from_0_to_360():
     session = Session(paper_config(fault__type="outer", fault__start_angle=-1.5 * math.pi))
     (line,) = session.unloaded_faults()
     assert "(90 deg) lies outside the load zone" in line
+
+
+def test_with_slip_the_cage_still_turns_at_its_kinematic_speed_on_average():
+    sigma = 0.02
+    cfg = paper_config(bearing__slip_stddev=sigma, bearing__slip_correlation_time=0.002)
+    session = Session(cfg)
+    data = concatenate([session.advance(960) for _ in range(25)])        # 0.5 s
+    wc = np.diff(np.unwrap(data["cage/angle"])) * 48000
+    kinematic = session._cage_ratio * data["shaft/speed"][:-1]
+    rel = wc / kinematic - 1.0
+    assert abs(rel.mean()) < 0.01
+    assert rel.std() == pytest.approx(sigma, rel=0.3)
+
+
+def test_every_unloaded_defect_is_reported_not_only_the_first():
+    cfg = paper_config(fault__additional=["outer left 0.5e-3 angle=1.5708",
+                                          "outer right 0.5e-3 angle=1.5708"])
+    lines = Session(cfg).unloaded_faults()        # the inner defect is loaded, both outer not
+    assert [x.split(" at ")[0] for x in lines] == ["outer defect on the left bearing",
+                                                    "outer defect on the right bearing"]
+    assert all("at fault.start_angle = 1.5708 rad (90 deg)" in x for x in lines)
+
+
+@pytest.mark.parametrize("speed", [0.0, 0.5])
+def test_slow_and_zero_speed_commands_are_taken(speed):
+    session = Session(paper_config())
+    session.set_speed(speed)
+    assert session.ramp.target == speed
