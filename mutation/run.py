@@ -1,6 +1,6 @@
 """Mutation testing of the core with cosmic-ray; writes mutation/RESULTS.md.
 
-    .venv/bin/python mutation/run.py [MODULE ...] [--lanes 2] [--report-only]
+    .venv/bin/python mutation/run.py [MODULE ...] [--lanes 2] [--report-only] [--retest]
 
 For each module of ``mutation/plan.toml`` (or those named), in a copy of the
 working tree (never the checkout itself: a run that is killed leaves a mutant
@@ -71,13 +71,45 @@ def slug(module: str) -> str:
     return module.replace("/", ".").removesuffix(".py")
 
 
+def lane_env(lane: Path) -> dict:
+    return dict(os.environ, PYTHONPATH=str(lane), NUMBA_CACHE_DIR=str(lane / ".numba"),
+                ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONDONTWRITEBYTECODE="1")
+
+
+def test_command(spec: dict) -> str:
+    return (f"{BIN / 'python'} -m pytest -x -q -p no:cacheprovider "
+            f"-o addopts=--doctest-modules {' '.join(spec['tests'])}")
+
+
+def retest(module: str, spec: dict, lane: Path) -> dict:
+    """Run a stored result's survivors again against today's tests (after new ones)."""
+    record = json.loads((RESULTS / f"{slug(module)}.json").read_text())
+    env, command = lane_env(lane), test_command(spec)
+    original = (lane / module).read_bytes()
+    changed = 0
+    for m in record["mutants"]:
+        if m["outcome"] != "survived":
+            continue
+        try:
+            subprocess.run([str(BIN / "cosmic-ray"), "apply", module, m["operator"],
+                            str(m["occurrence"])], cwd=lane, env=env, check=True,
+                           capture_output=True)
+            res = subprocess.run(command, shell=True, cwd=lane, env=env, capture_output=True,
+                                 timeout=600)
+        finally:
+            (lane / module).write_bytes(original)
+        if res.returncode != 0:
+            m["outcome"] = "killed"
+            changed += 1
+    record["tests"] = spec["tests"]
+    record["retested"] = time.strftime("%Y-%m-%d")
+    print(f"{module}: {changed} survivors now killed", flush=True)
+    return record
+
+
 def run_module(module: str, spec: dict, exclude: list[str], lane: Path) -> dict:
     """Mutate ``module`` in the copy at ``lane``; returns its result record."""
-    env = dict(os.environ, PYTHONPATH=str(lane), NUMBA_CACHE_DIR=str(lane / ".numba"),
-               ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONDONTWRITEBYTECODE="1")
-    tests = " ".join(spec["tests"])
-    command = (f"{BIN / 'python'} -m pytest -x -q -p no:cacheprovider "
-               f"-o addopts=--doctest-modules {tests}")
+    env, command = lane_env(lane), test_command(spec)
     # The unmutated subset, twice: the first run fills the numba cache.
     for _ in range(2):
         t0 = time.monotonic()
@@ -169,7 +201,9 @@ def write_report() -> None:
     lines = ["# Mutation testing results", "",
              "Made by `make mutation` (`mutation/run.py`, cosmic-ray); do not edit by hand.",
              "Kill rate = killed / (killed + survived); incompetent mutants (ones that do not",
-             "even import) and equivalent ones (`mutation/equivalent.toml`) are left out.", "",
+             "even import) and equivalent ones (`mutation/equivalent.toml`) are left out.",
+             "\"Survivors re-run\": the module's survivors were run again (`--retest`) against",
+             "tests added after its full run.", "",
              "| module | mutants | killed | survived | equivalent | incompetent | kill rate "
              "| target | tests' time | run time |", "|---|---|---|---|---|---|---|---|---|---|"]
     detail = []
@@ -177,7 +211,8 @@ def write_report() -> None:
         s = summarize(r, equivalents)
         c = s["counts"]
         ok = "met" if s["rate"] >= r["target"] else "**not met**"
-        lines.append(f"| `{r['module']}` | {len(r['mutants'])} | {c['killed']} | "
+        mark = " (survivors re-run)" if r.get("retested") else ""
+        lines.append(f"| `{r['module']}`{mark} | {len(r['mutants'])} | {c['killed']} | "
                      f"{c['survived']} | {c['equivalent']} | {c['incompetent']} | "
                      f"{s['rate']:.1f} % | {r['target']} % ({ok}) | {r['baseline_s']} s | "
                      f"{r['wall_s'] / 60:.1f} min |")
@@ -205,6 +240,8 @@ def main() -> int:
     p.add_argument("modules", nargs="*", help="modules of plan.toml (default: all)")
     p.add_argument("--lanes", type=int, default=2, help="modules mutated at once")
     p.add_argument("--report-only", action="store_true", help="rebuild RESULTS.md only")
+    p.add_argument("--retest", action="store_true",
+                   help="only run the stored survivors of MODULES again (after adding tests)")
     a = p.parse_args()
     if shutil.which("cosmic-ray", path=str(BIN)) is None:
         sys.exit("cosmic-ray is not installed: make mutation installs it "
@@ -230,8 +267,9 @@ def main() -> int:
                 lane = free.pop()
                 try:
                     # The plan as it is now: a test added during a long run counts.
-                    record = run_module(module, load_plan()["modules"][module], exclude,
-                                        lane)
+                    spec = load_plan()["modules"][module]
+                    record = (retest(module, spec, lane) if a.retest else
+                              run_module(module, spec, exclude, lane))
                 finally:
                     free.append(lane)
                 (RESULTS / f"{slug(module)}.json").write_text(json.dumps(record, indent=1))
