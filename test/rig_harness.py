@@ -121,7 +121,16 @@ def start_node(*ros_args, executable="bearing_sim_node", args=()):
     if ros_args:
         cmd += ["--ros-args", *ros_args]
     return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, env=env,
-                            text=True)
+                            text=True, preexec_fn=default_sigint)
+
+
+def default_sigint() -> None:
+    """In a child: Ctrl-C as a user's shell gives it, whatever this process inherited.
+
+    Python installs its KeyboardInterrupt handler only when SIGINT is not ignored at
+    start, and an ignored SIGINT is inherited through fork and exec.
+    """
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
 def stop(proc, sig=signal.SIGINT, timeout=20.0):

@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import pyarrow.parquet as pq
 import pytest
+from rig_harness import default_sigint
 
 from bearing_sim_ros.config import loads
 from bearing_sim_ros.datasets.design import DesignError, load_design, loads_design
@@ -412,7 +413,7 @@ def test_ctrl_c_keeps_the_finished_runs_and_leaves_nothing_partial(reference, tm
     out = tmp_path / "interrupted"
     proc = subprocess.Popen([str(BIN / "bearing-sim"), "dataset", str(path), "--out", str(out),
                              "-j", "1", "-q"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True)
+                            text=True, preexec_fn=default_sigint)
     end = time.monotonic() + 120
     while len(list((out / "runs").glob("*.json"))) < 2:
         assert proc.poll() is None and time.monotonic() < end, "no progress before Ctrl-C"
