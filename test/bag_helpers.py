@@ -38,3 +38,14 @@ def block_arrays(messages, topic):
     seq = [int(m[3].data[2]) for m in rows]
     samples = np.concatenate([np.asarray(m[3].data[4:]).reshape(-1, 2) for m in rows])
     return np.array(t0), np.array(seq), samples
+
+
+def wait_for_bag(bag, min_bytes, timeout=60.0):
+    """Wait until the bag's first .mcap file holds more than ``min_bytes``."""
+    import time
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        files = list(bag.glob("*.mcap")) if bag.exists() else []
+        if files and files[0].stat().st_size > min_bytes:
+            return
+        time.sleep(0.05)

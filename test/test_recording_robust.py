@@ -19,7 +19,7 @@ from bearing_sim_ros.io.bag import BagError, open_bag
 from bearing_sim_ros.io.blocks import decode
 from bearing_sim_ros.ros.convert import diagnostic_values
 
-from bag_helpers import block_arrays, mcap_messages, rosbags_messages
+from bag_helpers import wait_for_bag, block_arrays, mcap_messages, rosbags_messages
 from conftest import PAPER
 from rig_harness import BIN, Recorder, in_process_rig, start_node, stop
 
@@ -31,12 +31,7 @@ def test_sigkill_costs_at_most_the_last_chunk(tmp_path):
     bag = tmp_path / "killed"
     proc = subprocess.Popen([str(BIN / "bearing-sim"), "simulate", "--config", str(PAPER),
                              "-d", "600", "-q", "--record", str(bag)])
-    deadline = time.monotonic() + 60
-    while time.monotonic() < deadline:
-        files = list(bag.glob("*.mcap")) if bag.exists() else []
-        if files and files[0].stat().st_size > 12e6:
-            break
-        time.sleep(0.05)
+    wait_for_bag(bag, 12e6)
     proc.send_signal(signal.SIGKILL)
     proc.wait(timeout=30)
     size = (bag / "killed_0.mcap").stat().st_size

@@ -12,7 +12,7 @@ import pytest
 from bearing_sim_ros.io.recorder import BagRecorder, RecorderError
 from bearing_sim_ros.io.sink_thread import SinkStalled, ThreadedSink
 
-from bag_helpers import block_arrays, rosbags_messages
+from bag_helpers import wait_for_bag, block_arrays, rosbags_messages
 from conftest import PAPER
 
 
@@ -145,12 +145,7 @@ def test_the_node_killed_while_recording_loses_at_most_the_chunk_and_the_queue(t
     bag = tmp_path / "nodekill"
     proc = start_node("--params-file", str(PAPER), "-p", f"record_path:={bag}",
                       "-p", f"record_root:={tmp_path}")
-    deadline = time.monotonic() + 60
-    while time.monotonic() < deadline:
-        files = list(bag.glob("*.mcap")) if bag.exists() else []
-        if files and files[0].stat().st_size > 12e6:
-            break
-        time.sleep(0.05)
+    wait_for_bag(bag, 12e6)
     stop(proc, sig=signal.SIGKILL)
     size = (bag / "nodekill_0.mcap").stat().st_size
     msgs = rosbags_messages(bag)
