@@ -6,7 +6,8 @@ For each module of ``mutation/plan.toml`` (or those named), in a copy of the
 working tree (never the checkout itself: a run that is killed leaves a mutant
 only in the copy), cosmic-ray writes each mutant into the source file on disk,
 runs the module's test subset, and restores it. Modules run ``--lanes`` at a
-time, each lane in its own copy with its own numba cache. Each module's
+time, each lane in its own copy with its own numba cache; a module with
+``shards = n`` in the plan has its mutants dealt out over n lanes. Each module's
 outcome goes to ``mutation/results/<module>.json``; ``RESULTS.md`` is rebuilt
 from every stored result, so modules can be run one at a time.
 
@@ -27,6 +28,7 @@ import shutil
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 import tomllib
 from pathlib import Path
@@ -107,8 +109,28 @@ def retest(module: str, spec: dict, lane: Path) -> dict:
     return record
 
 
-def run_module(module: str, spec: dict, exclude: list[str], lane: Path) -> dict:
-    """Mutate ``module`` in the copy at ``lane``; returns its result record."""
+def skip_other_shards(db: Path, shard: int, shards: int) -> None:
+    """Mark every mutant but shard ``shard`` of ``shards`` as skipped in the session ``db``.
+
+    The mutants are ordered by (operator, occurrence), which is the same in every
+    lane, and dealt out in turn, so the shards of a module share its mutants out
+    evenly and together cover each exactly once.
+    """
+    from cosmic_ray.work_db import WorkDB, use_db
+    from cosmic_ray.work_item import WorkerOutcome, WorkResult
+    with use_db(str(db), WorkDB.Mode.open) as work_db:
+        items = sorted(work_db.pending_work_items,
+                       key=lambda i: (i.mutations[0].operator_name, i.mutations[0].occurrence))
+        for k, item in enumerate(items):
+            if k % shards != shard:
+                work_db.set_result(item.job_id, WorkResult(
+                    output="another shard", worker_outcome=WorkerOutcome.SKIPPED))
+
+
+def run_module(module: str, spec: dict, exclude: list[str], lane: Path,
+               shard: tuple[int, int] = (0, 1)) -> dict:
+    """Mutate ``module`` (its ``shard`` = (k, n): every n-th mutant from the k-th) in the
+    copy at ``lane``; returns its result record."""
     env, command = lane_env(lane), test_command(spec)
     # The unmutated subset, twice: the first run fills the numba cache.
     for _ in range(2):
@@ -140,7 +162,11 @@ exclude-operators = [{exclude_toml}]
     for step in ([BIN / "cosmic-ray", "init", cfg, db],
                  [BIN / "cr-filter-operators", db, cfg],
                  [BIN / "cr-filter-pragma", db],
+                 "shard",
                  [BIN / "cosmic-ray", "exec", cfg, db]):
+        if step == "shard":
+            skip_other_shards(db, *shard)
+            continue
         subprocess.run([str(s) for s in step], cwd=lane, env=env, check=True,
                        capture_output=True)
     dump = subprocess.run([str(BIN / "cosmic-ray"), "dump", str(db)], cwd=lane, env=env,
@@ -164,6 +190,18 @@ exclude-operators = [{exclude_toml}]
     return {"module": module, "target": spec.get("target", 80), "tests": spec["tests"],
             "baseline_s": round(baseline, 2), "wall_s": round(time.monotonic() - t0, 1),
             "mutants": mutants}
+
+
+def merge(records: list[dict]) -> dict:
+    """One module's record from those of its shards (run side by side: the longest counts)."""
+    out = dict(records[0])
+    out["mutants"] = [m for r in records for m in r["mutants"]]
+    out["mutants"].sort(key=lambda m: (m["line_no"], m["operator"], m["occurrence"]))
+    out["baseline_s"] = max(r["baseline_s"] for r in records)
+    out["wall_s"] = max(r["wall_s"] for r in records)
+    if len(records) > 1:
+        out["shards"] = len(records)
+    return out
 
 
 def summarize(record: dict, equivalents: list[dict]) -> dict:
@@ -263,22 +301,38 @@ def main() -> int:
                 lanes.append(lane)
             free = list(lanes)
 
-            def job(module):
+            parts: dict[str, list[dict]] = {}
+
+            def job(module, shard):
                 lane = free.pop()
                 try:
-                    # The plan as it is now: a test added during a long run counts.
+                    # The tree and the plan as they are now: a test added during a
+                    # long run counts for the modules that start after it.
+                    copy_tree(lane)
                     spec = load_plan()["modules"][module]
                     record = (retest(module, spec, lane) if a.retest else
-                              run_module(module, spec, exclude, lane))
+                              run_module(module, spec, exclude, lane, shard))
                 finally:
                     free.append(lane)
+                with lock:
+                    parts.setdefault(module, []).append(record)
+                    if len(parts[module]) < shard[1]:
+                        print(f"{module}: shard {shard[0] + 1} of {shard[1]} done, "
+                              f"{record['wall_s'] / 60:.1f} min", flush=True)
+                        return
+                    record = merge(parts.pop(module))
                 (RESULTS / f"{slug(module)}.json").write_text(json.dumps(record, indent=1))
                 s = summarize(record, load_equivalents())
                 print(f"{module}: {len(record['mutants'])} mutants, kill rate "
                       f"{s['rate']:.1f} %, {record['wall_s'] / 60:.1f} min", flush=True)
 
+            lock = threading.Lock()
+            jobs = []
+            for m in modules:
+                n = 1 if a.retest else int(plan["modules"][m].get("shards", 1))
+                jobs += [(m, (k, n)) for k in range(n)]
             with concurrent.futures.ThreadPoolExecutor(len(lanes)) as pool:
-                for f in [pool.submit(job, m) for m in modules]:
+                for f in [pool.submit(job, *j) for j in jobs]:
                     f.result()
     write_report()
     return 0

@@ -1,0 +1,236 @@
+"""The compiled kernel, instant by instant and sample by sample, against theory.
+
+- The right-hand side against the independent numpy transcription
+  (physics/reference.py) at random states, with clearance drops on either
+  bearing, and the unbalance under angular acceleration against the second
+  derivative of the eccentric mass's own path.
+- During a speed ramp, the angles and every window phase follow the exact
+  quadratics of the speed integral, and a defect's drops start and end on the
+  window edges that the quadratic's roots give.
+- Where the compiled code is cached when the package directory is read-only.
+"""
+
+import math
+import os
+
+import numpy as np
+import pytest
+
+from bearing_sim_ros.config import load_config
+from bearing_sim_ros.physics import kernel
+from bearing_sim_ros.physics.reference import ReferenceModel
+from bearing_sim_ros.simulation import Session
+
+from conftest import FS, ROOT, paper_config
+
+RNG = np.random.default_rng(20261215)
+
+
+def model_and_reference(cfg):
+    session = Session(cfg)
+    ref = ReferenceModel(cfg.rotor, cfg.bearing, cfg.speed.initial)
+    return session.model, ref
+
+
+def random_state(model, scale):
+    """A state near the static equilibrium: journals pushed into their balls."""
+    y = np.zeros(12)
+    y[:6] = model.static_equilibrium(0.0)[:6] + scale * RNG.standard_normal(6)
+    y[6:] = 1e-3 * RNG.standard_normal(6)
+    return y
+
+
+@pytest.mark.parametrize("bearing", ["left", "right"])
+def test_right_hand_side_equals_the_reference_transcription(bearing):
+    cfg = paper_config(**{"rotor.external_load_x": 0.0, "rotor.external_load_y": 0.0})
+    model, ref = model_and_reference(cfg)
+    ref.defect_bearing = bearing
+    nb = model.ball_count
+    w = cfg.speed.initial
+    for _ in range(20):
+        y = random_state(model, 2e-6)
+        t = RNG.uniform(0, 0.1)
+        u = np.where(RNG.random(nb) < 0.4, RNG.uniform(0, 5e-6, nb), 0.0)
+        zero = np.zeros(nb)
+        dy, force = model.derivative(y, phi=math.fmod(w * t, 2 * math.pi),
+                                     phic=math.fmod(ref.wc * t, 2 * math.pi), w=w,
+                                     u_left=u if bearing == "left" else zero,
+                                     u_right=u if bearing == "right" else zero)
+        expected = ref.rhs(t, y, u_override=u)
+        scale = np.maximum(np.abs(expected), 1e-9)
+        assert np.max(np.abs(dy - expected) / scale) < 1e-9
+        # The bearing forces are what the journals' equations are made of.
+        fx_r = model.rotor.bearing_mass_right * dy[6] + model.rotor.bearing_damping * y[6] \
+            + model.rotor.shaft_stiffness * (y[0] - y[2])
+        assert force[2] == pytest.approx(fx_r, rel=1e-9, abs=1e-9)
+
+
+def test_unbalance_and_static_load_under_angular_acceleration():
+    """The disk feels -m_p r_u'' of its eccentric mass plus the static load (N)."""
+    cfg = paper_config(**{"rotor.external_load_x": 35.0, "rotor.external_load_y": -20.0})
+    model = Session(cfg).model
+    r = model.rotor
+    nb = model.ball_count
+    y = np.zeros(12)
+    y[2], y[3] = 3e-6, -2e-6                     # the disk off centre, journals in clearance
+    phi0, w, alpha = 0.7, 250.0, 4000.0
+    dy, _ = model.derivative(y, phi=phi0, w=w, alpha=alpha)
+
+    def mass_position(t):
+        phi = phi0 + w * t + 0.5 * alpha * t * t
+        return r.eccentricity * np.array([math.cos(phi), math.sin(phi)])
+
+    h = 1e-5
+    accel = (mass_position(h) - 2 * mass_position(0) + mass_position(-h)) / h ** 2
+    unbalance = -r.disk_mass * accel
+    k, cp = r.shaft_stiffness, r.disk_damping
+    spring = -k * (2 * y[2:4] - y[0:2] - y[4:6])
+    expected = (unbalance + np.array([35.0, -20.0]) + spring) / r.disk_mass \
+        - np.array([0.0, r.gravity])
+    assert dy[8:10] == pytest.approx(expected, rel=1e-6)
+    assert np.all(dy[6:8] == -k * (y[0:2] - y[2:4]) / r.bearing_mass_right
+                  - np.array([0.0, r.gravity]))
+    assert nb == 8
+
+
+def run_kernel(session, w0, a, n):
+    """Call the kernel for n samples of a constant-acceleration ramp from w0 (rad/s)."""
+    t = session._table
+    w = w0 + a * np.arange(n) / FS
+    wc = w * session._cage_ratio
+    angles = np.array([5.9, 6.1, 0.0, 0.0])
+    phase = t.phases_at(angles)
+    start = phase.copy()
+    out = np.empty((n, kernel.N_OUT))
+    y = session.state.copy()
+    kernel.advance(y, angles, phase, float(FS), w, np.full(n, a), wc,
+                   np.full(n, a * session._cage_ratio), session.model.params,
+                   session.model.ball_count, session.model.ball_cos, session.model.ball_sin,
+                   *t.columns, session.config.sampling.max_step, out)
+    return start, angles, phase, out
+
+
+def test_a_ramp_moves_angles_and_window_phases_along_exact_quadratics():
+    cfg = load_config(ROOT / "config" / "ball_jis6306.yaml", {
+        "fault.additional": ["inner left 3e-4", "outer left 3e-4 angle=4.712"]})
+    session = Session(cfg)
+    n, w0, a = 24000, 200.0, 300.0              # 0.5 s from 200 to 350 rad/s
+    start, angles, phase, out = run_kernel(session, w0, a, n)
+    t_end = n / FS
+    shaft = 5.9 + w0 * t_end + 0.5 * a * t_end ** 2
+    cage = 6.1 + session._cage_ratio * (w0 * t_end + 0.5 * a * t_end ** 2)
+    assert angles[2] == math.floor(shaft / (2 * math.pi))
+    assert angles[3] == math.floor(cage / (2 * math.pi))
+    assert angles[0] == pytest.approx(math.fmod(shaft, 2 * math.pi), abs=1e-9)
+    assert angles[1] == pytest.approx(math.fmod(cage, 2 * math.pi), abs=1e-9)
+    t = session._table
+    travel = t.coef_shaft * (w0 * t_end + 0.5 * a * t_end ** 2) \
+        + t.coef_cage * session._cage_ratio * (w0 * t_end + 0.5 * a * t_end ** 2)
+    assert np.all((phase >= 0) & (phase < t.period))
+    diff = np.mod(phase - (start + travel) + t.period / 2, t.period) - t.period / 2
+    assert np.max(np.abs(diff)) < 1e-9
+    # The rows the kernel writes: the speed and the unwrapped shaft angle at each sample.
+    tk = np.arange(n) / FS
+    assert out[:, kernel.OUT["shaft_speed"]] == pytest.approx(w0 + a * tk, rel=1e-12)
+    assert out[:, kernel.OUT["shaft_angle"]] == pytest.approx(
+        5.9 + w0 * tk + 0.5 * a * tk ** 2, rel=1e-12, abs=1e-9)
+
+
+def test_drops_switch_exactly_at_the_window_edges_during_a_ramp():
+    """An outer defect under the ball at 6 o'clock: a huge drop unloads the bearing
+    while a ball is in the window; the force must fall and recover within one sample
+    of the edge times computed from theory for the ramping cage angle."""
+    cfg = paper_config(**{"fault.type": "outer", "fault.start_angle": 3 * math.pi / 2,
+                          "fault.diameter": 1.5e-3, "fault.depth": 1e-3})
+    session = Session(cfg)
+    n, w0, a = 12000, 150.0, 400.0
+    _, _, _, out = run_kernel(session, w0, a, n)
+    t = session._table
+    ratio = session._cage_ratio
+    tk = np.arange(n) / FS
+    cage = 6.1 + ratio * (w0 * tk + 0.5 * a * tk ** 2)      # unwrapped cage angle
+    beta = t.width[0]
+    inside = np.zeros(n, bool)
+    for i in range(session.model.ball_count):
+        rho = np.mod(cage + 2 * math.pi * i / session.model.ball_count - 3 * math.pi / 2,
+                     2 * math.pi)
+        inside |= rho <= beta
+    assert 20 <= np.count_nonzero(np.diff(inside.astype(int)) == 1) <= 40
+    # A ball entering or leaving the window changes the contact force at once, which
+    # the journal's vertical acceleration shows as a jump at each edge and nowhere else.
+    ay = out[:, kernel.OUT["ay_right"]]
+    jumps = np.abs(np.diff(ay))
+    big = np.flatnonzero(jumps > 20 * np.median(jumps))
+    edges = np.flatnonzero(np.diff(inside.astype(int)) != 0)
+    assert big.size > 0
+    assert np.all(np.min(np.abs(big[:, None] - edges[None, :]), axis=1) <= 1)
+
+
+@pytest.mark.parametrize("writable,preset,xdg,expected", [
+    (False, None, "/x/cache", "/x/cache/bearing_sim_ros/numba"),
+    (False, None, None, os.path.join(os.path.expanduser("~"), ".cache", "bearing_sim_ros",
+                                     "numba")),
+    (False, "/mine", "/x/cache", "/mine"),
+    (True, None, "/x/cache", None),
+])
+def test_compiled_code_is_cached_in_the_users_cache_when_the_package_is_read_only(
+        monkeypatch, writable, preset, xdg, expected):
+    here = os.path.dirname(os.path.abspath(kernel.__file__))
+    monkeypatch.setattr(os, "access", lambda path, mode: writable if path == here else True)
+    for name, value in (("NUMBA_CACHE_DIR", preset), ("XDG_CACHE_HOME", xdg)):
+        if value is None:
+            monkeypatch.delenv(name, raising=False)
+        else:
+            monkeypatch.setenv(name, value)
+    kernel._cache_dir_fallback()
+    assert os.environ.get("NUMBA_CACHE_DIR") == expected
+
+
+def exact_edge_times(h, r0, rb, ra, period, width):
+    """Every tau in (0, h) where r0 + rb tau + ra tau^2 / 2 = edge + m period (numpy roots)."""
+    r1 = r0 + h * (rb + 0.5 * ra * h)
+    lo, hi = min(r0, r1), max(r0, r1)
+    times = []
+    for edge in (0.0, width):
+        for m in range(math.floor((lo - edge) / period), math.ceil((hi - edge) / period) + 1):
+            for tau in np.roots([0.5 * ra, rb, r0 - edge - m * period]):
+                if abs(tau.imag) < 1e-30 and 0.0 < tau.real < h:
+                    times.append(tau.real)
+    return np.sort(times)
+
+
+def test_break_times_are_the_roots_of_the_phase_quadratic():
+    """Window edges within one sample, for rows that speed up, slow down or run backwards,
+    on every ball or on one, against the roots of each ball's phase quadratic."""
+    found = sum(check_breaks(np.random.default_rng(seed)) for seed in range(12))
+    assert found >= 30
+
+
+def check_breaks(rng):
+    nb, h = 8, 1.0 / FS
+    ball_phase = 2 * math.pi * np.arange(nb) / nb
+    rows = 5
+    period = rng.choice([math.pi, 2 * math.pi], rows)
+    width = rng.uniform(0.01, 0.3, rows) * period
+    rate = rng.choice([-1, 1], rows) * rng.uniform(1e4, 6e4, rows)     # rad/s
+    # Large curvatures (so the quadratic term moves the roots), but the phase keeps
+    # its direction within the sample, as any speed profile does in 1/FS.
+    curv = -rate / h * rng.uniform(-0.9, 0.9, rows)
+    phase = rng.uniform(0, 1, rows) * period
+    d_ball = np.where(rng.random(rows) < 0.5, -1, rng.integers(0, nb, rows)).astype(np.int64)
+    d_g = np.where(period < 4, 0.0, 1.0)
+    out = np.empty(kernel.MAX_BREAKS)
+    n = kernel._breaks(h, nb, ball_phase, phase, rate, curv, np.zeros(rows, np.int64), d_ball,
+                       d_g, period, width, out)
+    expected = []
+    for k in range(rows):
+        for i in range(nb):
+            if d_ball[k] >= 0 and d_ball[k] != i:
+                continue
+            expected.extend(exact_edge_times(h, phase[k] + d_g[k] * ball_phase[i], rate[k],
+                                             curv[k], period[k], width[k]))
+    expected = np.sort(expected)
+    assert n == expected.size
+    assert out[:n] == pytest.approx(expected, rel=1e-9, abs=1e-18)
+    assert np.all(np.diff(out[:n]) >= 0)
+    return n
