@@ -46,7 +46,7 @@ def spec(default: Any, unit: str, doc: str, *, gt=None, ge=None, lt=None, le=Non
 
 
 def _fmt(value: Any) -> str:
-    return repr(value) if isinstance(value, str) else f"{value!r}"
+    return repr(value)
 
 
 def allowed(meta: dict) -> str:
