@@ -88,6 +88,14 @@ def retest(module: str, spec: dict, lane: Path) -> dict:
     record = json.loads((RESULTS / f"{slug(module)}.json").read_text())
     env, command = lane_env(lane), test_command(spec)
     original = (lane / module).read_bytes()
+    # A mutant is re-applied by its occurrence number, which only means the same
+    # mutant while the source is the one the run saw.
+    source = original.decode().splitlines()
+    moved = [m for m in record["mutants"]
+             if m["line_no"] > len(source) or source[m["line_no"] - 1].strip() != m["line"]]
+    if moved:
+        raise RuntimeError(f"{module} changed since its run (line {moved[0]['line_no']}); "
+                           "run it again in full instead of --retest")
     changed = 0
     for m in record["mutants"]:
         if m["outcome"] != "survived":
