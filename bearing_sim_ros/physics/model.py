@@ -44,9 +44,8 @@ def rk4_stable_scale(direction: complex) -> float:
     s = np.linspace(0.0, 4.0, 40001)[1:]
     z = s * direction
     r = np.abs(1 + z * (1 + z * (0.5 + z * (1 / 6 + z / 24))))
+    # The region lies within |z| < 3, so every ray has left it by s = 4.
     bad = np.nonzero(r > 1.0 + 1e-12)[0]
-    if bad.size == 0:
-        return float(s[-1])
     if bad[0] == 0:
         return 0.0
     # Refine the crossing between the last good and the first bad point.

@@ -1,0 +1,128 @@
+"""The model's set-up numerics against theory: RK4's stability boundary in every
+direction, rest states under every kind of load (found by its own Newton solver,
+without scipy's), the mode that limits the step, and the stiffness a refusal
+suggests.
+"""
+
+import cmath
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from bearing_sim_ros.physics.model import RotorBearingModel, rk4_stable_scale
+from bearing_sim_ros.physics.params import ParameterError
+from bearing_sim_ros.simulation import Session
+
+from conftest import paper_config
+
+
+def amplification(z):
+    return abs(1 + z + z ** 2 / 2 + z ** 3 / 6 + z ** 4 / 24)
+
+
+@pytest.mark.parametrize("angle", np.linspace(0.5 * math.pi + 1e-3, 1.5 * math.pi - 1e-3, 25))
+def test_rk4_scale_is_the_edge_of_the_stability_region_in_every_direction(angle):
+    d = cmath.exp(1j * angle)
+    s = rk4_stable_scale(d)
+    assert 2.5 < s < 3.0
+    assert amplification(s * d) <= 1 + 2e-12
+    assert amplification((s + 1e-9) * d) > 1
+    # Nothing closer in is unstable (the region is star-shaped about 0 along the ray).
+    assert all(amplification(f * s * d) <= 1 + 2e-12 for f in np.linspace(0.01, 1, 200))
+
+
+def test_rk4_scale_on_the_axes_and_for_growing_modes():
+    assert rk4_stable_scale(1j) == pytest.approx(2 * math.sqrt(2), abs=1e-12)
+    # On the negative real axis R(-s) = 1 again where 1 - s/2 + s^2/6 - s^3/24 = 0.
+    root = max(r.real for r in np.roots([-1 / 24, 1 / 6, -1 / 2, 1]) if abs(r.imag) < 1e-9)
+    assert rk4_stable_scale(-1.0) == pytest.approx(root, abs=1e-12)
+    assert rk4_stable_scale(1.0) == 0.0           # a growing mode has no stable step
+    assert rk4_stable_scale(cmath.exp(0.3j)) == 0.0
+
+
+LOADS = {
+    "paper": {},
+    "side": {"rotor__external_load_x": 400.0},
+    "down": {"rotor__external_load_y": -500.0},
+    "up": {"rotor__external_load_y": 150.0},
+    "heavy_left": {"rotor__bearing_mass_left": 40.0, "rotor__external_load_x": -250.0},
+    "soft_shaft": {"rotor__shaft_stiffness": 2e6},
+}
+
+
+@pytest.mark.parametrize("name", sorted(LOADS))
+def test_the_rest_state_balances_every_load(name):
+    """The bearings carry the weight and the extra load between them (a symmetric rig
+    evenly); no acceleration is left over."""
+    cfg = paper_config(**LOADS[name], rotor__eccentricity=1e-5)
+    model = RotorBearingModel(cfg.rotor, cfg.bearing)
+    y0 = model.static_equilibrium(0.3)
+    dy, force = model.derivative(y0, phic=0.3)
+    r = cfg.rotor
+    assert np.max(np.abs(dy)) < 1e-9 * r.gravity
+    fx_l, fy_l, fx_r, fy_r = force
+    weight = (r.bearing_mass_left + r.bearing_mass_right + r.disk_mass) * r.gravity
+    assert fx_l + fx_r == pytest.approx(-r.external_load_x, abs=1e-6)
+    assert fy_l + fy_r == pytest.approx(weight - r.external_load_y, rel=1e-9)
+    if r.bearing_mass_left == r.bearing_mass_right:     # a symmetric rig shares it evenly
+        assert fx_l == pytest.approx(fx_r, abs=1e-6)
+        assert fy_l == pytest.approx(fy_r, rel=1e-9)
+    assert model.params[6] == r.eccentricity      # the unbalance is put back afterwards
+
+
+def test_rest_states_are_found_without_scipys_solver():
+    """Newton with halving finds every one of them; the fallback (0.4 s to import) stays
+    unloaded, so start-up stays fast."""
+    code = (
+        "import sys\n"
+        "from conftest import paper_config\n"
+        "from bearing_sim_ros.simulation import Session\n"
+        f"for overrides in {list(LOADS.values())!r}:\n"
+        "    Session(paper_config(**overrides))\n"
+        "print('scipy.optimize' in sys.modules)\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True, cwd=str(__import__("pathlib").Path(__file__).parent))
+    assert out.stdout.strip() == "False", out.stderr
+
+
+@pytest.mark.parametrize("light,dof", [("left", "left bearing"), ("right", "right bearing")])
+def test_the_step_limit_names_the_stiffest_mode_and_its_frequency(light, dof):
+    cfg = paper_config(**{f"rotor__bearing_mass_{light}": 0.5})
+    model = RotorBearingModel(cfg.rotor, cfg.bearing)
+    y0 = model.static_equilibrium()
+    limit = model.step_limit(y0)
+    assert limit.dof.startswith(dof)
+    top = model.linear_modes()[-1]                # undamped; damping moves it a little
+    assert limit.frequency == pytest.approx(top, rel=0.02)
+    # The limit is RK4's edge for that lightly damped mode: h |lambda| = s(direction),
+    # between 2.79 (real axis) and 2.96, with |lambda| close to 2 pi f.
+    assert 2.7 < limit.max_step * 2 * math.pi * limit.frequency < 3.0
+
+
+def test_a_refused_contact_stiffness_suggests_one_that_works():
+    cfg = {"bearing__contact_stiffness": 2e4, "rotor__bearing_mass_left": 20.0,
+           "rotor__external_load_x": 300.0}
+    with pytest.raises(ParameterError) as err:
+        Session(paper_config(**cfg))
+    text = str(err.value)
+    assert "at rest the left bearing" in text
+    need = float(text.split("needs >= ")[1].split()[0])
+    Session(paper_config(**{**cfg, "bearing__contact_stiffness": need}))
+    with pytest.raises(ParameterError, match="too soft to carry the static load"):
+        Session(paper_config(**{**cfg, "bearing__contact_stiffness": need / 20}))
+
+
+@pytest.mark.parametrize("side,axis", [(0.0, "disk y"), (3000.0, "disk x")])
+def test_a_refused_shaft_stiffness_suggests_one_that_works(side, axis):
+    cfg = {"rotor__shaft_stiffness": 1e4, "rotor__external_load_x": side}
+    with pytest.raises(ParameterError) as err:
+        Session(paper_config(**cfg))
+    text = str(err.value)
+    assert f"at rest the {axis} sits" in text
+    need = float(text.split("needs >= ")[1].split()[0])
+    Session(paper_config(**{**cfg, "rotor__shaft_stiffness": 1.05 * need}))
+    with pytest.raises(ParameterError, match="too soft for the disk's load"):
+        Session(paper_config(**{**cfg, "rotor__shaft_stiffness": 0.9 * need}))
