@@ -1,11 +1,15 @@
 """The compiled kernel against an independent numpy/solve_ivp transcription."""
 
+import functools
+
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
 from bearing_sim_ros.physics.defects import compression_drop, window_angle
 from bearing_sim_ros.physics.reference import ReferenceModel
+
+from bearing_sim_ros.simulation import Session
 
 from conftest import FS, paper_config, rel_rms, simulate
 
@@ -25,14 +29,16 @@ def reference_run(cfg, y0, with_defect):
     out = np.empty((t_eval.size, 12))
     y = y0.copy()
     for a, b_ in zip(edges[:-1], edges[1:]):
-        # Integrate each window-free piece with the drop frozen at its midpoint.
+        # Integrate each window-free piece with the drop frozen at its midpoint; the
+        # piece's end state starts the next one.
         u = ref.drops(0.5 * (a + b_))
         sel = (t_eval >= a) & (t_eval <= b_)
+        times = t_eval[sel]
+        grid = times if times.size and times[-1] == b_ else np.append(times, b_)
         sol = solve_ivp(lambda t, s: ref.rhs(t, s, u), (a, b_), y, method="DOP853",
-                        rtol=1e-11, atol=1e-16, t_eval=t_eval[sel], max_step=2e-5)
-        out[sel] = sol.y.T
-        y = solve_ivp(lambda t, s: ref.rhs(t, s, u), (a, b_), y, method="DOP853",
-                      rtol=1e-11, atol=1e-16, max_step=2e-5).y[:, -1]
+                        rtol=1e-11, atol=1e-16, t_eval=grid, max_step=2e-5)
+        out[sel] = sol.y[:, :times.size].T
+        y = sol.y[:, -1]
     return out, edges.size - 2
 
 
@@ -40,11 +46,19 @@ PAIRS = {"right/displacement": (0, 1), "left/displacement": (4, 5),
          "disk/displacement": (2, 3), "right/velocity": (6, 7), "left/velocity": (10, 11)}
 
 
+@functools.lru_cache(maxsize=None)
+def reference_solution(with_defect):
+    """The reference run from the rest state (the same whatever the kernel's step)."""
+    cfg = paper_config(fault__type="inner" if with_defect else "none")
+    y0 = Session(cfg).model.static_equilibrium(0.0)
+    return reference_run(cfg, y0, with_defect)
+
+
 def worst_error(with_defect, step_divisor):
     cfg = paper_config(fault__type="inner" if with_defect else "none")
     cfg = cfg.with_overrides({"sampling.max_step": cfg.sampling.max_step / step_divisor})
     session, data = simulate(cfg, SPAN, settle=0.0)
-    ref, switches = reference_run(cfg, session.model.static_equilibrium(0.0), with_defect)
+    ref, switches = reference_solution(with_defect)
     if with_defect:
         assert switches >= 2 * 8      # the span covers several defect passages
     return max(rel_rms(data[name][:, axis], ref[:, col])
