@@ -42,7 +42,10 @@ def random_state(model, scale):
 
 @pytest.mark.parametrize("bearing", ["left", "right"])
 def test_right_hand_side_equals_the_reference_transcription(bearing):
-    cfg = paper_config(**{"rotor.external_load_x": 0.0, "rotor.external_load_y": 0.0})
+    # Unequal journals, so no two parameters of the equations are the same number.
+    cfg = paper_config(**{"rotor.external_load_x": 0.0, "rotor.external_load_y": 0.0,
+                          "rotor.bearing_mass_left": 6.0, "rotor.bearing_mass_right": 3.0,
+                          "rotor.disk_damping": 2300.0})
     model, ref = model_and_reference(cfg)
     ref.defect_bearing = bearing
     nb = model.ball_count
@@ -234,3 +237,32 @@ def check_breaks(rng):
     assert out[:n] == pytest.approx(expected, rel=1e-9, abs=1e-18)
     assert np.all(np.diff(out[:n]) >= 0)
     return n
+
+
+def test_every_output_column_holds_what_its_name_says():
+    cfg = paper_config(**{"rotor.bearing_mass_left": 6.0, "rotor.bearing_mass_right": 3.0})
+    session = Session(cfg)
+    assert sorted(kernel.OUT.values()) == list(range(kernel.N_OUT))
+    start, angles, phase, out = run_kernel(session, 300.0, 0.0, 1)
+    y0 = session.state
+    dy, force = session.model.derivative(y0, phi=5.9, phic=6.1, w=300.0)
+    row = out[0]
+    O = kernel.OUT
+    names = ["x_right", "y_right", "x_disk", "y_disk", "x_left", "y_left"]
+    for i, name in enumerate(names):
+        assert row[O[name]] == y0[i]
+        assert row[O["v" + name]] == y0[6 + i]
+        assert row[O["a" + name]] == pytest.approx(dy[6 + i], rel=1e-9, abs=1e-9)
+    for i, name in enumerate(["fx_left", "fy_left", "fx_right", "fy_right"]):
+        assert row[O[name]] == pytest.approx(force[i], rel=1e-12)
+    assert (row[O["shaft_angle"]], row[O["shaft_speed"]], row[O["cage_angle"]]) == (
+        5.9, 300.0, 6.1)
+
+
+def test_the_short_angle_step_is_cos_and_sin_to_rounding():
+    rng = np.random.default_rng(3)
+    for theta0, d in zip(rng.uniform(0, 2 * np.pi, 400), rng.uniform(-0.0199, 0.0199, 400)):
+        c, s = kernel._rotate(math.cos(theta0), math.sin(theta0), theta0, d)
+        assert abs(c - math.cos(theta0 + d)) < 1e-15 and abs(s - math.sin(theta0 + d)) < 1e-15
+    c, s = kernel._rotate(1.0, 0.0, 0.0, 0.5)           # a long step takes libm's
+    assert (c, s) == (math.cos(0.5), math.sin(0.5))
