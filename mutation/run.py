@@ -74,8 +74,11 @@ def slug(module: str) -> str:
 
 
 def lane_env(lane: Path) -> dict:
+    # Bounds checks on in compiled code: an index off by one in the kernel then fails
+    # as it would in Python, instead of reading or writing past an array unseen.
     return dict(os.environ, PYTHONPATH=str(lane), NUMBA_CACHE_DIR=str(lane / ".numba"),
-                ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONDONTWRITEBYTECODE="1")
+                NUMBA_BOUNDSCHECK="1", ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+                PYTHONDONTWRITEBYTECODE="1")
 
 
 def test_command(spec: dict) -> str:

@@ -62,10 +62,15 @@ def test_right_hand_side_equals_the_reference_transcription(bearing):
         expected = ref.rhs(t, y, u_override=u)
         scale = np.maximum(np.abs(expected), 1e-9)
         assert np.max(np.abs(dy - expected) / scale) < 1e-9
-        # The bearing forces are what the journals' equations are made of.
-        fx_r = model.rotor.bearing_mass_right * dy[6] + model.rotor.bearing_damping * y[6] \
-            + model.rotor.shaft_stiffness * (y[0] - y[2])
-        assert force[2] == pytest.approx(fx_r, rel=1e-9, abs=1e-9)
+        # The bearing forces are what the journals' equations are made of:
+        # F = m a + c_b v + k (x_journal - x_disk) + m g (y).
+        r = model.rotor
+        for j, (mass, col) in enumerate(((r.bearing_mass_left, 4), (r.bearing_mass_left, 5),
+                                         (r.bearing_mass_right, 0), (r.bearing_mass_right, 1))):
+            expected_force = (mass * dy[6 + col] + r.bearing_damping * y[6 + col]
+                              + r.shaft_stiffness * (y[col] - y[2 + col % 2])
+                              + (mass * r.gravity if col % 2 else 0.0))
+            assert force[j] == pytest.approx(expected_force, rel=1e-9, abs=1e-6)
 
 
 def test_unbalance_and_static_load_under_angular_acceleration():
@@ -266,3 +271,39 @@ def test_the_short_angle_step_is_cos_and_sin_to_rounding():
         assert abs(c - math.cos(theta0 + d)) < 1e-15 and abs(s - math.sin(theta0 + d)) < 1e-15
     c, s = kernel._rotate(1.0, 0.0, 0.0, 0.5)           # a long step takes libm's
     assert (c, s) == (math.cos(0.5), math.sin(0.5))
+
+
+def test_each_segment_gets_the_drops_of_the_windows_open_at_its_middle():
+    """Per ball, a drop while its phase at tau (phase + rate tau + curv tau^2 / 2, plus its
+    own offset) lies in [0, width] mod the period; on its bearing only, the largest of
+    the rows that cover it, and for a ball row on that one ball only."""
+    rng = np.random.default_rng(8)
+    nb = 8
+    ball_phase = 2 * math.pi * np.arange(nb) / nb
+    hits = 0
+    for _ in range(200):
+        rows = 4
+        period = rng.choice([math.pi, 2 * math.pi], rows)
+        width = rng.uniform(0.2, 1.5, rows)
+        phase = rng.uniform(0, 1, rows) * period
+        rate = rng.uniform(-3e4, 3e4, rows)
+        curv = rng.uniform(-1e8, 1e8, rows)
+        bearing = rng.integers(0, 2, rows).astype(np.int64)
+        ball = np.where(rng.random(rows) < 0.5, -1, rng.integers(0, nb, rows)).astype(np.int64)
+        g = np.where(period < 4, 0.0, 1.0)
+        u = rng.uniform(1e-6, 5e-6, rows)
+        tau = rng.uniform(0, 1 / FS)
+        u_left, u_right = np.full(nb, 9.0), np.full(nb, 9.0)
+        kernel._set_drops(tau, nb, ball_phase, phase, rate, curv, bearing, ball, g, period,
+                          width, u, u_left, u_right)
+        want = np.zeros((2, nb))
+        for k in range(rows):
+            for i in range(nb):
+                if ball[k] >= 0 and ball[k] != i:
+                    continue
+                rho = phase[k] + rate[k] * tau + 0.5 * curv[k] * tau ** 2 + g[k] * ball_phase[i]
+                if np.mod(rho, period[k]) <= width[k]:
+                    want[bearing[k], i] = max(want[bearing[k], i], u[k])
+        assert np.array_equal(u_left, want[0]) and np.array_equal(u_right, want[1])
+        hits += np.count_nonzero(want)
+    assert hits > 300
