@@ -126,3 +126,56 @@ def test_a_refused_shaft_stiffness_suggests_one_that_works(side, axis):
     Session(paper_config(**{**cfg, "rotor__shaft_stiffness": 1.05 * need}))
     with pytest.raises(ParameterError, match="too soft for the disk's load"):
         Session(paper_config(**{**cfg, "rotor__shaft_stiffness": 0.9 * need}))
+
+
+def test_the_limiting_mode_is_named_by_its_damped_or_its_decay_frequency():
+    """Heavy journal damping lowers the top mode's oscillation below its undamped
+    frequency; heavier still it stops oscillating, and the stiffest 'mode' is the
+    journal's own decay at c_b / m_b."""
+    damped = paper_config(rotor__bearing_damping=2e4)
+    model = RotorBearingModel(damped.rotor, damped.bearing)
+    limit = model.step_limit(model.static_equilibrium())
+    assert limit.frequency < 0.9 * model.linear_modes()[-1]
+    over = paper_config(rotor__bearing_damping=1e6)
+    model = RotorBearingModel(over.rotor, over.bearing)
+    limit = model.step_limit(model.static_equilibrium())
+    decay = 1e6 / over.rotor.bearing_mass_left / (2 * math.pi)
+    assert limit.frequency == pytest.approx(decay, rel=0.01)
+    # A real eigenvalue: RK4's edge on the negative real axis is 2.785.
+    assert limit.max_step * 2 * math.pi * limit.frequency == pytest.approx(2.785, rel=0.01)
+
+
+def test_a_loose_root_from_either_solver_is_polished_to_balance(monkeypatch):
+    from bearing_sim_ros.physics import model as model_module
+
+    cfg = paper_config(rotor__external_load_x=200.0)
+    exact = RotorBearingModel(cfg.rotor, cfg.bearing).static_equilibrium()
+    real = model_module._damped_newton
+
+    def loose(residual, newton_step, q, **kw):
+        root = real(residual, newton_step, q, **kw)
+        return root * (1 + 1e-4)                 # off by 1e-4 of itself
+
+    monkeypatch.setattr(model_module, "_damped_newton", loose)
+    m = RotorBearingModel(cfg.rotor, cfg.bearing)
+    y0 = m.static_equilibrium()
+    dy, _ = m.derivative(y0)
+    assert np.max(np.abs(dy)) < 1e-9 * cfg.rotor.gravity
+    assert y0 == pytest.approx(exact, rel=1e-9, abs=1e-15)
+
+
+def test_the_suggested_contact_stiffness_lets_one_ball_carry_the_heaviest_bearing():
+    """The suggestion: the stiffness at which a single ball would hold the heaviest
+    bearing's load with the journal 1 mm (the model's range) from centre, rounded up
+    (the load is bounded by adding the magnitudes of weight and extra load)."""
+    cfg = {"rotor__bearing_mass_left": 20.0, "rotor__external_load_x": 300.0}
+    with pytest.raises(ParameterError) as err:
+        Session(paper_config(**cfg, bearing__contact_stiffness=2e4))
+    need = float(str(err.value).split("needs >= ")[1].split()[0])
+    stiff = paper_config(**cfg)
+    model = RotorBearingModel(stiff.rotor, stiff.bearing)
+    _, force = model.derivative(model.static_equilibrium())
+    heaviest = max(math.hypot(force[0], force[1]), math.hypot(force[2], force[3]))
+    one_ball = heaviest / (1e-3 - stiff.bearing.clearance) ** 1.5
+    assert one_ball <= need < 1.5 * one_ball
+    Session(paper_config(**cfg, bearing__contact_stiffness=need))
