@@ -195,3 +195,68 @@ def test_clear_all_removes_every_fault_and_stops_every_growth():
     step_until(rig, 0.1)
     assert rig.session.faults == () and rig.session.ground_truth().growing == frozenset()
     assert rig.session.ground_truth().health == "healthy"
+
+
+@pytest.mark.parametrize("event,ok", [
+    ("{at: 1, ramp: {to: 0, rate: 1}}", True), ("{at: 1, ramp: {to: -0.5, rate: 1}}", False),
+    ("{at: 1, fault: {type: inner, bearing: right, diameter: 1.0e-4, depth: 0}}", False),
+    ("{at: 1, fault: {type: inner, bearing: right, diameter: 1.0e-4, angle: -6.2831}}", True),
+    ("{at: 1, fault: {type: inner, bearing: right, diameter: 1.0e-4, angle: -6.3}}", False),
+    ("{at: 1, load: {x: 100000.5}}", False), ("{at: 1, load: {y: -100000.5}}", False),
+    ("{at: 1, load: {x: 99999.5, y: -99999.5}}", True),
+])
+def test_more_bounds_on_both_sides(event, ok):
+    if ok:
+        one(event)
+    else:
+        refused(event, "must be finite and")
+
+
+def test_a_growth_ending_inside_a_block_ends_exactly_at_its_target():
+    rig = rig_with("{at: 0.0, grow: {fault: inner_right, to: 9.0e-4, over: 0.03}}")
+    step_until(rig, 0.1)                        # 0.03 s is a block and a half
+    assert sizes(rig)[("inner", "right")] == 9e-4
+
+
+def test_a_growth_is_over_at_the_block_where_it_ends():
+    rig = rig_with("{at: 0.0, grow: {fault: inner_right, to: 9.0e-4, over: 0.04}}")
+    step_until(rig, 0.04)                       # two blocks: the last one starts at 0.02
+    assert rig.session.ground_truth().health == "fault growing"
+    rig.step()                                  # applied at t = 0.04, the growth's end
+    assert rig.session.ground_truth().health == "faulty"
+    assert sizes(rig)[("inner", "right")] == 9e-4
+
+
+def test_clearing_one_growing_fault_leaves_the_others_growth_going():
+    rig = rig_with("{at: 0.0, fault: {type: outer, bearing: left, diameter: 2.0e-4, "
+                   "name: pit}}, {at: 0.0, grow: {fault: pit, to: 6.0e-4, over: 0.2}}, "
+                   "{at: 0.0, grow: {fault: inner_right, to: 9.0e-4, over: 0.2}}, "
+                   "{at: 0.1, clear: inner_right}")
+    step_until(rig, 0.2)
+    rig.step()
+    assert sizes(rig) == {("outer", "left"): pytest.approx(6e-4)}
+
+
+def test_length_counts_ramps_after_other_events():
+    s = loads_scenario("events: [{at: 0.5, unbalance: 1.0e-5}, {at: 1, speed: 400}]")
+    assert s.length(300.0, 100.0) == pytest.approx(2.0)
+
+
+def test_what_each_event_reports():
+    rig = rig_with("{at: 0.0, fault: {type: outer, bearing: left, diameter: 2.5e-4}}, "
+                   "{at: 0.0, grow: {fault: 0, to: 1.0e-3, over: 1}}")
+    assert rig.scenario.apply(rig) == [
+        "fault onset: outer 0.25 mm on the left bearing (fault0)",
+        "growth of inner_right: 0.5 -> 1 mm over 1 s (linear)"]
+    none = Rig(paper_config(fault__type="none"),
+               scenario=loads_scenario("events: [{at: 0, clear: x}]"))
+    with pytest.raises(ScenarioError, match=r"no fault named 'x' in the rig \(known: none\)"):
+        none.step()
+
+
+def test_file_errors_name_the_line_and_the_file(tmp_path):
+    with pytest.raises(ScenarioError, match="malformed YAML at line 3"):
+        loads_scenario("events:\n  - {at: 1, speed: 3}\n  - {at: 2 speed: 4}\n")
+    from bearing_sim_ros.scenario import load_scenario
+    with pytest.raises(ScenarioError, match="cannot read scenario .*nope.yaml"):
+        load_scenario(tmp_path / "nope.yaml")
