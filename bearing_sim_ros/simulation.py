@@ -347,12 +347,11 @@ class Session:
 
         start = time.perf_counter()
         w = np.array([self.speed])
-        still = np.zeros_like(w)
         kernel.advance(self.state.copy(), self.angles.copy(), self._phase.copy(),
-                       float(self.sample_rate), w, still, w * self._cage_ratio, still,
-                       self.model.params, self.model.ball_count, self.model.ball_cos,
-                       self.model.ball_sin, *self._table.columns,
-                       self.config.sampling.max_step, np.empty((w.size, kernel.N_OUT)))
+                       float(self.sample_rate), w, np.zeros(1), w * self._cage_ratio,
+                       np.zeros(1), self.model.params, self.model.ball_count,
+                       self.model.ball_cos, self.model.ball_sin, *self._table.columns,
+                       self.config.sampling.max_step, np.empty((1, kernel.N_OUT)))
         return time.perf_counter() - start
 
     def advance(self, n_samples: int | None = None) -> Block:
