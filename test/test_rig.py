@@ -40,6 +40,10 @@ def test_runtime_changes_are_events_stamped_where_they_take_effect():
     assert json.loads(config["changes"]) == {"fault.diameter": 7e-4,
                                              "rotor.eccentricity": 2e-5,
                                              "sensor.noise_stddev": 0.3}
+    # The recorded text is the same whatever order the keys were set in.
+    assert config["changes"] == '{"fault.diameter": 0.0007, "rotor.eccentricity": 2e-05, ' \
+        '"sensor.noise_stddev": 0.3}'
+
     assert heard == rig.events
 
 
