@@ -73,3 +73,34 @@ def test_kernel_matches_reference_and_converges_at_fourth_order(with_defect):
     # RK4 toward an independent DOP853 solution: ~16x per halving (8x allows for the
     # reference's own 1e-7 floor).
     assert halved < default / 8
+
+
+def test_reference_switching_times_are_every_change_of_its_drops():
+    """Against a brute-force scan of drops(t): every entry or exit of a ball, no other."""
+    cfg = paper_config(fault__type="inner")
+    b = cfg.bearing
+    beta = window_angle("inner", 5e-4, "geometric", b.pitch_diameter, b.ball_diameter,
+                        b.contact_angle, b.inner_race_diameter)
+    for start in (0.0, 1.3, 4.0):
+        ref = ReferenceModel(cfg.rotor, b, 300.0, beta, 5e-6, "right", start)
+        for t0, t1 in ((0.0137, 0.0619), (-0.05, 0.01), (-0.05, -0.01)):
+            times = ref.switching_times(t0, t1)
+            grid = np.linspace(t0, t1, 200001)
+            state = ref.drops(grid[:, None])             # (n, balls)
+            changes = np.flatnonzero(np.any(state[1:] != state[:-1], axis=1))
+            assert times.size == changes.size > 10
+            assert np.all((grid[changes] <= times) & (times <= grid[changes + 1]))
+
+
+def test_reference_rhs_uses_the_drops_at_t_unless_given_others():
+    cfg = paper_config(fault__type="inner")
+    ref = ReferenceModel(cfg.rotor, cfg.bearing, 300.0, 0.3, 5e-6, "right", 0.0)
+    y = np.zeros(12)
+    y[1] = y[5] = -2e-5                         # journals pressed into the bottom balls
+    def loaded_in_window(t):            # a ball over the defect, low enough to touch
+        theta = ref.wc * t + ref.offsets
+        return np.any((ref.drops(t) > 0) & (np.sin(theta) < -0.5))
+
+    t = next(t for t in np.linspace(0, 0.05, 50001) if loaded_in_window(t))
+    assert np.array_equal(ref.rhs(t, y), ref.rhs(t, y, u_override=ref.drops(t)))
+    assert not np.array_equal(ref.rhs(t, y), ref.rhs(t, y, u_override=np.zeros(8)))
