@@ -19,7 +19,7 @@ import pytest
 from bearing_sim_ros.config import load_config
 from bearing_sim_ros.physics import kernel
 from bearing_sim_ros.physics.reference import ReferenceModel
-from bearing_sim_ros.simulation import Session
+from bearing_sim_ros.simulation import Session, concatenate
 
 from conftest import FS, ROOT, paper_config
 
@@ -307,3 +307,48 @@ def test_each_segment_gets_the_drops_of_the_windows_open_at_its_middle():
         assert np.array_equal(u_left, want[0]) and np.array_equal(u_right, want[1])
         hits += np.count_nonzero(want)
     assert hits > 300
+
+
+def test_angles_inside_a_sample_follow_the_speed_quadratic():
+    rng = np.random.default_rng(11)
+    nb = 8
+    co = np.cos(2 * math.pi * np.arange(nb) / nb)
+    so = np.sin(2 * math.pi * np.arange(nb) / nb)
+    c, s = np.empty(nb), np.empty(nb)
+    for _ in range(200):
+        phi0, phic0 = rng.uniform(0, 2 * math.pi, 2)
+        w0, a0 = rng.uniform(0, 1000), rng.uniform(-1e6, 1e6)
+        wc0, ac0 = 0.38 * w0, 0.38 * a0
+        tau = rng.uniform(0, 1 / FS)
+        cph, sph, w = kernel._trig_at(tau, phi0, math.cos(phi0), math.sin(phi0), w0, a0,
+                                      phic0, math.cos(phic0), math.sin(phic0), wc0, ac0,
+                                      co, so, c, s, nb)
+        phi = phi0 + w0 * tau + 0.5 * a0 * tau ** 2
+        cage = phic0 + wc0 * tau + 0.5 * ac0 * tau ** 2 + 2 * math.pi * np.arange(nb) / nb
+        assert abs(cph - math.cos(phi)) < 1e-15 and abs(sph - math.sin(phi)) < 1e-15
+        assert w == pytest.approx(w0 + a0 * tau, rel=1e-15, abs=1e-12)
+        assert np.max(np.abs(c - np.cos(cage))) < 2e-15 and np.max(np.abs(s - np.sin(cage))) < 2e-15
+
+
+@pytest.mark.parametrize("divisor,per_sample", [(1.0, 1), (2.0, 2), (2.5, 3)])
+def test_the_step_count_is_the_samples_times_the_steps_each_needs(divisor, per_sample):
+    """Without defects every sample is one segment of h, cut into ceil(h / max_step) steps
+    (exactly 2 when max_step is exactly h / 2)."""
+    cfg = paper_config(fault__type="none", sampling__max_step=1 / FS / divisor)
+    session = Session(cfg)
+    session.advance(960)
+    assert session.steps == 960 * per_sample
+
+
+def test_a_defect_given_twice_runs_as_the_same_defect_once():
+    """Two rows with one window: every edge comes twice, the segments between the twins
+    have no length, and the run is the run with one row."""
+    from bearing_sim_ros.physics.defects import format_defect
+
+    once = Session(paper_config())
+    twice = Session(paper_config(fault__additional=[format_defect(once.faults[0].defect)]))
+    assert len(twice._table) == 2 and twice.faults[0].defect == twice.faults[1].defect
+    a = concatenate([once.advance() for _ in range(12)])
+    b = concatenate([twice.advance() for _ in range(12)])
+    for name in ("right/displacement", "right/force", "left/velocity"):
+        assert np.max(np.abs(a[name] - b[name])) <= 1e-9 * np.max(np.abs(a[name])), name
