@@ -1,6 +1,7 @@
 """Mutation testing of the core with cosmic-ray; writes mutation/RESULTS.md.
 
     .venv/bin/python mutation/run.py [MODULE ...] [--lanes 2] [--report-only] [--retest]
+    .venv/bin/python mutation/run.py --collect /tmp/mutation-XXXX   # after a stopped run
 
 For each module of ``mutation/plan.toml`` (or those named), in a copy of the
 working tree (never the checkout itself: a run that is killed leaves a mutant
@@ -9,7 +10,9 @@ runs the module's test subset, and restores it. Modules run ``--lanes`` at a
 time, each lane in its own copy with its own numba cache; a module with
 ``shards = n`` in the plan has its mutants dealt out over n lanes. Each module's
 outcome goes to ``mutation/results/<module>.json``; ``RESULTS.md`` is rebuilt
-from every stored result, so modules can be run one at a time.
+from every stored result, so modules can be run one at a time. A run that is
+stopped leaves its lanes in ``/tmp/mutation-*``; ``--collect`` stores what they
+had finished, marked partial with the number of mutants not run.
 
 A surviving mutant is either killed by a new test or listed in
 ``mutation/equivalent.toml`` with a one-line reason; an entry matches by module,
@@ -180,13 +183,25 @@ exclude-operators = [{exclude_toml}]
             continue
         subprocess.run([str(s) for s in step], cwd=lane, env=env, check=True,
                        capture_output=True)
-    dump = subprocess.run([str(BIN / "cosmic-ray"), "dump", str(db)], cwd=lane, env=env,
-                          check=True, capture_output=True, text=True).stdout
+    mutants, pending = outcomes(module, lane, db)
+    return {"module": module, "target": spec.get("target", 80), "tests": spec["tests"],
+            "baseline_s": round(baseline, 2), "wall_s": round(time.monotonic() - t0, 1),
+            "mutants": mutants}
+
+
+def outcomes(module: str, lane: Path, db: Path) -> tuple[list[dict], int]:
+    """The mutants a cosmic-ray session has run, and how many it has not run yet."""
+    dump = subprocess.run([str(BIN / "cosmic-ray"), "dump", str(db)], cwd=lane,
+                          env=lane_env(lane), check=True, capture_output=True,
+                          text=True).stdout
     source = (lane / module).read_text().splitlines()
-    mutants = []
+    mutants, pending = [], 0
     for line in dump.splitlines():
         item, result = json.loads(line)
-        if result is None or result["worker_outcome"] == "skipped":
+        if result is None:
+            pending += 1
+            continue
+        if result["worker_outcome"] == "skipped":
             continue
         m = item["mutations"][0]
         row = m["start_pos"][0]
@@ -198,9 +213,29 @@ exclude-operators = [{exclude_toml}]
             "diff": "\n".join(d for d in (result.get("diff") or "").splitlines()
                               if d.startswith(("+", "-")) and not d.startswith(("+++", "---"))),
         })
-    return {"module": module, "target": spec.get("target", 80), "tests": spec["tests"],
-            "baseline_s": round(baseline, 2), "wall_s": round(time.monotonic() - t0, 1),
-            "mutants": mutants}
+    return mutants, pending
+
+
+def collect(directory: Path) -> None:
+    """Store what the lanes of a run that was stopped had finished, marked partial."""
+    plan = load_plan()["modules"]
+    found: dict[str, list] = {}
+    for lane in sorted(Path(directory).glob("lane*")):
+        cfg, db = lane / "cosmic-ray.toml", lane / "session.sqlite"
+        if not (cfg.exists() and db.exists()):
+            continue
+        module = tomllib.loads(cfg.read_text())["cosmic-ray"]["module-path"]
+        found.setdefault(module, []).append(outcomes(module, lane, db))
+    for module, parts in found.items():
+        spec = plan[module]
+        record = {"module": module, "target": spec.get("target", 80), "tests": spec["tests"],
+                  "baseline_s": 0.0, "wall_s": 0.0,
+                  "mutants": sorted((m for ms, _ in parts for m in ms),
+                                    key=lambda m: (m["line_no"], m["operator"], m["occurrence"])),
+                  "not_run": sum(p for _, p in parts)}
+        (RESULTS / f"{slug(module)}.json").write_text(json.dumps(record, indent=1))
+        print(f"{module}: {len(record['mutants'])} mutants run, {record['not_run']} not run",
+              flush=True)
 
 
 def merge(records: list[dict]) -> dict:
@@ -261,6 +296,8 @@ def write_report() -> None:
         c = s["counts"]
         ok = "met" if s["rate"] >= r["target"] else "**not met**"
         mark = " (survivors re-run)" if r.get("retested") else ""
+        if r.get("not_run"):
+            mark += f" (**partial**: {r['not_run']} mutants not run)"
         lines.append(f"| `{r['module']}`{mark} | {len(r['mutants'])} | {c['killed']} | "
                      f"{c['survived']} | {c['equivalent']} | {c['incompetent']} | "
                      f"{s['rate']:.1f} % | {r['target']} % ({ok}) | {r['baseline_s']} s | "
@@ -289,6 +326,9 @@ def main() -> int:
     p.add_argument("modules", nargs="*", help="modules of plan.toml (default: all)")
     p.add_argument("--lanes", type=int, default=2, help="modules mutated at once")
     p.add_argument("--report-only", action="store_true", help="rebuild RESULTS.md only")
+    p.add_argument("--collect", metavar="DIR", type=Path,
+                   help="store what the lanes under DIR (a stopped run's mutation-* "
+                        "directory) had finished, marked partial")
     p.add_argument("--retest", action="store_true",
                    help="only run the stored survivors of MODULES again (after adding tests)")
     a = p.parse_args()
@@ -298,7 +338,9 @@ def main() -> int:
     plan = load_plan()
     load_equivalents()              # a malformed file fails before an hour of work
     RESULTS.mkdir(exist_ok=True)
-    if not a.report_only:
+    if a.collect:
+        collect(a.collect)
+    elif not a.report_only:
         modules = a.modules or list(plan["modules"])
         unknown = [m for m in modules if m not in plan["modules"]]
         if unknown:
