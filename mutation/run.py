@@ -260,7 +260,7 @@ def summarize(record: dict, equivalents: list[dict]) -> dict:
             where = m.get("function", "")
             mutated = next((d[1:].strip() for d in m["diff"].splitlines()
                             if d.startswith("+")), "")
-            reason = next((e["reason"] for e in eq if e["operator"] == m["operator"]
+            reason = next((e["reason"] for e in eq if e["operator"] in ("*", m["operator"])
                            and e["line"].strip() == m["line"]
                            and e.get("function", where) == where
                            and e.get("mutant", mutated).strip() == mutated), None)

@@ -179,3 +179,37 @@ def test_the_suggested_contact_stiffness_lets_one_ball_carry_the_heaviest_bearin
     one_ball = heaviest / (1e-3 - stiff.bearing.clearance) ** 1.5
     assert one_ball <= need < 1.5 * one_ball
     Session(paper_config(**cfg, bearing__contact_stiffness=need))
+
+
+def test_where_newton_gives_up_scipys_solver_finds_the_same_rest_state(monkeypatch):
+    from bearing_sim_ros.physics import model as model_module
+
+    cfg = paper_config(rotor__external_load_x=150.0, rotor__bearing_mass_left=9.0)
+    exact = RotorBearingModel(cfg.rotor, cfg.bearing).static_equilibrium()
+    monkeypatch.setattr(model_module, "_damped_newton", lambda *a, **k: None)
+    m = RotorBearingModel(cfg.rotor, cfg.bearing)
+    y0 = m.static_equilibrium()
+    assert y0 == pytest.approx(exact, rel=1e-9, abs=1e-15)
+    assert np.max(np.abs(m.derivative(y0)[0])) < 1e-9 * cfg.rotor.gravity
+
+
+def test_a_rig_without_gravity_rests_on_its_external_load():
+    cfg = paper_config(rotor__gravity=0.0, rotor__external_load_y=-400.0)
+    session = Session(cfg)
+    _, force = session.model.derivative(session.state)
+    assert force[1] + force[3] == pytest.approx(400.0, rel=1e-9)
+
+
+def test_a_refused_contact_stiffness_names_the_journal_furthest_out():
+    with pytest.raises(ParameterError, match="at rest the right bearing y sits"):
+        Session(paper_config(bearing__contact_stiffness=2e4, rotor__bearing_mass_right=30.0))
+
+
+def test_the_shaft_suggestion_counts_a_vertical_load_too():
+    cfg = {"rotor__shaft_stiffness": 1e4, "rotor__external_load_y": -2000.0}
+    with pytest.raises(ParameterError) as err:
+        Session(paper_config(**cfg))
+    need = float(str(err.value).split("needs >= ")[1].split()[0])
+    Session(paper_config(**{**cfg, "rotor__shaft_stiffness": 1.05 * need}))
+    with pytest.raises(ParameterError, match="too soft for the disk's load"):
+        Session(paper_config(**{**cfg, "rotor__shaft_stiffness": 0.9 * need}))
