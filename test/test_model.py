@@ -213,3 +213,14 @@ def test_the_shaft_suggestion_counts_a_vertical_load_too():
     Session(paper_config(**{**cfg, "rotor__shaft_stiffness": 1.05 * need}))
     with pytest.raises(ParameterError, match="too soft for the disk's load"):
         Session(paper_config(**{**cfg, "rotor__shaft_stiffness": 0.9 * need}))
+
+
+def test_an_undamped_rig_is_limited_by_its_top_mode():
+    """Without damping every eigenvalue is imaginary up to rounding; none of them may be
+    taken for an unstable mode and skipped (that once put the limit at the 597 Hz mode)."""
+    cfg = paper_config(rotor__bearing_damping=0.0, rotor__disk_damping=0.0)
+    model = RotorBearingModel(cfg.rotor, cfg.bearing)
+    limit = model.step_limit(model.static_equilibrium())
+    top = model.linear_modes()[-1]
+    assert limit.frequency == pytest.approx(top, rel=1e-3)
+    assert limit.max_step == pytest.approx(2 * math.sqrt(2) / (2 * math.pi * top), rel=1e-3)

@@ -255,7 +255,10 @@ class RotorBearingModel:
         best = StepLimit(math.inf, 0.0, "")
         for k in range(lam.size):
             mag = abs(lam[k])
-            if mag == 0.0 or lam[k].real > 0.0:   # rigid or physically unstable: not the step's
+            # Rigid, or physically unstable: not the step's to limit. An undamped mode's
+            # real part is 0 only up to rounding (+-1e-18 of |lambda| ~ 5000 s^-1), and
+            # must not count as unstable.
+            if mag == 0.0 or lam[k].real > 1e-9 * mag:
                 continue
             h = rk4_stable_scale(lam[k] / mag) / mag
             if h < best.max_step:
