@@ -269,8 +269,8 @@ def test_the_short_angle_step_is_cos_and_sin_to_rounding():
     for theta0, d in zip(rng.uniform(0, 2 * np.pi, 400), rng.uniform(-0.0199, 0.0199, 400)):
         c, s = kernel._rotate(math.cos(theta0), math.sin(theta0), theta0, d)
         assert abs(c - math.cos(theta0 + d)) < 1e-15 and abs(s - math.sin(theta0 + d)) < 1e-15
-    c, s = kernel._rotate(1.0, 0.0, 0.0, 0.5)           # a long step takes libm's
-    assert (c, s) == (math.cos(0.5), math.sin(0.5))
+    c, s = kernel._rotate(math.cos(1.0), math.sin(1.0), 1.0, 0.5)   # a long step: libm's
+    assert (c, s) == (math.cos(1.5), math.sin(1.5))
 
 
 def test_each_segment_gets_the_drops_of_the_windows_open_at_its_middle():
@@ -352,3 +352,19 @@ def test_a_defect_given_twice_runs_as_the_same_defect_once():
     b = concatenate([twice.advance() for _ in range(12)])
     for name in ("right/displacement", "right/force", "left/velocity"):
         assert np.max(np.abs(a[name] - b[name])) <= 1e-9 * np.max(np.abs(a[name])), name
+
+
+def test_a_phase_that_lands_a_rounding_below_zero_wraps_to_zero_not_to_the_period():
+    cfg = paper_config()                        # one inner row, moving backwards
+    session = Session(cfg)
+    t = session._table
+    w = np.full(1, 300.0)
+    wc = w * session._cage_ratio
+    step = (t.coef_shaft[0] * 300.0 + t.coef_cage[0] * wc[0]) / FS     # < 0
+    for tiny in (1e-17, 3e-17, 1e-16):
+        phase = np.array([-step - tiny])        # lands at -tiny, which + 2 pi rounds to 2 pi
+        kernel.advance(session.state.copy(), np.zeros(4), phase, float(FS), w, np.zeros(1), wc,
+                       np.zeros(1), session.model.params, session.model.ball_count,
+                       session.model.ball_cos, session.model.ball_sin, *t.columns,
+                       cfg.sampling.max_step, np.empty((1, kernel.N_OUT)))
+        assert 0.0 <= phase[0] < t.period[0]
