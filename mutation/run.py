@@ -205,10 +205,14 @@ def outcomes(module: str, lane: Path, db: Path) -> tuple[list[dict], int]:
             continue
         m = item["mutations"][0]
         row = m["start_pos"][0]
+        # The line as it was before the mutant, from cosmic-ray's diff: a lane whose run
+        # was stopped may still hold the mutant it was testing.
+        before = next((d[1:].strip() for d in (result.get("diff") or "").splitlines()
+                       if d.startswith("-") and not d.startswith("---")), None)
         mutants.append({
             "operator": m["operator_name"], "occurrence": m["occurrence"], "line_no": row,
             "function": m.get("definition_name") or "",
-            "line": source[row - 1].strip(),
+            "line": before if before is not None else source[row - 1].strip(),
             "outcome": result["test_outcome"] or result["worker_outcome"],
             "diff": "\n".join(d for d in (result.get("diff") or "").splitlines()
                               if d.startswith(("+", "-")) and not d.startswith(("+++", "---"))),
