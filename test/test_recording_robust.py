@@ -256,7 +256,7 @@ def test_replay_round_trip_is_indistinguishable(tmp_path):
     ex.add_node(node)
     got = Recorder(node)
     proc = subprocess.Popen([str(BIN / "bag_replay"), str(bag), "--rate", "4", "--clock",
-                             "--delay", "2"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                             "--delay", "5"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                             text=True)
     try:
         end = time.monotonic() + 60
