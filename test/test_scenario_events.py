@@ -52,6 +52,12 @@ def test_numbers_may_be_written_as_text_but_must_be_numbers():
     ("{at: 1, grow: {fault: a, to: 1.0e-9, over: 1.0e-9}}", True),
     ("{at: 1, grow: {fault: a, to: 0, over: 1}}", False),
     ("{at: 1, grow: {fault: a, to: 1.0e-3, over: 0}}", False),
+    ("{at: 1, ramp: {to: 0, rate: 1}}", True), ("{at: 1, ramp: {to: -0.5, rate: 1}}", False),
+    ("{at: 1, fault: {type: inner, bearing: right, diameter: 1.0e-4, depth: 0}}", False),
+    ("{at: 1, fault: {type: inner, bearing: right, diameter: 1.0e-4, angle: -6.2831}}", True),
+    ("{at: 1, fault: {type: inner, bearing: right, diameter: 1.0e-4, angle: -6.3}}", False),
+    ("{at: 1, load: {x: 100000.5}}", False), ("{at: 1, load: {y: -100000.5}}", False),
+    ("{at: 1, load: {x: 99999.5, y: -99999.5}}", True),
 ])
 def test_each_value_is_bounded_where_the_format_says(event, ok):
     if ok:
@@ -195,21 +201,6 @@ def test_clear_all_removes_every_fault_and_stops_every_growth():
     step_until(rig, 0.1)
     assert rig.session.faults == () and rig.session.ground_truth().growing == frozenset()
     assert rig.session.ground_truth().health == "healthy"
-
-
-@pytest.mark.parametrize("event,ok", [
-    ("{at: 1, ramp: {to: 0, rate: 1}}", True), ("{at: 1, ramp: {to: -0.5, rate: 1}}", False),
-    ("{at: 1, fault: {type: inner, bearing: right, diameter: 1.0e-4, depth: 0}}", False),
-    ("{at: 1, fault: {type: inner, bearing: right, diameter: 1.0e-4, angle: -6.2831}}", True),
-    ("{at: 1, fault: {type: inner, bearing: right, diameter: 1.0e-4, angle: -6.3}}", False),
-    ("{at: 1, load: {x: 100000.5}}", False), ("{at: 1, load: {y: -100000.5}}", False),
-    ("{at: 1, load: {x: 99999.5, y: -99999.5}}", True),
-])
-def test_more_bounds_on_both_sides(event, ok):
-    if ok:
-        one(event)
-    else:
-        refused(event, "must be finite and")
 
 
 def test_a_growth_ending_inside_a_block_ends_exactly_at_its_target():
