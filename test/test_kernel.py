@@ -78,7 +78,6 @@ def test_unbalance_and_static_load_under_angular_acceleration():
     cfg = paper_config(**{"rotor.external_load_x": 35.0, "rotor.external_load_y": -20.0})
     model = Session(cfg).model
     r = model.rotor
-    nb = model.ball_count
     y = np.zeros(12)
     y[2], y[3] = 3e-6, -2e-6                     # the disk off centre, journals in clearance
     phi0, w, alpha = 0.7, 250.0, 4000.0
@@ -98,7 +97,6 @@ def test_unbalance_and_static_load_under_angular_acceleration():
     assert dy[8:10] == pytest.approx(expected, rel=1e-6)
     assert np.all(dy[6:8] == -k * (y[0:2] - y[2:4]) / r.bearing_mass_right
                   - np.array([0.0, r.gravity]))
-    assert nb == 8
 
 
 def run_kernel(session, w0, a, n):

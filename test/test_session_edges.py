@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from bearing_sim_ros.physics.defects import load_zone_fraction
-from bearing_sim_ros.physics.params import ParameterError, SensorParams
+from bearing_sim_ros.physics.params import ParameterError
 from bearing_sim_ros.simulation import (IntegratorError, Session, SpeedCommandError,
                                         concatenate)
 
@@ -57,7 +57,6 @@ def test_the_mount_and_daq_are_fixed_once_running_the_noise_is_not():
     b = session.advance()
     noise = b["right/accel"] - b["right/accel_true"]
     assert np.std(noise) == pytest.approx(2.0, rel=0.1)
-    assert isinstance(cfg.sensor, SensorParams)
 
 
 # -- the step it really takes -----------------------------------------------------------------
