@@ -27,6 +27,7 @@ import yaml
 from .physics.params import (BearingParams, FaultParams, ParameterError, RotorParams,
                              SamplingParams, SensorParams, SpeedParams, coerce, check)
 from .rig_params import RigParams
+from .yaml_text import malformed
 
 __all__ = ["Config", "ConfigError", "load_config", "loads", "parse_overrides", "GROUPS"]
 
@@ -217,7 +218,7 @@ def loads(text: str, source: str = "<config>",
     try:
         doc = yaml.safe_load(text)
     except yaml.YAMLError as exc:
-        raise ConfigError(f"{source}: malformed YAML: {exc}") from None
+        raise ConfigError(malformed(source, exc)) from None
     flat = _flatten(_unwrap(doc, source))
     flat.update(overrides or {})
     try:
@@ -239,10 +240,7 @@ def load_config(path: str | Path | None = None,
         try:
             doc = yaml.safe_load(text)
         except yaml.YAMLError as exc:
-            mark = getattr(exc, "problem_mark", None)
-            where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-            problem = getattr(exc, "problem", None) or str(exc)
-            raise ConfigError(f"{path}: malformed YAML{where}: {problem}") from None
+            raise ConfigError(malformed(str(path), exc)) from None
         flat = _flatten(_unwrap(doc, str(path)))
     from_file = dict(flat)
     if overrides:

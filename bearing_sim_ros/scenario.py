@@ -33,6 +33,7 @@ import yaml
 
 from .physics.defects import Defect
 from .physics.params import ParameterError
+from .yaml_text import malformed
 
 __all__ = ["Scenario", "ScenarioError", "load_scenario", "loads_scenario", "KINDS"]
 
@@ -300,10 +301,7 @@ def loads_scenario(text: str, source: str = "<scenario>") -> Scenario:
     try:
         doc = yaml.safe_load(text)
     except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        at = f" at line {mark.line + 1}" if mark else ""
-        raise ScenarioError(f"{source}: malformed YAML{at}: "
-                            f"{getattr(exc, 'problem', None) or exc}") from None
+        raise ScenarioError(malformed(source, exc)) from None
     if isinstance(doc, dict) and "scenario" in doc and len(doc) == 1:
         doc = doc["scenario"]
     if not isinstance(doc, dict) or not isinstance(doc.get("events"), list):

@@ -2,6 +2,7 @@
 
     .venv/bin/python mutation/run.py [MODULE ...] [--lanes 2] [--report-only] [--retest]
     .venv/bin/python mutation/run.py --collect /tmp/mutation-XXXX   # after a stopped run
+    .venv/bin/python mutation/run.py --resume MODULE                 # then its remainder
 
 For each module of ``mutation/plan.toml`` (or those named), in a copy of the
 working tree (never the checkout itself: a run that is killed leaves a mutant
@@ -12,7 +13,8 @@ time, each lane in its own copy with its own numba cache; a module with
 outcome goes to ``mutation/results/<module>.json``; ``RESULTS.md`` is rebuilt
 from every stored result, so modules can be run one at a time. A run that is
 stopped leaves its lanes in ``/tmp/mutation-*``; ``--collect`` stores what they
-had finished, marked partial with the number of mutants not run.
+had finished, marked partial with the number of mutants not run; ``--resume``
+later runs only those and stores the module whole.
 
 A surviving mutant is either killed by a new test or listed in
 ``mutation/equivalent.toml`` with a one-line reason; an entry matches by module,
@@ -94,14 +96,7 @@ def retest(module: str, spec: dict, lane: Path) -> dict:
     record = json.loads((RESULTS / f"{slug(module)}.json").read_text())
     env, command = lane_env(lane), test_command(spec)
     original = (lane / module).read_bytes()
-    # A mutant is re-applied by its occurrence number, which only means the same
-    # mutant while the source is the one the run saw.
-    source = original.decode().splitlines()
-    moved = [m for m in record["mutants"]
-             if m["line_no"] > len(source) or source[m["line_no"] - 1].strip() != m["line"]]
-    if moved:
-        raise RuntimeError(f"{module} changed since its run (line {moved[0]['line_no']}); "
-                           "run it again in full instead of --retest")
+    source_moved(module, record, lane)
     changed = 0
     for m in record["mutants"]:
         if m["outcome"] != "survived":
@@ -123,8 +118,9 @@ def retest(module: str, spec: dict, lane: Path) -> dict:
     return record
 
 
-def skip_other_shards(db: Path, shard: int, shards: int) -> None:
-    """Mark every mutant but shard ``shard`` of ``shards`` as skipped in the session ``db``.
+def skip_other_shards(db: Path, shard: int, shards: int, done: frozenset = frozenset()) -> None:
+    """Mark every mutant but shard ``shard`` of ``shards`` as skipped in the session ``db``,
+    and every mutant in ``done`` (its (operator, occurrence): run before).
 
     The mutants are ordered by (operator, occurrence), which is the same in every
     lane, and dealt out in turn, so the shards of a module share its mutants out
@@ -135,16 +131,39 @@ def skip_other_shards(db: Path, shard: int, shards: int) -> None:
     with use_db(str(db), WorkDB.Mode.open) as work_db:
         items = sorted(work_db.pending_work_items,
                        key=lambda i: (i.mutations[0].operator_name, i.mutations[0].occurrence))
+        for item in items:
+            if (item.mutations[0].operator_name, item.mutations[0].occurrence) in done:
+                work_db.set_result(item.job_id, WorkResult(
+                    output="run before", worker_outcome=WorkerOutcome.SKIPPED))
+        items = [i for i in items
+                 if (i.mutations[0].operator_name, i.mutations[0].occurrence) not in done]
         for k, item in enumerate(items):
             if k % shards != shard:
                 work_db.set_result(item.job_id, WorkResult(
                     output="another shard", worker_outcome=WorkerOutcome.SKIPPED))
 
 
+def source_moved(module: str, record: dict, lane: Path) -> None:
+    """Refuse a stored record whose mutants no longer match the module's source."""
+    # A mutant is re-applied by its occurrence number, which only means the same
+    # mutant while the source is the one the run saw.
+    source = (lane / module).read_text().splitlines()
+    moved = [m for m in record["mutants"]
+             if m["line_no"] > len(source) or source[m["line_no"] - 1].strip() != m["line"]]
+    if moved:
+        raise RuntimeError(f"{module} changed since its run (line {moved[0]['line_no']}); "
+                           "run it again in full")
+
+
 def run_module(module: str, spec: dict, exclude: list[str], lane: Path,
-               shard: tuple[int, int] = (0, 1)) -> dict:
+               shard: tuple[int, int] = (0, 1), resume: bool = False) -> dict:
     """Mutate ``module`` (its ``shard`` = (k, n): every n-th mutant from the k-th) in the
-    copy at ``lane``; returns its result record."""
+    copy at ``lane``; returns its result record. With ``resume``, only the mutants a
+    stored partial record did not run are run, and the record returned holds both."""
+    before = None
+    if resume:
+        before = json.loads((RESULTS / f"{slug(module)}.json").read_text())
+        source_moved(module, before, lane)
     env, command = lane_env(lane), test_command(spec)
     # The unmutated subset, twice: the first run fills the numba cache.
     for _ in range(2):
@@ -179,14 +198,24 @@ exclude-operators = [{exclude_toml}]
                  "shard",
                  [BIN / "cosmic-ray", "exec", cfg, db]):
         if step == "shard":
-            skip_other_shards(db, *shard)
+            done = frozenset((m["operator"], m["occurrence"]) for m in before["mutants"]) \
+                if before else frozenset()
+            skip_other_shards(db, *shard, done)
             continue
         subprocess.run([str(s) for s in step], cwd=lane, env=env, check=True,
                        capture_output=True)
     mutants, pending = outcomes(module, lane, db)
-    return {"module": module, "target": spec.get("target", 80), "tests": spec["tests"],
-            "baseline_s": round(baseline, 2), "wall_s": round(time.monotonic() - t0, 1),
-            "mutants": mutants}
+    record = {"module": module, "target": spec.get("target", 80), "tests": spec["tests"],
+              "baseline_s": round(baseline, 2), "wall_s": round(time.monotonic() - t0, 1),
+              "mutants": mutants}
+    if before is not None:
+        # Shards of a resumed run each carry the earlier mutants once between them.
+        record["mutants"] += [m for m in before["mutants"] if shard[0] == 0]
+        record["resumed"] = time.strftime("%Y-%m-%d")
+        for key in ("retested",):
+            if key in before:
+                record[key] = before[key]
+    return record
 
 
 def outcomes(module: str, lane: Path, db: Path) -> tuple[list[dict], int]:
@@ -335,6 +364,9 @@ def main() -> int:
                         "directory) had finished, marked partial")
     p.add_argument("--retest", action="store_true",
                    help="only run the stored survivors of MODULES again (after adding tests)")
+    p.add_argument("--resume", action="store_true",
+                   help="run only the mutants a partial record of MODULES (--collect) did "
+                        "not run, and store the whole")
     a = p.parse_args()
     if shutil.which("cosmic-ray", path=str(BIN)) is None:
         sys.exit("cosmic-ray is not installed: make mutation installs it "
@@ -368,7 +400,7 @@ def main() -> int:
                     copy_tree(lane)
                     spec = load_plan()["modules"][module]
                     record = (retest(module, spec, lane) if a.retest else
-                              run_module(module, spec, exclude, lane, shard))
+                              run_module(module, spec, exclude, lane, shard, a.resume))
                 finally:
                     free.append(lane)
                 with lock:

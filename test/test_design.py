@@ -137,7 +137,7 @@ def test_a_run_is_identified_by_everything_that_makes_its_file():
     ("duration: 0.1\ngrid: {speed.initial: []}\n", "grid.speed.initial: expected a non-empty"),
     ("duration: 0.1\ngrid: {speed.initial: [1, 1]}\n", "repeats a value"),
     ("duration: 0.1\ngrid: {speed.initial: [1]}\nrandom: {speed.initial: {uniform: [1, 2]}}\n",
-     "random.speed.initial: is in the grid too"),
+     "random.speed.initial: in the grid too"),
     ("duration: 0.1\nrandom: [1]\n", "random: expected a mapping"),
     ("duration: 0.1\nrandom: {speed.intial: {uniform: [1, 2]}}\n", "random.speed.intial: not a "
      "config key"),
@@ -181,9 +181,10 @@ def test_bad_designs_are_refused_with_the_key_and_what_is_allowed(text, message)
 
 
 def test_a_design_over_the_run_limit_is_refused_before_expanding():
-    n = int(math.isqrt(MAX_RUNS)) + 1
+    assert MAX_RUNS == 1_000_000                # the README's limit
+    n = 1001
     values = ", ".join(str(1 + i * 1e-3) for i in range(n))
-    with pytest.raises(DesignError, match=f"grid: {n * n} runs: at most {MAX_RUNS}"):
+    with pytest.raises(DesignError, match="grid: 1002001 runs: at most 1000000 in one design"):
         design(f"duration: 0.1\ngrid: {{speed.initial: [{values}], "
                f"rotor.eccentricity: [{', '.join(str(i * 1e-9) for i in range(n))}]}}\n")
 
@@ -199,3 +200,118 @@ def test_relative_paths_are_taken_from_the_design_file(tmp_path):
     assert d.runs[0].base_yaml == (tmp_path / "cfg" / "base.yaml").read_text()
     with pytest.raises(DesignError, match="base: cannot read"):
         loads_design("base: nope.yaml\nduration: 0.1\n", Path(tmp_path / "d.yaml"))
+
+
+def test_a_runs_sensor_seed_is_drawn_as_the_readme_defines_it():
+    # README: run i draws from SeedSequence(seed, (hash of its condition, repeat)), the
+    # hash being the sha256 of the condition's JSON (sorted keys), first 8 bytes, >> 1;
+    # the random factors come first, in key order, then sensor.seed from [0, 2**62).
+    import hashlib
+    d = design("duration: 0.1\nseed: 9\nrepeats: 2\ngrid: {speed.initial: [100.0, 200.0], "
+               "fault.type: [inner]}\nrandom: {sensor.noise_stddev: {uniform: [0.1, 0.2]}}\n")
+    for run in d.runs:
+        blob = json.dumps(run.condition, sort_keys=True).encode()
+        h = int(hashlib.sha256(blob).hexdigest()[:16], 16) // 2
+        rng = np.random.default_rng(np.random.SeedSequence(9, spawn_key=(h, run.repeat)))
+        assert run.overrides["sensor.noise_stddev"] == float(rng.uniform(0.1, 0.2))
+        assert run.overrides["sensor.seed"] == int(rng.integers(2**62))
+
+
+def test_the_order_the_grid_keys_are_written_in_changes_no_runs_draws():
+    a = design("duration: 0.1\ngrid: {speed.initial: [100.0, 200.0], fault.type: [inner, ball]}\n"
+               "split: {fractions: {train: 0.5, test: 0.5}}\n")
+    b = design("duration: 0.1\ngrid: {fault.type: [inner, ball], speed.initial: [100.0, 200.0]}\n"
+               "split: {fractions: {train: 0.5, test: 0.5}}\n")
+
+    def by_condition(d):
+        return {(r.condition["speed.initial"], r.condition["fault.type"]):
+                (r.overrides["sensor.seed"], r.split) for r in d.runs}
+    assert by_condition(a) == by_condition(b)
+
+
+def test_a_runs_digest_does_not_depend_on_the_order_of_its_overrides():
+    import dataclasses
+    run = design("duration: 0.1\ngrid: {speed.initial: [100.0], fault.type: [inner]}\n").runs[0]
+    reordered = dataclasses.replace(run, overrides=dict(reversed(run.overrides.items())))
+    assert list(reordered.overrides) != list(run.overrides)
+    assert reordered.digest() == run.digest()
+
+
+def test_a_design_and_its_runs_cannot_be_changed_once_validated():
+    import dataclasses
+    d = design("duration: 0.1\n")
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        d.runs[0].duration = 1e6
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        d.runs = ()
+
+
+def test_the_design_seed_is_0_unless_given_and_must_be_whole():
+    text = "duration: 0.1\nrepeats: 2\n"
+    assert [r.overrides for r in design(text).runs] == \
+        [r.overrides for r in design("seed: 0\n" + text).runs]
+    with pytest.raises(DesignError, match="seed: 1.5 must be a whole number"):
+        design("seed: 1.5\n" + text)
+
+
+def test_fractions_give_the_extra_condition_to_the_largest_remainder():
+    # 7 conditions at 0.6 / 0.25 / 0.15: 4.2, 1.75, 1.05 -> floors 4, 1, 1, and the one
+    # left goes to the largest remainder (test's 0.75): 4, 1 val, 2 test.
+    values = ", ".join(str(10.0 * (i + 1)) for i in range(7))
+    for seed in range(5):
+        d = design(f"duration: 0.1\nseed: {seed}\ngrid: {{speed.initial: [{values}]}}\n"
+                   "split: {fractions: {train: 0.6, val: 0.15, test: 0.25}}\n")
+        splits = [r.split for r in d.runs]
+        assert [splits.count(s) for s in ("train", "val", "test")] == [4, 1, 2]
+
+
+@pytest.mark.parametrize("text,message", [
+    ("split: {fractions: [train]}\n", "split.fractions: expected shares of train, val, test"),
+    ("split: {fractions: {}}\n", "split.fractions: expected shares of train, val, test"),
+    ("grid: {speed.initial: [1, 2], fault.type: [inner]}\nsplit: {by: fault.diameter, "
+     "test: [1]}\n", r"split.by: 'fault.diameter' must be one of the grid keys "
+     r"\(speed.initial, fault.type\)"),
+    ("split: {by: speed.initial, test: [1]}\n", r"grid keys \(none\)"),
+    ("grid: {speed.initial: [1]}\nsplit: {by: speed.initial, test: [1], train: [2], all: 1}\n",
+     "split: unknown keys 'all', 'train'; with 'by'"),
+    ("colour: red\nflavour: 1\n", ": colour, flavour: unknown keys; a design has base"),
+    ("grid: {speed.initial: [1], fault.type: [inner]}\nrandom: {speed.initial: {uniform: "
+     "[1, 2]}, fault.type: {choice: [ball]}}\n",
+     "random.fault.type, random.speed.initial: in the grid too"),
+])
+def test_every_offending_key_is_named(text, message):
+    with pytest.raises(DesignError, match=message):
+        design("duration: 0.1\n" + text)
+
+
+def test_a_bad_base_config_or_scenario_is_a_design_error_naming_it(tmp_path):
+    (tmp_path / "base.yaml").write_text("bearing_sim:\n  ros__parameters:\n    colour: red\n")
+    with pytest.raises(DesignError, match=r"d.yaml: base: .*base.yaml: unknown key 'colour'"):
+        loads_design("base: base.yaml\nduration: 0.1\n", tmp_path / "d.yaml")
+    (tmp_path / "s.yaml").write_text("events: [{at: -1, speed: 1}]\n")
+    with pytest.raises(DesignError, match=r"d.yaml: scenario: s.yaml: events\[0\]"):
+        design("scenario: s.yaml\n", tmp_path / "d.yaml")
+
+
+def test_a_scenario_with_no_length_needs_a_duration(tmp_path):
+    # At t = 0 it sets the speed the config starts at: nothing lasts.
+    (tmp_path / "s.yaml").write_text("events: [{at: 0, speed: 300.0}]\n")
+    with pytest.raises(DesignError, match="duration: scenario 's.yaml' has no length"):
+        design("scenario: s.yaml\n", tmp_path / "d.yaml")
+    assert design("scenario: s.yaml\nduration: 0.2\n", tmp_path / "d.yaml").runs[0].duration \
+        == 0.2
+
+
+def test_malformed_design_yaml_is_refused_with_its_line_and_column():
+    with pytest.raises(DesignError) as err:
+        loads_design("duration: 0.1\ngrid: {speed.initial: [1, 2}\n", HERE)
+    text = str(err.value)
+    assert text.startswith(f"{HERE}: malformed YAML at line 2, column ") and "\n" not in text
+
+
+def test_the_run_limit_is_inclusive(monkeypatch):
+    from bearing_sim_ros.datasets import design as module
+    monkeypatch.setattr(module, "MAX_RUNS", 4)
+    assert len(design("duration: 0.1\nrepeats: 4\n").runs) == 4
+    with pytest.raises(DesignError, match="grid: 5 runs: at most 4 in one design"):
+        design("duration: 0.1\nrepeats: 5\n")

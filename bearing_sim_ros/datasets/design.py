@@ -29,7 +29,7 @@ import hashlib
 import itertools
 import json
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -40,6 +40,7 @@ from ..config import ConfigError, KNOWN_KEYS, loads
 from ..physics.names import ParameterError
 from ..scenario import ScenarioError, loads_scenario
 from ..simulation import OUTPUT_CHANNELS
+from ..yaml_text import malformed
 
 __all__ = ["Design", "RunSpec", "DesignError", "load_design", "loads_design", "FORMATS",
            "CHANNEL_NAMES"]
@@ -72,8 +73,8 @@ class RunSpec:
     scenario_yaml: str              # "" for none
     scenario_name: str
     split: str
-    condition: dict = field(default_factory=dict)   # the grid values (and scenario)
-    repeat: int = 0
+    condition: dict                 # the grid values (and scenario)
+    repeat: int
 
     @property
     def file(self) -> str:
@@ -105,6 +106,12 @@ class Design:
 
 def _fail(key: str, message: str):
     raise DesignError(f"{key}: {message}")
+
+
+def _keys(names) -> str:
+    """``key 'a'`` or ``keys 'a', 'b'``, in sorted order."""
+    names = sorted(names)
+    return ("key " if len(names) == 1 else "keys ") + ", ".join(map(repr, names))
 
 
 def _stable_hash(obj) -> int:
@@ -178,7 +185,7 @@ def _split_rule(spec: Any, grid: dict):
     if "by" in spec:
         extra = set(spec) - {"by", "test", "val"}
         if extra:
-            _fail("split", f"unknown key {sorted(extra)[0]!r}; with 'by' it takes test and val")
+            _fail("split", f"unknown {_keys(extra)}; with 'by' it takes test and val")
         key = spec["by"]
         if key not in grid:
             _fail("split.by", f"{key!r} must be one of the grid keys ({', '.join(grid) or 'none'})"
@@ -233,8 +240,7 @@ def loads_design(text: str, path: Path) -> Design:
     try:
         doc = yaml.safe_load(text)
     except yaml.YAMLError as exc:
-        raise DesignError(f"{path}: malformed YAML: {getattr(exc, 'problem', None) or exc}") \
-            from None
+        raise DesignError(malformed(str(path), exc)) from None
     if not isinstance(doc, dict):
         raise DesignError(f"{path}: expected a mapping with base, duration, grid, ...")
     try:
@@ -246,7 +252,8 @@ def loads_design(text: str, path: Path) -> Design:
 def _expand(doc: dict, text: str, path: Path) -> Design:
     unknown = [k for k in doc if k not in KEYS]
     if unknown:
-        _fail(unknown[0], f"unknown key; a design has {', '.join(KEYS)}")
+        _fail(", ".join(unknown), f"unknown {'key' if len(unknown) == 1 else 'keys'}; "
+                                  f"a design has {', '.join(KEYS)}")
     here = path.parent
     if "base" not in doc or not isinstance(doc["base"], str):
         _fail("base", "required: the path of a ROS params YAML (relative to the design)")
@@ -282,7 +289,8 @@ def _expand(doc: dict, text: str, path: Path) -> Design:
     random = _parse_random(doc.get("random") or {})
     both = set(grid) & set(random)
     if both:
-        _fail(f"random.{sorted(both)[0]}", "is in the grid too; a key is either")
+        _fail(", ".join(f"random.{k}" for k in sorted(both)),
+              "in the grid too; a key is either")
     split_rule = _split_rule(doc.get("split"), grid)
 
     # Scenarios: one for every run, or a grid key of files.
