@@ -19,13 +19,20 @@ later runs only those and stores the module whole.
 A surviving mutant is either killed by a new test or listed in
 ``mutation/equivalent.toml`` with a one-line reason; an entry matches by module,
 operator, the text of the mutated line and, if given, the enclosing function
-and the mutated text, so it outlives edits elsewhere.
+and the mutated text, so it outlives edits elsewhere. A listed mutant costs a
+whole test subset and cannot change the kill rate, so it is recorded without
+being run; ``--all`` runs them too (to see whether new tests now kill one).
+
+Each lane's tests go through a fork server (``mutation/forkserver.py``), which
+imports pytest, numpy, scipy and numba once, so a mutant's run starts at its
+first test instead of a second later.
 """
 
 from __future__ import annotations
 
 import argparse
 import concurrent.futures
+import contextlib
 import json
 import os
 
@@ -42,6 +49,8 @@ ROOT = Path(__file__).resolve().parents[1]
 HERE = ROOT / "mutation"
 RESULTS = HERE / "results"
 BIN = Path(sys.executable).parent
+#: The output cosmic-ray stores for a mutant equivalent.toml lists, not run (see --all).
+LISTED = "listed in mutation/equivalent.toml; not run"
 
 
 def load_plan() -> dict:
@@ -86,20 +95,42 @@ def lane_env(lane: Path) -> dict:
                 PYTHONDONTWRITEBYTECODE="1")
 
 
-def test_command(spec: dict) -> str:
-    return (f"{BIN / 'python'} -m pytest -x -q -p no:cacheprovider "
-            f"-o addopts=--doctest-modules {' '.join(spec['tests'])}")
+def test_command(spec: dict, lane: Path) -> str:
+    """The module's test subset, run by the lane's fork server (mutation/forkserver.py)."""
+    return (f"{BIN / 'python'} {lane / 'mutation' / 'forkserver.py'} run {lane / 'tests.sock'} "
+            f"-x -q -p no:cacheprovider -o addopts=--doctest-modules {' '.join(spec['tests'])}")
+
+
+@contextlib.contextmanager
+def fork_server(lane: Path):
+    """The lane's fork server, for as long as the block runs."""
+    sock = lane / "tests.sock"
+    proc = subprocess.Popen([str(BIN / "python"), str(lane / "mutation" / "forkserver.py"),
+                             "serve", str(sock)], cwd=lane, env=lane_env(lane),
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 60
+        while not sock.exists():
+            if proc.poll() is not None or time.monotonic() > deadline:
+                raise RuntimeError(f"the fork server of {lane} did not start")
+            time.sleep(0.05)
+        yield
+        if proc.poll() is not None:     # the tests ran without it (slower, still right)
+            print(f"warning: the fork server of {lane} stopped during the run", flush=True)
+    finally:
+        proc.terminate()
+        proc.wait()
 
 
 def retest(module: str, spec: dict, lane: Path) -> dict:
     """Run a stored result's survivors again against today's tests (after new ones)."""
     record = json.loads((RESULTS / f"{slug(module)}.json").read_text())
-    env, command = lane_env(lane), test_command(spec)
+    env, command = lane_env(lane), test_command(spec, lane)
     original = (lane / module).read_bytes()
     source_moved(module, record, lane)
     changed = 0
     for m in record["mutants"]:
-        if m["outcome"] != "survived":
+        if m["outcome"] != "survived" or m.get("listed"):
             continue
         try:
             subprocess.run([str(BIN / "cosmic-ray"), "apply", module, m["operator"],
@@ -156,15 +187,18 @@ def source_moved(module: str, record: dict, lane: Path) -> None:
 
 
 def run_module(module: str, spec: dict, exclude: list[str], lane: Path,
-               shard: tuple[int, int] = (0, 1), resume: bool = False) -> dict:
+               shard: tuple[int, int] = (0, 1), resume: bool = False,
+               run_listed: bool = False) -> dict:
     """Mutate ``module`` (its ``shard`` = (k, n): every n-th mutant from the k-th) in the
     copy at ``lane``; returns its result record. With ``resume``, only the mutants a
-    stored partial record did not run are run, and the record returned holds both."""
+    stored partial record did not run are run, and the record returned holds both.
+    The mutants equivalent.toml lists are recorded without being run, unless
+    ``run_listed``."""
     before = None
     if resume:
         before = json.loads((RESULTS / f"{slug(module)}.json").read_text())
         source_moved(module, before, lane)
-    env, command = lane_env(lane), test_command(spec)
+    env, command = lane_env(lane), test_command(spec, lane)
     # The unmutated subset, twice: the first run fills the numba cache.
     for _ in range(2):
         t0 = time.monotonic()
@@ -195,8 +229,13 @@ exclude-operators = [{exclude_toml}]
     for step in ([BIN / "cosmic-ray", "init", cfg, db],
                  [BIN / "cr-filter-operators", db, cfg],
                  [BIN / "cr-filter-pragma", db],
+                 "listed",
                  "shard",
                  [BIN / "cosmic-ray", "exec", cfg, db]):
+        if step == "listed":
+            if not run_listed:
+                skip_listed_equivalents(db, module, lane)
+            continue
         if step == "shard":
             done = frozenset((m["operator"], m["occurrence"]) for m in before["mutants"]) \
                 if before else frozenset()
@@ -230,7 +269,7 @@ def outcomes(module: str, lane: Path, db: Path) -> tuple[list[dict], int]:
         if result is None:
             pending += 1
             continue
-        if result["worker_outcome"] == "skipped":
+        if result["worker_outcome"] == "skipped" and result.get("output") != LISTED:
             continue
         m = item["mutations"][0]
         row = m["start_pos"][0]
@@ -243,6 +282,7 @@ def outcomes(module: str, lane: Path, db: Path) -> tuple[list[dict], int]:
             "function": m.get("definition_name") or "",
             "line": before if before is not None else source[row - 1].strip(),
             "outcome": result["test_outcome"] or result["worker_outcome"],
+            **({"listed": True} if result.get("output") == LISTED else {}),
             "diff": "\n".join(d for d in (result.get("diff") or "").splitlines()
                               if d.startswith(("+", "-")) and not d.startswith(("+++", "---"))),
         })
@@ -274,13 +314,63 @@ def collect(directory: Path) -> None:
 def merge(records: list[dict]) -> dict:
     """One module's record from those of its shards (run side by side: the longest counts)."""
     out = dict(records[0])
-    out["mutants"] = [m for r in records for m in r["mutants"]]
+    # Each shard records the listed equivalents it did not run; keep one of each.
+    seen, out["mutants"] = set(), []
+    for m in sorted((m for r in records for m in r["mutants"]), key=lambda m: bool(
+            m.get("listed"))):
+        if (m["operator"], m["occurrence"]) not in seen:
+            seen.add((m["operator"], m["occurrence"]))
+            out["mutants"].append(m)
     out["mutants"].sort(key=lambda m: (m["line_no"], m["operator"], m["occurrence"]))
     out["baseline_s"] = max(r["baseline_s"] for r in records)
     out["wall_s"] = max(r["wall_s"] for r in records)
     if len(records) > 1:
         out["shards"] = len(records)
     return out
+
+
+def listed_reason(eq: list[dict], operator: str, line: str, function: str,
+                  mutated: str) -> str | None:
+    """The reason of the entry of ``eq`` (one module's equivalents) that lists this mutant."""
+    return next((e["reason"] for e in eq if e["operator"] in ("*", operator)
+                 and e["line"].strip() == line
+                 and e.get("function", function) == function
+                 and e.get("mutant", mutated).strip() == mutated), None)
+
+
+def skip_listed_equivalents(db: Path, module: str, lane: Path) -> int:
+    """Mark the pending mutants that ``equivalent.toml`` lists as skipped, each with its
+    diff, so that the record shows them (as equivalent, not run); returns how many."""
+    from cosmic_ray.mutating import MutationVisitor, _make_diff
+    from cosmic_ray.plugins import get_operator
+    from cosmic_ray.work_db import WorkDB, use_db
+    from cosmic_ray.work_item import TestOutcome, WorkerOutcome, WorkResult
+    eq = [e for e in load_equivalents() if e["module"] == module]
+    lines = {e["line"].strip() for e in eq}
+    source = (lane / module).read_text()
+    rows = source.splitlines()
+    skipped = 0
+    with use_db(str(db), WorkDB.Mode.open) as work_db:
+        for item in list(work_db.pending_work_items):
+            m = item.mutations[0]
+            line = rows[m.start_pos[0] - 1].strip()
+            if line not in lines:
+                continue
+            mutated_code = MutationVisitor.mutate_code(source, get_operator(m.operator_name)(),
+                                                       m.occurrence)
+            if mutated_code is None:
+                continue
+            diff = _make_diff(source, mutated_code, module)
+            mutated = next((d[1:].strip() for d in diff
+                            if d.startswith("+") and not d.startswith("+++")), "")
+            if listed_reason(eq, m.operator_name, line, m.definition_name or "",
+                             mutated) is None:
+                continue
+            work_db.set_result(item.job_id, WorkResult(
+                output=LISTED, diff="\n".join(diff), test_outcome=TestOutcome.SURVIVED,
+                worker_outcome=WorkerOutcome.SKIPPED))
+            skipped += 1
+    return skipped
 
 
 def summarize(record: dict, equivalents: list[dict]) -> dict:
@@ -293,10 +383,7 @@ def summarize(record: dict, equivalents: list[dict]) -> dict:
             where = m.get("function", "")
             mutated = next((d[1:].strip() for d in m["diff"].splitlines()
                             if d.startswith("+")), "")
-            reason = next((e["reason"] for e in eq if e["operator"] in ("*", m["operator"])
-                           and e["line"].strip() == m["line"]
-                           and e.get("function", where) == where
-                           and e.get("mutant", mutated).strip() == mutated), None)
+            reason = listed_reason(eq, m["operator"], m["line"], where, mutated)
             if reason is not None:
                 counts["equivalent"] += 1
                 m["equivalent"] = reason
@@ -320,7 +407,8 @@ def write_report() -> None:
              "Kill rate = killed / (killed + survived); incompetent mutants (ones that do not",
              "even import) and equivalent ones (`mutation/equivalent.toml`) are left out.",
              "\"Survivors re-run\": the module's survivors were run again (`--retest`) against",
-             "tests added after its full run.", "",
+             "tests added after its full run. Equivalent mutants that the list names before",
+             "the run are recorded without being run (\"not run\"; `--all` runs them).", "",
              "| module | mutants | killed | survived | equivalent | incompetent | kill rate "
              "| target | tests' time | run time |", "|---|---|---|---|---|---|---|---|---|---|"]
     detail = []
@@ -331,8 +419,10 @@ def write_report() -> None:
         mark = " (survivors re-run)" if r.get("retested") else ""
         if r.get("not_run"):
             mark += f" (**partial**: {r['not_run']} mutants not run)"
+        listed = sum(1 for m in r["mutants"] if m.get("listed"))
+        eq_cell = f"{c['equivalent']} ({listed} not run)" if listed else f"{c['equivalent']}"
         lines.append(f"| `{r['module']}`{mark} | {len(r['mutants'])} | {c['killed']} | "
-                     f"{c['survived']} | {c['equivalent']} | {c['incompetent']} | "
+                     f"{c['survived']} | {eq_cell} | {c['incompetent']} | "
                      f"{s['rate']:.1f} % | {r['target']} % ({ok}) | {r['baseline_s']} s | "
                      f"{r['wall_s'] / 60:.1f} min |")
         if s["survivors"]:
@@ -364,6 +454,9 @@ def main() -> int:
                         "directory) had finished, marked partial")
     p.add_argument("--retest", action="store_true",
                    help="only run the stored survivors of MODULES again (after adding tests)")
+    p.add_argument("--all", action="store_true",
+                   help="run the mutants equivalent.toml lists too (by default they are "
+                        "recorded as equivalent without being run)")
     p.add_argument("--resume", action="store_true",
                    help="run only the mutants a partial record of MODULES (--collect) did "
                         "not run, and store the whole")
@@ -399,8 +492,10 @@ def main() -> int:
                     # long run counts for the modules that start after it.
                     copy_tree(lane)
                     spec = load_plan()["modules"][module]
-                    record = (retest(module, spec, lane) if a.retest else
-                              run_module(module, spec, exclude, lane, shard, a.resume))
+                    with fork_server(lane):
+                        record = (retest(module, spec, lane) if a.retest else
+                                  run_module(module, spec, exclude, lane, shard, a.resume,
+                                             a.all))
                 finally:
                     free.append(lane)
                 with lock:
