@@ -34,6 +34,7 @@ import argparse
 import concurrent.futures
 import contextlib
 import json
+import math
 import os
 
 import shutil
@@ -85,6 +86,16 @@ def copy_tree(dest: Path) -> None:
 
 def slug(module: str) -> str:
     return module.replace("/", ".").removesuffix(".py")
+
+
+def expected_cost(module: str) -> float:
+    """A rough cost of mutating ``module``: its stored record's mutants times its tests'
+    time (s); infinite without a record, so an unknown module starts first."""
+    path = RESULTS / f"{slug(module)}.json"
+    if not path.exists():
+        return math.inf
+    record = json.loads(path.read_text())
+    return len(record["mutants"]) * max(record["baseline_s"], 1.0)
 
 
 def lane_env(lane: Path) -> dict:
@@ -515,6 +526,9 @@ def main() -> int:
             for m in modules:
                 n = 1 if a.retest else int(plan["modules"][m].get("shards", 1))
                 jobs += [(m, (k, n)) for k in range(n)]
+            # The longest first (by the stored run's cost per shard), so the lanes
+            # finish together.
+            jobs.sort(key=lambda j: -expected_cost(j[0]) / j[1][1])
             with concurrent.futures.ThreadPoolExecutor(len(lanes)) as pool:
                 for f in [pool.submit(job, *j) for j in jobs]:
                     f.result()
