@@ -115,7 +115,10 @@ def test_a_refused_contact_stiffness_suggests_one_that_works():
         Session(paper_config(**{**cfg, "bearing__contact_stiffness": need / 20}))
 
 
-@pytest.mark.parametrize("side,axis", [(0.0, "disk y"), (3000.0, "disk x")])
+@pytest.mark.parametrize("side,axis", [(0.0, "disk y"), (3000.0, "disk x"),
+                                       # a side load a third of the disk's weight (315 N):
+                                       # the disk sits lower than it sits sideways
+                                       (100.0, "disk y")])
 def test_a_refused_shaft_stiffness_suggests_one_that_works(side, axis):
     cfg = {"rotor__shaft_stiffness": 1e4, "rotor__external_load_x": side}
     with pytest.raises(ParameterError) as err:
