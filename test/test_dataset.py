@@ -253,7 +253,9 @@ grid:
     blocks = [session.advance() for _ in range(2880 // cfg.sampling.block_size)]
     right = np.concatenate([b["right/accel"] for b in blocks])[:, 1]
     left = np.concatenate([b["left/accel"] for b in blocks])[:, 1]
-    assert np.array_equal(de[:, 0], right / G) and np.array_equal(fe[:, 0], left / G)
+    assert G == 9.80665                     # standard gravity: CWRU's files are in g
+    assert np.array_equal(de[:, 0], right / 9.80665)
+    assert np.array_equal(fe[:, 0], left / 9.80665)
     assert b"bearing_sim_ros" in m["__header__"]
 
 
