@@ -47,8 +47,7 @@ def base_row(spec: RunSpec) -> dict:
            "error": "", "split": spec.split, "seed": int(spec.overrides["sensor.seed"]),
            "sha256": "", "label": "", "repeat": spec.repeat, "scenario": spec.scenario_name,
            "duration_s": spec.duration}
-    row.update(spec.overrides)
-    row.update({k: v for k, v in spec.condition.items() if k != "scenario"})
+    row.update(spec.overrides)          # the grid values, the random draws, the sensor seed
     return row
 
 
