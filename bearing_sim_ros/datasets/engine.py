@@ -38,6 +38,9 @@ __all__ = ["cluster", "run_design", "write_manifest", "Summary", "EngineError"]
 
 log = logging.getLogger("bearing_sim_ros.datasets")
 
+#: How long a client waits for an existing scheduler to have a worker (s).
+WORKER_WAIT = 60.0
+
 #: Columns that lead the manifest, in this order; the rest follow sorted.
 LEADING = ("run_id", "file", "status", "error", "split", "seed", "sha256", "label")
 
@@ -76,15 +79,16 @@ def cluster(workers: int | None = None, scheduler: str | None = None):
     address = scheduler or os.environ.get("DASK_SCHEDULER_ADDRESS") or None
     if address:
         try:
-            client = Client(address, timeout="20s")
+            # The connect timeout is Dask's own (distributed.comm.timeouts.connect, 30 s).
+            client = Client(address)
         except (OSError, TimeoutError) as exc:
             raise EngineError(f"cannot reach the Dask scheduler at {address!r}: {exc}") from None
         try:
             try:
-                client.wait_for_workers(1, timeout=60)
+                client.wait_for_workers(1, timeout=WORKER_WAIT)
             except TimeoutError:
                 raise EngineError(f"the Dask scheduler at {address!r} has no workers "
-                                  "(waited 60 s)") from None
+                                  f"(waited {WORKER_WAIT:g} s)") from None
             yield client, len(client.scheduler_info().get("workers", {}))
         finally:
             client.close()

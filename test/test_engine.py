@@ -1,0 +1,148 @@
+"""The dataset engine's own behaviour: the summary it returns, the manifest's column
+types, its progress line, its cluster (loopback, one thread per worker), and the clean-up
+before and after a run. One small design runs on a real LocalCluster once for the module.
+"""
+
+import contextlib
+import io
+import logging
+import os
+import re
+
+import pyarrow.csv as pacsv
+import pyarrow.parquet as pq
+import pytest
+
+from bearing_sim_ros.datasets.design import loads_design
+from bearing_sim_ros.datasets.engine import (EngineError, Summary, cluster, run_design,
+                                             write_manifest)
+
+from conftest import ROOT
+
+pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning")
+
+# Three runs of 1 s: two fine, one that diverges (a 1 mm eccentricity at 1000 rad/s).
+DESIGN = (f"base: {ROOT}/config/paper_jis6306.yaml\nduration: 1.0\n"
+          "grid:\n  speed.initial: [1000.0]\n  rotor.eccentricity: [1.0e-5, 2.0e-5, 1.0e-3]\n")
+
+
+@pytest.fixture(scope="module")
+def ran(tmp_path_factory):
+    out = tmp_path_factory.mktemp("engine") / "out"
+    design = loads_design(DESIGN, out.parent / "design.yaml")
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err):
+        summary = run_design(design, out, workers=1, progress=True)
+    return design, out, summary, err.getvalue()
+
+
+def test_the_summary_counts_the_runs_and_only_the_simulated_seconds_of_good_ones(ran):
+    _, _, s, _ = ran
+    assert (s.runs, s.ok, s.failed, s.skipped, s.workers) == (3, 2, 1, 0, 1)
+    assert s.simulated == pytest.approx(2.0, abs=1e-12)      # the failed run's 1 s: not
+    assert 0.0 < s.wall < 600.0 and s.rate == pytest.approx(s.simulated / s.wall)
+
+
+def test_the_progress_line_counts_the_runs_and_shows_the_rate(ran):
+    _, _, s, err = ran
+    last = err.replace("\r", "\n").strip().splitlines()[-1]
+    assert re.search(r"\b3/3\b", last), last
+    rate = float(re.search(r"([0-9.]+) sim s/s", last).group(1))
+    # Simulated seconds over the time since the start: at the last run, which is before
+    # the summary's end (so at least its rate, less the display's rounding), and after
+    # the cluster started (at least half a second).
+    assert s.rate - 0.05 <= rate <= 2.0 / 0.5
+
+
+def test_a_design_whose_runs_are_all_done_starts_no_cluster(ran):
+    design, out, _, _ = ran
+    # The good run alone: the same spec (index, condition, seed), so its file is reused.
+    good = loads_design(DESIGN.replace(", 1.0e-3]", "]"), design.path)
+    assert [r.digest() for r in good.runs] == [r.digest() for r in design.runs[:2]]
+    again = run_design(good, out, progress=False)
+    assert (again.runs, again.skipped, again.ok, again.failed) == (2, 2, 2, 0)
+    assert again.workers == 0 and again.simulated == 0.0 and again.rate == 0.0
+
+
+def test_leftovers_of_an_interrupted_run_are_cleaned_before_and_after(ran):
+    design, out, _, _ = ran
+    (out / "runs" / ".00000.npz.partial").write_bytes(b"half a run")
+    (out / ".tmp").mkdir(exist_ok=True)
+    (out / ".tmp" / ".spool-x").mkdir()
+    # The failed run is retried (and fails again); the good ones are reused. The progress
+    # bar is on by default, and starts at the runs already done.
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err):
+        s = run_design(design, out, workers=1)
+    assert (s.skipped, s.ok, s.failed) == (2, 2, 1)
+    assert "2/3" in err.getvalue() and "3/3" in err.getvalue()
+    assert not (out / ".tmp").exists()
+    assert [p.name for p in (out / "runs").iterdir() if p.name.startswith(".")] == []
+
+
+def test_the_summary_rate_is_zero_for_no_time():
+    assert Summary(1, 1, 0, 0, 0.0, 2.0, 1).rate == 0.0
+    assert Summary(1, 1, 0, 0, 0.5, 2.0, 1).rate == 4.0
+    assert Summary(1, 1, 0, 0, 4.0, 2.0, 1).rate == 0.5
+
+
+def test_manifest_columns_have_one_type_each_and_keep_their_nulls(tmp_path):
+    rows = [{"run_id": "00000", "n": 1, "x": 1, "mixed": 1, "s": "a", "gap": None},
+            {"run_id": "00001", "n": 2, "x": 2.5, "mixed": "b", "s": "c", "gap": 3},
+            {"run_id": "00002", "n": None, "x": None, "mixed": None, "s": None, "gap": None}]
+    write_manifest(tmp_path, rows)
+    table = pq.read_table(tmp_path / "manifest.parquet")
+    col = {name: table.column(name).to_pylist() for name in table.column_names}
+    assert col["n"] == [1, 2, None] and str(table.schema.field("n").type) == "int64"
+    assert col["x"] == [1.0, 2.5, None] and str(table.schema.field("x").type) == "double"
+    assert col["mixed"] == ["1", "b", None] and str(table.schema.field("mixed").type) == "string"
+    assert col["s"] == ["a", "c", None] and col["gap"] == [None, 3, None]
+    # The leading columns first, in their order, then the rest sorted.
+    assert table.column_names[:8] == ["run_id", "file", "status", "error", "split", "seed",
+                                      "sha256", "label"]
+    assert table.column_names[8:] == sorted(table.column_names[8:])
+    csv = pacsv.read_csv(tmp_path / "manifest.csv")
+    assert csv.column("x").to_pylist() == [1.0, 2.5, None]
+
+
+def test_the_cluster_is_on_loopback_with_one_thread_per_worker(caplog):
+    caplog.set_level(logging.INFO)
+    with cluster(workers=1) as (client, n):
+        info = client.scheduler_info()
+        workers = info["workers"]
+        assert n == 1 and len(workers) == 1
+        assert info["address"].startswith("tcp://127.0.0.1:")
+        assert all(w["nthreads"] == 1 and a.startswith("tcp://127.0.0.1:")
+                   for a, w in workers.items())
+        dashboard = client.dashboard_link or ""
+        assert dashboard == "" or "127.0.0.1" in dashboard
+    chatter = [r for r in caplog.records if r.name.split(".")[0] in ("distributed", "bokeh",
+                                                                      "tornado")
+               and r.levelno < logging.WARNING]
+    assert chatter == []
+
+
+def test_without_a_worker_count_the_cluster_has_one_worker_per_core():
+    with cluster() as (client, n):
+        assert n == (os.cpu_count() or 1) == len(client.scheduler_info()["workers"])
+
+
+def test_an_unreachable_scheduler_is_an_engine_error_naming_it():
+    import dask
+    with dask.config.set({"distributed.comm.timeouts.connect": "1s"}):
+        with pytest.raises(EngineError, match=r"cannot reach the Dask scheduler at "
+                                               r"'tcp://127.0.0.1:9'"):
+            with cluster(scheduler="tcp://127.0.0.1:9"):
+                pass
+
+
+def test_a_scheduler_without_workers_is_an_engine_error_after_the_wait(monkeypatch):
+    from distributed import LocalCluster
+
+    from bearing_sim_ros.datasets import engine
+    monkeypatch.setattr(engine, "WORKER_WAIT", 1.0)
+    with LocalCluster(n_workers=0, host="127.0.0.1", dashboard_address=None,
+                      processes=True) as bare:
+        with pytest.raises(EngineError, match=r"has no workers \(waited 1 s\)"):
+            with cluster(scheduler=bare.scheduler_address):
+                pass
