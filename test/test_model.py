@@ -227,3 +227,35 @@ def test_an_undamped_rig_is_limited_by_its_top_mode():
     top = model.linear_modes()[-1]
     assert limit.frequency == pytest.approx(top, rel=1e-3)
     assert limit.max_step == pytest.approx(2 * math.sqrt(2) / (2 * math.pi * top), rel=1e-3)
+
+
+def _jacobian_with(*blocks):
+    """A 12 x 12 Jacobian of the given eigenvalues (reals, or (a, b) for a +- ib),
+    the rest rigid (0); the first block sits on the right bearing's x."""
+    jac = np.zeros((12, 12))
+    i = 0
+    for b in blocks:
+        if isinstance(b, tuple):
+            a, w = b
+            jac[i:i + 2, i:i + 2] = [[a, -w], [w, a]]
+            i += 2
+        else:
+            jac[i, i] = b
+            i += 1
+    return jac
+
+
+@pytest.mark.parametrize("blocks,limit", [
+    # A rigid mode (lambda = 0), first, sets no limit and stops nothing after it.
+    ((0.0, -1.0), rk4_stable_scale(-1.0)),
+    # A physically unstable mode (real part 0.1 of |lambda|) is not the step's to limit.
+    ((-1.0, (0.5, 5.0)), rk4_stable_scale(-1.0)),
+    # A real part of 1e-16 |lambda| is eig's rounding of an undamped mode: it limits.
+    ((-1.0, (1e-12, 1e4)), rk4_stable_scale(1j) / 1e4),
+])
+def test_the_step_limit_skips_rigid_and_unstable_modes_only(monkeypatch, blocks, limit):
+    cfg = paper_config()
+    model = RotorBearingModel(cfg.rotor, cfg.bearing)
+    monkeypatch.setattr(model, "jacobian", lambda y0, cage_angle=0.0: _jacobian_with(*blocks))
+    got = model.step_limit(np.zeros(12))
+    assert got.max_step == pytest.approx(limit, rel=1e-6)
