@@ -98,6 +98,9 @@ def test_bag_layout_metadata_and_readers(tmp_path):
     assert topics["/bearing_sim/right/accel"]["message_count"] == 50
     assert topics["/bearing_sim/right/imu"]["message_count"] == 200
     assert info["message_count"] == sum(t["message_count"] for t in topics.values())
+    # Written by libyaml where PyYAML has it: the same text as PyYAML's own dumper.
+    text = (bag / "metadata.yaml").read_text()
+    assert text == yaml.safe_dump({"rosbag2_bagfile_information": info}, sort_keys=False)
 
     via_rosbags = rosbags_messages(bag)
     via_mcap = mcap_messages(bag)

@@ -45,6 +45,9 @@ MAGIC = b"\x89MCAP0\r\n"
 COMPRESSIONS = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4,
                 "none": CompressionType.NONE}
 METADATA_PERIOD = 1.0   # s of wall time between metadata.yaml refreshes
+#: libyaml's safe dumper where PyYAML has it (about 4x faster: metadata.yaml is written
+#: every second while recording), else the pure-Python one; both write the same text.
+SAFE_DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
 
 
 class RecorderError(OSError):
@@ -402,7 +405,8 @@ class BagRecorder:
             "custom_data": {"bearing_sim.state": state, "bearing_sim.version": __version__},
             "ros_distro": "jazzy",
         }
-        text = yaml.safe_dump({"rosbag2_bagfile_information": info}, sort_keys=False)
+        text = yaml.dump({"rosbag2_bagfile_information": info}, Dumper=SAFE_DUMPER,
+                         sort_keys=False)
         tmp = self.path / ".metadata.yaml.tmp"
         try:
             tmp.write_text(text)
