@@ -225,7 +225,9 @@ def check_breaks(rng):
     phase = rng.uniform(0, 1, rows) * period
     d_ball = np.where(rng.random(rows) < 0.5, -1, rng.integers(0, nb, rows)).astype(np.int64)
     d_g = np.where(period < 4, 0.0, 1.0)
-    out = np.empty(kernel.MAX_BREAKS)
+    # The kernel reuses one scratch buffer for every sample: stale entries (here later
+    # than any break) past the ones found must not leak into the sort.
+    out = np.full(kernel.MAX_BREAKS, 1.0)
     n = kernel._breaks(h, nb, ball_phase, phase, rate, curv, np.zeros(rows, np.int64), d_ball,
                        d_g, period, width, out)
     expected = []
