@@ -275,6 +275,7 @@ def test_fractions_give_the_extra_condition_to_the_largest_remainder():
     ("grid: {speed.initial: [1]}\nsplit: {by: speed.initial, test: [1], train: [2], all: 1}\n",
      "split: unknown keys 'all', 'train'; with 'by'"),
     ("colour: red\nflavour: 1\n", ": colour, flavour: unknown keys; a design has base"),
+    ("colour: red\n", ": colour: unknown key; a design has base"),
     ("grid: {speed.initial: [1], fault.type: [inner]}\nrandom: {speed.initial: {uniform: "
      "[1, 2]}, fault.type: {choice: [ball]}}\n",
      "random.fault.type, random.speed.initial: in the grid too"),
