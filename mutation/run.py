@@ -19,9 +19,10 @@ later runs only those and stores the module whole.
 A surviving mutant is either killed by a new test or listed in
 ``mutation/equivalent.toml`` with a one-line reason; an entry matches by module,
 operator, the text of the mutated line and, if given, the enclosing function
-and the mutated text, so it outlives edits elsewhere. A listed mutant costs a
-whole test subset and cannot change the kill rate, so it is recorded without
-being run; ``--all`` runs them too (to see whether new tests now kill one).
+and the mutated text, so it outlives edits elsewhere. A listed mutant that
+survived the module's stored run would cost a whole test subset and cannot
+change the kill rate, so it is recorded without being run; ``--all`` runs them
+too (to see whether new tests now kill one), with ``--retest`` as well.
 
 Each lane's tests go through a fork server (``mutation/forkserver.py``), which
 imports pytest, numpy, scipy and numba once, so a mutant's run starts at its
@@ -133,16 +134,18 @@ def fork_server(lane: Path):
         proc.wait()
 
 
-def retest(module: str, spec: dict, lane: Path) -> dict:
-    """Run a stored result's survivors again against today's tests (after new ones)."""
+def retest(module: str, spec: dict, lane: Path, run_listed: bool = False) -> dict:
+    """Run a stored result's survivors again against today's tests (after new ones); with
+    ``run_listed``, the listed equivalents that were recorded without a run too."""
     record = json.loads((RESULTS / f"{slug(module)}.json").read_text())
     env, command = lane_env(lane), test_command(spec, lane)
     original = (lane / module).read_bytes()
     source_moved(module, record, lane)
     changed = 0
     for m in record["mutants"]:
-        if m["outcome"] != "survived" or m.get("listed"):
+        if m["outcome"] != "survived" or (m.get("listed") and not run_listed):
             continue
+        m.pop("listed", None)               # run now: its outcome is what the tests say
         try:
             subprocess.run([str(BIN / "cosmic-ray"), "apply", module, m["operator"],
                             str(m["occurrence"])], cwd=lane, env=env, check=True,
@@ -350,14 +353,28 @@ def listed_reason(eq: list[dict], operator: str, line: str, function: str,
 
 
 def skip_listed_equivalents(db: Path, module: str, lane: Path) -> int:
-    """Mark the pending mutants that ``equivalent.toml`` lists as skipped, each with its
-    diff, so that the record shows them (as equivalent, not run); returns how many."""
+    """Mark the pending mutants that ``equivalent.toml`` lists, and that survived the
+    module's stored run, as skipped, each with its diff, so that the record shows them
+    (as equivalent, not run); returns how many.
+
+    An entry may name a line and any operator ("*"): on that line a mutant the tests
+    kill is still run, since only one that survived before is skipped. A module
+    without a stored run has every mutant run.
+    """
     from cosmic_ray.mutating import MutationVisitor, _make_diff
     from cosmic_ray.plugins import get_operator
     from cosmic_ray.work_db import WorkDB, use_db
     from cosmic_ray.work_item import TestOutcome, WorkerOutcome, WorkResult
     eq = [e for e in load_equivalents() if e["module"] == module]
     lines = {e["line"].strip() for e in eq}
+    stored = RESULTS / f"{slug(module)}.json"
+    survived = set()
+    if stored.exists():
+        for m in json.loads(stored.read_text())["mutants"]:
+            if m["outcome"] == "survived":
+                plus = next((d[1:].strip() for d in m["diff"].splitlines()
+                             if d.startswith("+")), "")
+                survived.add((m["operator"], m["line"], m.get("function", ""), plus))
     source = (lane / module).read_text()
     rows = source.splitlines()
     skipped = 0
@@ -374,6 +391,8 @@ def skip_listed_equivalents(db: Path, module: str, lane: Path) -> int:
             diff = _make_diff(source, mutated_code, module)
             mutated = next((d[1:].strip() for d in diff
                             if d.startswith("+") and not d.startswith("+++")), "")
+            if (m.operator_name, line, m.definition_name or "", mutated) not in survived:
+                continue
             if listed_reason(eq, m.operator_name, line, m.definition_name or "",
                              mutated) is None:
                 continue
@@ -504,7 +523,7 @@ def main() -> int:
                     copy_tree(lane)
                     spec = load_plan()["modules"][module]
                     with fork_server(lane):
-                        record = (retest(module, spec, lane) if a.retest else
+                        record = (retest(module, spec, lane, a.all) if a.retest else
                                   run_module(module, spec, exclude, lane, shard, a.resume,
                                              a.all))
                 finally:
