@@ -13,6 +13,7 @@ import pyarrow.csv as pacsv
 import pyarrow.parquet as pq
 import pytest
 
+from bearing_sim_ros.datasets import engine as engine_module
 from bearing_sim_ros.datasets.design import loads_design
 from bearing_sim_ros.datasets.engine import (EngineError, Summary, cluster, run_design,
                                              write_manifest)
@@ -87,9 +88,12 @@ def test_the_summary_rate_is_zero_for_no_time():
 
 
 def test_manifest_columns_have_one_type_each_and_keep_their_nulls(tmp_path):
-    rows = [{"run_id": "00000", "n": 1, "x": 1, "mixed": 1, "s": "a", "gap": None},
-            {"run_id": "00001", "n": 2, "x": 2.5, "mixed": "b", "s": "c", "gap": 3},
-            {"run_id": "00002", "n": None, "x": None, "mixed": None, "s": None, "gap": None}]
+    rows = [{"run_id": "00000", "n": 1, "x": 1, "mixed": 1, "s": "a", "gap": None,
+             "flag": True},
+            {"run_id": "00001", "n": 2, "x": 2.5, "mixed": "b", "s": "c", "gap": 3,
+             "flag": False},
+            {"run_id": "00002", "n": None, "x": None, "mixed": None, "s": None, "gap": None,
+             "flag": None}]
     write_manifest(tmp_path, rows)
     table = pq.read_table(tmp_path / "manifest.parquet")
     col = {name: table.column(name).to_pylist() for name in table.column_names}
@@ -97,6 +101,7 @@ def test_manifest_columns_have_one_type_each_and_keep_their_nulls(tmp_path):
     assert col["x"] == [1.0, 2.5, None] and str(table.schema.field("x").type) == "double"
     assert col["mixed"] == ["1", "b", None] and str(table.schema.field("mixed").type) == "string"
     assert col["s"] == ["a", "c", None] and col["gap"] == [None, 3, None]
+    assert col["flag"] == [True, False, None] and str(table.schema.field("flag").type) == "bool"
     # The leading columns first, in their order, then the rest sorted.
     assert table.column_names[:8] == ["run_id", "file", "status", "error", "split", "seed",
                                       "sha256", "label"]
@@ -137,6 +142,7 @@ def test_an_unreachable_scheduler_is_an_engine_error_naming_it():
 
 
 def test_a_scheduler_without_workers_is_an_engine_error_after_the_wait(monkeypatch):
+    assert engine_module.WORKER_WAIT == 60.0            # the README's wait
     from distributed import LocalCluster
 
     from bearing_sim_ros.datasets import engine

@@ -183,8 +183,8 @@ def test_a_failure_while_reserving_the_spans_leaves_nothing(tmp_path, monkeypatc
 
 def test_a_short_run_is_refused_with_what_was_written_and_announced(tmp_path):
     w = NpzWriter(tmp_path / "r.npz", 10, {"t": 0, "x": 2})
-    w.append({"t": np.zeros(3), "x": np.zeros((3, 2))})
-    with pytest.raises(ValueError, match=r"^t.npy: 3 values written, 10 announced$"):
+    w.append({"t": np.zeros(7), "x": np.zeros((7, 2))})
+    with pytest.raises(ValueError, match=r"^t.npy: 7 values written, 10 announced$"):
         w.finish()
     w = NpzWriter(tmp_path / "r.npz", 10, {"x": 2})
     w.append({"x": np.zeros((3, 2))})
