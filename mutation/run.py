@@ -192,9 +192,11 @@ def source_moved(module: str, record: dict, lane: Path) -> None:
     """Refuse a stored record whose mutants no longer match the module's source."""
     # A mutant is re-applied by its occurrence number, which only means the same
     # mutant while the source is the one the run saw.
-    source = (lane / module).read_text().splitlines()
+    source = [s.strip() for s in (lane / module).read_text().splitlines()]
+    # The recorded line comes from the mutant's diff: for a statement over several
+    # lines it may be one of the lines after the one the mutant starts on.
     moved = [m for m in record["mutants"]
-             if m["line_no"] > len(source) or source[m["line_no"] - 1].strip() != m["line"]]
+             if m["line"] not in source[m["line_no"] - 1:m["line_no"] + 3]]
     if moved:
         raise RuntimeError(f"{module} changed since its run (line {moved[0]['line_no']}); "
                            "run it again in full")
