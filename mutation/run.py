@@ -39,6 +39,7 @@ import math
 import os
 
 import shutil
+import signal
 import subprocess
 import sys
 import tempfile
@@ -142,6 +143,9 @@ def retest(module: str, spec: dict, lane: Path, run_listed: bool = False) -> dic
     original = (lane / module).read_bytes()
     source_moved(module, record, lane)
     changed = 0
+    # As in a full run: a mutant whose tests run four times too long (an endless loop)
+    # is killed by its timeout.
+    timeout = max(30.0, 4.0 * record.get("baseline_s", 0.0) + 20.0)
     for m in record["mutants"]:
         if m["outcome"] != "survived" or (m.get("listed") and not run_listed):
             continue
@@ -150,11 +154,18 @@ def retest(module: str, spec: dict, lane: Path, run_listed: bool = False) -> dic
             subprocess.run([str(BIN / "cosmic-ray"), "apply", module, m["operator"],
                             str(m["occurrence"])], cwd=lane, env=env, check=True,
                            capture_output=True)
-            res = subprocess.run(command, shell=True, cwd=lane, env=env, capture_output=True,
-                                 timeout=600)
+            proc = subprocess.Popen(command, shell=True, cwd=lane, env=env,
+                                    stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                                    start_new_session=True)
+            try:
+                killed = proc.wait(timeout=timeout) != 0
+            except subprocess.TimeoutExpired:
+                os.killpg(proc.pid, signal.SIGKILL)     # the client too: the server then
+                proc.wait()                             # stops its run
+                killed = True
         finally:
             (lane / module).write_bytes(original)
-        if res.returncode != 0:
+        if killed:
             m["outcome"] = "killed"
             changed += 1
     record["tests"] = spec["tests"]
