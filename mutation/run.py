@@ -205,9 +205,9 @@ def source_moved(module: str, record: dict, lane: Path) -> None:
     # mutant while the source is the one the run saw.
     source = [s.strip() for s in (lane / module).read_text().splitlines()]
     # The recorded line comes from the mutant's diff: for a statement over several
-    # lines it may be one of the lines after the one the mutant starts on.
+    # lines it may be another line of that statement than the one the mutant is on.
     moved = [m for m in record["mutants"]
-             if m["line"] not in source[m["line_no"] - 1:m["line_no"] + 3]]
+             if m["line"] not in source[max(0, m["line_no"] - 4):m["line_no"] + 3]]
     if moved:
         raise RuntimeError(f"{module} changed since its run (line {moved[0]['line_no']}); "
                            "run it again in full")
