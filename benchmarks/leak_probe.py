@@ -12,7 +12,7 @@ first tenth) in MB per 180,000 blocks. Modes:
 - ``none``: messages built, nothing encoded;
 - ``cdr``: every message CDR-encoded too;
 - ``record-sync``: recorded by a ``RecordingSink`` on this thread (files split at
-  64 MiB, finished ones deleted as it goes);
+  ``--max-bytes``, the node's 1 GiB by default; finished ones deleted as it goes);
 - ``record``: the same behind the node's ``ThreadedSink`` writer thread;
 - ``rerun``: a ``RerunSink`` serving on 127.0.0.1 behind its writer thread.
 """
@@ -74,6 +74,8 @@ def main() -> None:
     p.add_argument("mode", choices=MODES)
     p.add_argument("--blocks", type=int, default=100_000)
     p.add_argument("--every", type=int, default=5_000)
+    p.add_argument("--max-bytes", type=int, default=1 << 30,
+                   help="split the recording into files of this size (record_max_bytes)")
     a = p.parse_args()
     try:
         trim = ctypes.CDLL("libc.so.6").malloc_trim
@@ -91,7 +93,7 @@ def main() -> None:
         if a.mode in ("record", "record-sync"):
             rec = RecordingSink(BagRecorder(bag, recording_metadata(cfg, source="probe",
                                                                     node="/bearing_sim"),
-                                            max_bytes=64 << 20))
+                                            max_bytes=a.max_bytes))
             sinks.append(rec if a.mode == "record-sync" else ThreadedSink(rec, name="rec"))
         if a.mode == "rerun":
             from bearing_sim_ros.io.rerun_sink import RerunSink
@@ -129,8 +131,9 @@ def main() -> None:
     b = np.array(samples[max(1, len(samples) // 10):])
     if len(b) >= 3:
         slope = np.polyfit(b[:, 0], b[:, 1], 1)[0] * 180_000
+        files = f", {len(rec.recorder.files)} files" if a.mode.startswith("record") else ""
         print(f"{a.mode}: anonymous memory {slope:+.2f} MB per 180,000 blocks (an hour of the "
-              f"live node), least squares over {len(b)} samples")
+              f"live node), least squares over {len(b)} samples{files}")
 
 
 if __name__ == "__main__":

@@ -167,6 +167,58 @@ def test_rotation_by_size_and_duration(tmp_path):
     assert all(b"bearing_sim" in (bag2 / f["path"]).read_bytes()[:4096] for f in info2["files"])
 
 
+def test_metadata_yaml_of_a_long_split_recording_is_exact_at_every_refresh(tmp_path):
+    # A long recording splits into many files. metadata.yaml lists them all, but a
+    # refresh only dumps the open file: the finished files' lines are dumped once, when
+    # each file ends. The text must equal a whole dump at every refresh, with a bag
+    # name PyYAML has to quote and fold.
+    from bearing_sim_ros.io.recorder import BagRecorder
+    name = "soak: run " + "with a long name " * 6
+    rec = BagRecorder(tmp_path / name, {"config": "x"}, chunk_size=4096, max_bytes=16 * 1024)
+    path = tmp_path / name / "metadata.yaml"
+    payload = bytes(range(256)) * 8
+    seen = set()
+    counts = {"/a": 0, "/b": 0}
+    for i in range(400):
+        topic = "/a" if i % 3 else "/b"
+        rec.write(topic, "std_msgs/msg/Float64MultiArray", 1.0 + i * 0.01, payload)
+        counts[topic] += 1
+        if len(rec.files) not in seen:                  # the refresh after each split
+            seen.add(len(rec.files))
+            text = path.read_text()
+            info = yaml.safe_load(text)["rosbag2_bagfile_information"]
+            assert text == yaml.dump({"rosbag2_bagfile_information": info},
+                                     Dumper=yaml.SafeDumper, sort_keys=False)
+            k = len(rec.files)
+            assert info["relative_file_paths"] == [f"{name}_{j}.mcap" for j in range(k)]
+            assert [f["path"] for f in info["files"]] == info["relative_file_paths"]
+            assert info["custom_data"]["bearing_sim.state"] == "recording"
+    assert len(seen) >= 20
+    # A finished file keeps only its name, times and count, not its writer or buffer.
+    assert all(f.writer is None and f.stream is None for f in rec.files[:-1])
+    rec.close()
+    text = path.read_text()
+    info = yaml.safe_load(text)["rosbag2_bagfile_information"]
+    assert text == yaml.dump({"rosbag2_bagfile_information": info}, Dumper=yaml.SafeDumper,
+                             sort_keys=False)
+    assert info["custom_data"]["bearing_sim.state"] == "complete"
+    assert len(info["files"]) == len(rec.files)
+    assert info["message_count"] == 400 == sum(f["message_count"] for f in info["files"])
+    assert {t["topic_metadata"]["name"]: t["message_count"]
+            for t in info["topics_with_message_count"]} == counts
+    assert info["starting_time"]["nanoseconds_since_epoch"] == 1_000_000_000
+    assert info["duration"]["nanoseconds"] == 3_990_000_000
+    # Files follow each other in time (a split at the very end leaves an empty last file).
+    starts = [f["starting_time"]["nanoseconds_since_epoch"] for f in info["files"]
+              if f["message_count"]]
+    assert starts == sorted(starts) and starts[0] == 1_000_000_000
+    assert all(f["message_count"] for f in info["files"][:-1])
+    bag = open_bag(tmp_path / name)
+    got = list(bag.messages())
+    assert bag.cut == "" and len(got) == 400
+    assert [m.log_time for m in got] == [int(round((1.0 + i * 0.01) * 1e9)) for i in range(400)]
+
+
 def test_regenerate_is_bit_identical(tmp_path):
     bag = record(tmp_path, "0.6", "sensor.noise_stddev=0.5", "publish_clock=true")
     out = tmp_path / "again"

@@ -122,8 +122,8 @@ class _CommitFile:
 @dataclass
 class _File:
     name: str
-    stream: _CommitFile
-    writer: Writer
+    stream: _CommitFile | None                     # None once finished
+    writer: Writer | None                          # None once finished
     channels: dict = field(default_factory=dict)   # topic -> channel id
     schemas: dict = field(default_factory=dict)    # type -> schema id
     start: int | None = None                       # first log time (ns)
@@ -217,6 +217,13 @@ class BagRecorder:
         self.closed = False
         self._yaml_written = 0.0
         self._new_topics = False
+        # metadata.yaml's entries for the finished files, dumped once each when the file
+        # ends (its names list and its files list): a refresh re-dumps only the open
+        # file, so its cost stays flat however many files a long recording splits into.
+        self._finished_names = ""
+        self._finished_entries = ""
+        self._finished_start: int | None = None
+        self._finished_end = 0
         self._prepare_dir()
         self._open_file()
         self._write_metadata_yaml("recording")
@@ -341,7 +348,8 @@ class BagRecorder:
         self.closed = True
         for f in self.files:
             try:
-                f.stream.close()
+                if f.stream is not None:
+                    f.stream.close()
             except OSError:
                 pass
         kept = sum(f.count for f in self.files)
@@ -357,12 +365,22 @@ class BagRecorder:
         except OSError as exc:
             self._fail(exc)
         f.stream.close()
-        # The writer holds an index entry for every chunk of the file (about 1 kB each):
-        # a finished file keeps only its name, times and count, so a recording split into
-        # files holds a bounded amount of memory however long it runs.
+        # The writer holds an index entry for every chunk of the file (about 1 kB each),
+        # and the stream's emptied buffer still holds a page of memory (glibc shrinks a
+        # mapped block to one page, not to nothing): a finished file keeps only its
+        # name, times and count, so a recording split into files holds a bounded amount
+        # of memory however long it runs.
         f.writer = None
-        f.channels.clear()
-        f.schemas.clear()
+        f.stream = None
+        f.channels = {}
+        f.schemas = {}
+        if f.start is not None:
+            self._finished_start = (f.start if self._finished_start is None
+                                    else min(self._finished_start, f.start))
+        self._finished_end = max(self._finished_end, f.end)
+        names, entries = self._yaml_file_entries(f)
+        self._finished_names += names
+        self._finished_entries += entries
 
     def close(self) -> None:
         """Finalise: index and summary in the last file, metadata.yaml complete."""
@@ -374,11 +392,35 @@ class BagRecorder:
 
     # -- metadata.yaml ------------------------------------------------------------------
 
+    @staticmethod
+    def _file_entry(f: _File) -> dict:
+        return {
+            "path": f.name,
+            "starting_time": {"nanoseconds_since_epoch": f.start or 0},
+            "duration": {"nanoseconds": max(0, f.end - (f.start or 0))},
+            "message_count": f.count,
+        }
+
+    @staticmethod
+    def _dump(info: dict) -> str:
+        return yaml.dump({"rosbag2_bagfile_information": info}, Dumper=SAFE_DUMPER,
+                         sort_keys=False)
+
+    def _yaml_file_entries(self, f: _File) -> tuple[str, str]:
+        """metadata.yaml's lines for ``f``: its item in relative_file_paths, and in files."""
+        text = self._dump({"relative_file_paths": [f.name], "files": [self._file_entry(f)]})
+        lines = text.splitlines(keepends=True)
+        at = lines.index(_FILES_KEY)
+        return "".join(lines[2:at]), "".join(lines[at + 1:])
+
     def _write_metadata_yaml(self, state: str) -> None:
         self._yaml_written = time.monotonic()
-        starts = [f.start for f in self.files if f.start is not None]
+        f = self.current
+        open_file = f if f.stream is not None else None
+        starts = [s for s in (self._finished_start, open_file and open_file.start)
+                  if s is not None]
         start = min(starts) if starts else 0
-        end = max((f.end for f in self.files), default=0)
+        end = max(self._finished_end, open_file.end if open_file else 0)
         info = {
             "version": 9,
             "storage_identifier": "mcap",
@@ -395,18 +437,23 @@ class BagRecorder:
             } for topic, kind in self.topics.items()],
             "compression_format": "",
             "compression_mode": "",
-            "relative_file_paths": [f.name for f in self.files],
-            "files": [{
-                "path": f.name,
-                "starting_time": {"nanoseconds_since_epoch": f.start or 0},
-                "duration": {"nanoseconds": max(0, f.end - (f.start or 0))},
-                "message_count": f.count,
-            } for f in self.files],
+            "relative_file_paths": [open_file.name] if open_file else [],
+            "files": [self._file_entry(open_file)] if open_file else [],
             "custom_data": {"bearing_sim.state": state, "bearing_sim.version": __version__},
             "ros_distro": "jazzy",
         }
-        text = yaml.dump({"rosbag2_bagfile_information": info}, Dumper=SAFE_DUMPER,
-                         sort_keys=False)
+        text = self._dump(info)
+        if self._finished_names:
+            # The finished files' lines go first in both lists (the open file is last).
+            # An empty list dumps as "key: []"; a list with the open file as "key:" and
+            # its items below.
+            if open_file:
+                text = text.replace(_NAMES_KEY, _NAMES_KEY + self._finished_names, 1)
+                text = text.replace(_FILES_KEY, _FILES_KEY + self._finished_entries, 1)
+            else:
+                text = text.replace("  relative_file_paths: []\n",
+                                    _NAMES_KEY + self._finished_names, 1)
+                text = text.replace("  files: []\n", _FILES_KEY + self._finished_entries, 1)
         tmp = self.path / ".metadata.yaml.tmp"
         try:
             tmp.write_text(text)
@@ -416,6 +463,10 @@ class BagRecorder:
             # metadata.yaml stays, and the MCAP files are authoritative.
             if tmp.exists():
                 tmp.unlink()
+
+
+_NAMES_KEY = "  relative_file_paths:\n"
+_FILES_KEY = "  files:\n"
 
 
 def recording_metadata(config, *, source: str, node: str, start_sample: int = 0,
