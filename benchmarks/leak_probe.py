@@ -14,7 +14,9 @@ first tenth) in MB per 180,000 blocks. Modes:
 - ``record-sync``: recorded by a ``RecordingSink`` on this thread (files split at
   ``--max-bytes``, the node's 1 GiB by default; finished ones deleted as it goes);
 - ``record``: the same behind the node's ``ThreadedSink`` writer thread;
-- ``rerun``: a ``RerunSink`` serving on 127.0.0.1 behind its writer thread.
+- ``rerun``: a ``RerunSink`` serving on 127.0.0.1 behind its writer thread;
+- ``rerun-save``: the same sink saving to an ``.rrd`` file instead (no server, no
+  network stream), deleted as it goes.
 """
 
 from __future__ import annotations
@@ -40,7 +42,7 @@ from bearing_sim_ros.io.recorder import BagRecorder, RecordingSink, recording_me
 from bearing_sim_ros.io.sink_thread import ThreadedSink  # noqa: E402
 from bearing_sim_ros.rig import Rig  # noqa: E402
 
-MODES = ("none", "cdr", "record-sync", "record", "rerun")
+MODES = ("none", "cdr", "record-sync", "record", "rerun", "rerun-save")
 
 
 def memory() -> dict:
@@ -99,6 +101,10 @@ def main() -> None:
             from bearing_sim_ros.io.rerun_sink import RerunSink
             sinks.append(ThreadedSink(RerunSink(cfg, "serve", "", port=9893, web_port=9894),
                                       name="rr"))
+        rrd = Path(tmp) / "probe.rrd"
+        if a.mode == "rerun-save":
+            from bearing_sim_ros.io.rerun_sink import RerunSink
+            sinks.append(ThreadedSink(RerunSink(cfg, "save", str(rrd)), name="rr"))
         samples = []
         for i in range(a.blocks + 1):
             block = dataclasses.replace(pool[i % len(pool)], seq=i, start=i * n)
@@ -110,6 +116,8 @@ def main() -> None:
                 if hasattr(s, "set_truth"):         # as the node calls them
                     s.set_truth(truth)
                 s.write(block, out)
+            if rrd.exists() and i % 500 == 0:
+                os.truncate(rrd, 0)         # the file stays open: keep the disk empty
             if bag.exists() and i % 500 == 0:
                 for f in sorted(bag.glob("*.mcap"), key=lambda f: f.stat().st_mtime)[:-1]:
                     f.unlink()
@@ -117,6 +125,10 @@ def main() -> None:
                 for s in sinks:
                     if hasattr(s, "drain"):
                         s.drain()
+                    if a.mode.startswith("rerun"):
+                        # The SDK queues what it has not yet sent or written: faster than
+                        # real time that queue would grow, so empty it before measuring.
+                        s.flush(timeout=60.0)
                 before = memory()
                 if trim is not None:
                     trim(0)

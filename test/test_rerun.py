@@ -13,6 +13,10 @@ from bearing_sim_ros.simulation import Session, concatenate
 from conftest import PAPER, paper_config
 
 
+#: How an .rrd with rerun's footer ends (rerun-sdk 0.41: the footer's magic and version).
+RRD_FOOTER_END = b"RRF2FOOT\x01\x00\x00\x00"
+
+
 def read_rrd(path):
     import rerun as rr
     # Keep every object alive until the query has run (the reader's context lives in them).
@@ -176,3 +180,12 @@ def test_node_saves_the_dashboard(tmp_path):
     table = read_rrd(path)
     n = len(column(table, "signals/right/accel", "Scalars", "scalars"))
     assert blocks * 960 // 8 - 960 <= n <= (blocks + 1) * 960 // 8
+    # The node runs unbounded, so its file has no footer: the SDK would hold the footer's
+    # manifest of every chunk in memory (about 4 MB per 1,000 blocks) until the end.
+    assert not path.read_bytes().endswith(RRD_FOOTER_END)
+
+
+def test_a_bounded_run_saves_the_footer(full_rate_rrd):
+    # simulate ends, so its .rrd keeps rerun's footer (random access in the viewer).
+    path, _ = full_rate_rrd
+    assert path.read_bytes().endswith(RRD_FOOTER_END)

@@ -206,13 +206,19 @@ class RerunSink:
         batch: blocks sent per ``send_columns`` call.
         recording_id: ties several processes' data into one recording.
         memory_limit: server buffer for late viewers (serve).
+        footer: end a saved ``.rrd`` with rerun's footer, a manifest of every chunk
+            (save). The SDK holds that manifest in memory until the file closes,
+            about 4 MB per 1,000 blocks of the dashboard, so a sink that runs
+            unbounded (the live node) passes False; ``rerun rrd optimize`` adds a
+            footer afterwards.
         allow_remote: let connect mode reach a viewer that is not on loopback.
     """
 
     def __init__(self, config, mode: str, target: str = "", *, port: int = 9876,
                  web_port: int = 0, decimation: int = 8, batch: int = 10,
                  recording_id: str | None = None, memory_limit: str = "512MiB",
-                 application_id: str = "bearing_sim", allow_remote: bool = False):
+                 application_id: str = "bearing_sim", allow_remote: bool = False,
+                 footer: bool = True):
         if mode not in MODES or mode == "off":
             raise RerunError(f"rerun = {mode!r}: one of save, serve, connect (or off for none)")
         if decimation < 1:
@@ -245,7 +251,7 @@ class RerunSink:
                 raise RerunError(f"cannot write {target!r}: directory {str(parent)!r} does not "
                                  "exist")
             self.path = str(target)
-            self.rec.save(self.path, default_blueprint=blueprint)
+            self.rec.save(self.path, default_blueprint=blueprint, write_footer=footer)
         elif mode == "connect":
             self.url = url
             self.rec.connect_grpc(self.url, default_blueprint=blueprint)

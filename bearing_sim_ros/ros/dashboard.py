@@ -51,7 +51,10 @@ class Dashboard:
         self._generation += 1
         generation = self._generation
         kwargs = dict(port=c.rerun_port, web_port=c.rerun_web_port,
-                      decimation=c.rerun_decimation, allow_remote=c.rerun_allow_remote)
+                      decimation=c.rerun_decimation, allow_remote=c.rerun_allow_remote,
+                      # The node runs unbounded: a saved .rrd without rerun's footer,
+                      # whose chunk manifest would grow in memory for as long as it runs.
+                      footer=False)
         closing = [t for t in self._threads if t.name == "rerun-close" and t.is_alive()]
 
         def open_sink():
