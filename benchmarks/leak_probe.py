@@ -16,7 +16,8 @@ first tenth) in MB per 180,000 blocks. Modes:
 - ``record``: the same behind the node's ``ThreadedSink`` writer thread;
 - ``rerun``: a ``RerunSink`` serving on 127.0.0.1 behind its writer thread;
 - ``rerun-save``: the same sink saving to an ``.rrd`` file instead (no server, no
-  network stream), deleted as it goes.
+  network stream), emptied as it goes; without rerun's footer, as the node saves,
+  unless ``--footer`` (whose chunk manifest the SDK holds in memory to the end).
 """
 
 from __future__ import annotations
@@ -76,6 +77,8 @@ def main() -> None:
     p.add_argument("mode", choices=MODES)
     p.add_argument("--blocks", type=int, default=100_000)
     p.add_argument("--every", type=int, default=5_000)
+    p.add_argument("--footer", action="store_true",
+                   help="rerun-save: keep rerun's footer (as simulate --rrd does)")
     p.add_argument("--max-bytes", type=int, default=1 << 30,
                    help="split the recording into files of this size (record_max_bytes)")
     a = p.parse_args()
@@ -104,7 +107,7 @@ def main() -> None:
         rrd = Path(tmp) / "probe.rrd"
         if a.mode == "rerun-save":
             from bearing_sim_ros.io.rerun_sink import RerunSink
-            sinks.append(ThreadedSink(RerunSink(cfg, "save", str(rrd)), name="rr"))
+            sinks.append(ThreadedSink(RerunSink(cfg, "save", str(rrd), footer=a.footer), name="rr"))
         samples = []
         for i in range(a.blocks + 1):
             block = dataclasses.replace(pool[i % len(pool)], seq=i, start=i * n)
