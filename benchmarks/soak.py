@@ -1,6 +1,7 @@
 """Soak: the live node with every sink, for minutes or hours; RSS slope, gaps and overruns.
 
     .venv/bin/python benchmarks/soak.py --minutes 60 [--no-record] [--no-rerun]
+    .venv/bin/python benchmarks/soak.py --minutes 12 --real-time-factor 0   # as fast as it goes
 
 Starts ``bearing_sim_node`` on the paper's case in real time with recording
 (into a temporary directory; each finished 1 GiB file is deleted as the soak
@@ -9,7 +10,11 @@ goes, so the disk holds at most two) and rerun serving on
 seconds samples the node's RSS (from /proc), the blocks received and their
 ``seq`` gaps, and the node's overruns from ``/diagnostics``. It prints the
 samples as it goes, then the RSS slope after the warm-up (least squares, MB
-per hour), the gaps and the overruns per minute.
+per hour), the gaps and the overruns per minute. With ``--real-time-factor 0``
+the node runs as fast as it can (about 8x real time here), so an hour's
+180,000 blocks take minutes; the slope is then also given per 180,000 blocks
+the node published (from ``/diagnostics``). The subscriber may fall behind at
+that rate, so its gaps count there are its own, not the node's.
 """
 
 from __future__ import annotations
@@ -68,9 +73,12 @@ def main() -> None:
     p.add_argument("--every", type=float, default=30.0, help="s between samples")
     p.add_argument("--no-record", action="store_true")
     p.add_argument("--no-rerun", action="store_true")
+    p.add_argument("--real-time-factor", type=float, default=1.0,
+                   help="the node's real_time_factor (0 = as fast as it goes)")
     a = p.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
-        args = ["--ros-args", "--params-file", str(PAPER)]
+        args = ["--ros-args", "--params-file", str(PAPER),
+                "-p", f"real_time_factor:={a.real_time_factor!r}"]
         if not a.no_record:
             args += ["-p", f"record_path:={Path(tmp) / 'bag'}", "-p", f"record_root:={tmp}"]
         if not a.no_rerun:
@@ -82,7 +90,7 @@ def main() -> None:
         node = Node("soak_probe")
         qos = QoSProfile(reliability=ReliabilityPolicy.RELIABLE,
                          history=HistoryPolicy.KEEP_LAST, depth=200)
-        state = {"blocks": 0, "gaps": 0, "last": None, "overruns": 0}
+        state = {"blocks": 0, "gaps": 0, "last": None, "overruns": 0, "published": 0}
 
         def on_block(msg):
             seq = decode(msg).seq
@@ -95,6 +103,8 @@ def main() -> None:
             values = diagnostic_values(msg.status[0])
             if "overruns" in values:
                 state["overruns"] = int(values["overruns"])
+            if "blocks_published" in values:
+                state["published"] = int(values["blocks_published"])
 
         node.create_subscription(Float64MultiArray, "/bearing_sim/right/accel", on_block, qos)
         node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, 10)
@@ -111,10 +121,10 @@ def main() -> None:
                     recorded += prune(Path(tmp) / "bag")
                     t = (time.monotonic() - start) / 60.0
                     samples.append((t, rss_mb(node_proc.pid), state["blocks"], state["gaps"],
-                                    state["overruns"]))
+                                    state["overruns"], state["published"]))
                     print(f"  {t:7.2f} min: RSS {samples[-1][1]:7.1f} MB, blocks "
-                          f"{state['blocks']}, gaps {state['gaps']}, overruns "
-                          f"{state['overruns']}", flush=True)
+                          f"{state['blocks']} (published {state['published']}), gaps "
+                          f"{state['gaps']}, overruns {state['overruns']}", flush=True)
                     next_sample += a.every
         finally:
             stop(node_proc, timeout=30)
@@ -129,6 +139,10 @@ def main() -> None:
           f"{'rerun serve' if not a.no_rerun else ''}")
     print(f"  RSS {late[0, 1]:.1f} -> {late[-1, 1]:.1f} MB after {a.warmup:g} min of warm-up; "
           f"slope {slope:+.2f} MB per hour (least squares over {len(late)} samples)")
+    if a.real_time_factor != 1.0 and len(late) >= 3 and np.ptp(late[:, 5]) > 0:
+        per_blocks = np.polyfit(late[:, 5], late[:, 1], 1)[0] * 180_000
+        print(f"  at real_time_factor {a.real_time_factor:g}: {per_blocks:+.2f} MB per 180,000 "
+              f"blocks published (an hour in real time); {int(arr[-1, 5])} blocks published")
     if not a.no_record:
         print(f"  recorded {recorded / 1e9:.2f} GB (finished files deleted as it went)")
     print(f"  blocks {int(arr[-1, 2])}, seq gaps {int(arr[-1, 3])}, overruns "
