@@ -29,6 +29,7 @@ sys.path.insert(0, str(ROOT))
 
 from bearing_sim_ros.io import recorder  # noqa: E402
 from bearing_sim_ros.io.ros_types import TYPE_HASHES  # noqa: E402
+from revision import revision_tree  # noqa: E402 - benchmarks/revision.py
 
 #: Run in a tree's own process: a recording split into N files, then the time of one
 #: refresh (s, median of the writes), printed as JSON.
@@ -87,28 +88,19 @@ def split(tree: Path, files: int, writes: int) -> dict:
 
 
 def against(rev: str, counts: list[int], rounds: int, writes: int) -> None:
-    with tempfile.TemporaryDirectory() as tmp:
-        other = Path(tmp) / "rev"
-        subprocess.run(["git", "worktree", "add", "--detach", "-f", str(other), rev], cwd=ROOT,
-                       check=True, capture_output=True)
-        try:
-            label = subprocess.run(["git", "rev-parse", "--short", rev], cwd=ROOT, check=True,
-                                   capture_output=True, text=True).stdout.strip()
-            print(f"metadata.yaml refresh of a recording split into N files, this tree vs "
-                  f"{label}, median of {rounds} alternating rounds of {writes} refreshes:")
-            for n in counts:
-                got = {"new": [], "old": []}
-                for _ in range(rounds):
-                    for key, tree in (("new", ROOT), ("old", other)):
-                        got[key].append(split(tree, n, writes))
-                new, old = (statistics.median(r["s"] for r in got[k]) for k in ("new", "old"))
-                size = got["new"][0]["bytes"]
-                print(f"  {n:6d} files ({size / 1e3:8.1f} kB): {new * 1e3:8.2f} ms vs "
-                      f"{old * 1e3:8.2f} ms -> {old / new:6.1f}x faster; at one refresh a "
-                      f"second {new * 100:.2f} % vs {old * 100:.2f} % of a core", flush=True)
-        finally:
-            subprocess.run(["git", "worktree", "remove", "--force", str(other)], cwd=ROOT,
-                           capture_output=True)
+    with revision_tree(rev) as (other, label):
+        print(f"metadata.yaml refresh of a recording split into N files, this tree vs "
+              f"{label}, median of {rounds} alternating rounds of {writes} refreshes:")
+        for n in counts:
+            got = {"new": [], "old": []}
+            for _ in range(rounds):
+                for key, tree in (("new", ROOT), ("old", other)):
+                    got[key].append(split(tree, n, writes))
+            new, old = (statistics.median(r["s"] for r in got[k]) for k in ("new", "old"))
+            size = got["new"][0]["bytes"]
+            print(f"  {n:6d} files ({size / 1e3:8.1f} kB): {new * 1e3:8.2f} ms vs "
+                  f"{old * 1e3:8.2f} ms -> {old / new:6.1f}x faster; at one refresh a "
+                  f"second {new * 100:.2f} % vs {old * 100:.2f} % of a core", flush=True)
 
 
 def main() -> None:

@@ -48,6 +48,7 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 from bearing_sim_ros.io import messages  # noqa: E402
 from bearing_sim_ros.io.blocks import decode  # noqa: E402
 from bearing_sim_ros.ros.convert import MSG_CLASSES, diagnostic_values  # noqa: E402
+from revision import revision_tree  # noqa: E402 - benchmarks/revision.py
 
 PAPER = ROOT / "config" / "paper_jis6306.yaml"
 
@@ -122,32 +123,25 @@ def against(args) -> None:
     import statistics
     import tempfile
 
-    with tempfile.TemporaryDirectory() as tmp:
-        other = Path(tmp) / "rev"
-        subprocess.run(["git", "worktree", "add", "--detach", "-f", str(other), args.against],
-                       cwd=ROOT, check=True, capture_output=True)
-        try:
-            trees = {"this tree": None, args.against: other}
-            variants = {"plain": lambda d: []}
-            if args.full:
-                variants["MCAP + rerun serve"] = lambda d: [
-                    "-p", f"record_path:={Path(d) / 'bag'}",
-                    "-p", "rerun:=serve", "-p", "rerun_port:=9899"]
-            cpu = {(v, name): [] for v in variants for name in trees}
-            for r in range(args.rounds):
-                for v, extra in variants.items():
-                    for name, tree in trees.items():
-                        print(f"-- round {r + 1}, {v}, {name}")
-                        with tempfile.TemporaryDirectory() as d:
-                            cpu[v, name].append(measure(args, [*args.node_args, *extra(d)],
-                                                        tree=tree))
-            for v in variants:
-                new, old = (statistics.median(cpu[v, name]) for name in trees)
-                print(f"median CPU, {v}: this tree {new:.1f} %, {args.against} {old:.1f} % of "
-                      f"one core -> {new / old:.2f} of it")
-        finally:
-            subprocess.run(["git", "worktree", "remove", "--force", str(other)], cwd=ROOT,
-                           capture_output=True)
+    with revision_tree(args.against) as (other, _):
+        trees = {"this tree": None, args.against: other}
+        variants = {"plain": lambda d: []}
+        if args.full:
+            variants["MCAP + rerun serve"] = lambda d: [
+                "-p", f"record_path:={Path(d) / 'bag'}",
+                "-p", "rerun:=serve", "-p", "rerun_port:=9899"]
+        cpu = {(v, name): [] for v in variants for name in trees}
+        for r in range(args.rounds):
+            for v, extra in variants.items():
+                for name, tree in trees.items():
+                    print(f"-- round {r + 1}, {v}, {name}")
+                    with tempfile.TemporaryDirectory() as d:
+                        cpu[v, name].append(measure(args, [*args.node_args, *extra(d)],
+                                                    tree=tree))
+        for v in variants:
+            new, old = (statistics.median(cpu[v, name]) for name in trees)
+            print(f"median CPU, {v}: this tree {new:.1f} %, {args.against} {old:.1f} % of "
+                  f"one core -> {new / old:.2f} of it")
 
 
 def rigs(args) -> None:

@@ -32,6 +32,7 @@ from bearing_sim_ros.config import load_config  # noqa: E402
 from bearing_sim_ros.physics.defects import compression_drop, window_angle  # noqa: E402
 from bearing_sim_ros.physics.reference import ReferenceModel  # noqa: E402
 from bearing_sim_ros.simulation import Session, concatenate  # noqa: E402
+from revision import revision_tree  # noqa: E402 - benchmarks/revision.py
 
 PAPER = ROOT / "config" / "paper_jis6306.yaml"
 
@@ -190,37 +191,28 @@ def measure_tree(tree: Path, seconds: float) -> dict:
 
 def against(rev: str, rounds: int, seconds: float) -> None:
     """This tree and ``rev`` (a git worktree of it), measured in alternation."""
-    with tempfile.TemporaryDirectory() as tmp:
-        other = Path(tmp) / "rev"
-        subprocess.run(["git", "worktree", "add", "--detach", "-f", str(other), rev], cwd=ROOT,
-                       check=True, capture_output=True)
-        try:
-            label = subprocess.run(["git", "rev-parse", "--short", rev], cwd=ROOT, check=True,
-                                   capture_output=True, text=True).stdout.strip()
-            trees = {"this tree": ROOT, label: other}
-            for tree in trees.values():        # compile each tree's kernel cache first
-                measure_tree(tree, 1.0)
-            results = {name: [] for name in trees}
-            for r in range(rounds):
-                for name, tree in trees.items():
-                    results[name].append(measure_tree(tree, seconds))
-                    m = results[name][-1]
-                    print(f"  round {r + 1} {name:>9}: session {m['session']:5.1f}x real time, "
-                          f"simulate -d 10 --out {m['simulate']:.2f} s, first block "
-                          f"{m['first']:.2f} s", flush=True)
-            med = {name: {k: statistics.median(m[k] for m in rs) for k in rs[0]}
-                   for name, rs in results.items()}
-            new, old = med["this tree"], med[label]
-            print(f"median of {rounds} alternating rounds, one pinned core:")
-            print(f"  session            : {new['session']:.1f}x vs {old['session']:.1f}x real "
-                  f"time -> {new['session'] / old['session']:.2f}x faster")
-            print(f"  simulate -d 10 --out: {new['simulate']:.2f} s vs {old['simulate']:.2f} s "
-                  f"-> {old['simulate'] / new['simulate']:.2f}x faster")
-            print(f"  warm start to first block: {new['first']:.2f} s vs {old['first']:.2f} s "
-                  f"-> {new['first'] / old['first']:.2f} of it")
-        finally:
-            subprocess.run(["git", "worktree", "remove", "--force", str(other)], cwd=ROOT,
-                           capture_output=True)
+    with revision_tree(rev) as (other, label):
+        trees = {"this tree": ROOT, label: other}
+        for tree in trees.values():        # compile each tree's kernel cache first
+            measure_tree(tree, 1.0)
+        results = {name: [] for name in trees}
+        for r in range(rounds):
+            for name, tree in trees.items():
+                results[name].append(measure_tree(tree, seconds))
+                m = results[name][-1]
+                print(f"  round {r + 1} {name:>9}: session {m['session']:5.1f}x real time, "
+                      f"simulate -d 10 --out {m['simulate']:.2f} s, first block "
+                      f"{m['first']:.2f} s", flush=True)
+        med = {name: {k: statistics.median(m[k] for m in rs) for k in rs[0]}
+               for name, rs in results.items()}
+        new, old = med["this tree"], med[label]
+        print(f"median of {rounds} alternating rounds, one pinned core:")
+        print(f"  session            : {new['session']:.1f}x vs {old['session']:.1f}x real "
+              f"time -> {new['session'] / old['session']:.2f}x faster")
+        print(f"  simulate -d 10 --out: {new['simulate']:.2f} s vs {old['simulate']:.2f} s "
+              f"-> {old['simulate'] / new['simulate']:.2f}x faster")
+        print(f"  warm start to first block: {new['first']:.2f} s vs {old['first']:.2f} s "
+              f"-> {new['first'] / old['first']:.2f} of it")
 
 
 def print_profile(cfg, seconds: float) -> None:
