@@ -222,8 +222,6 @@ class BagRecorder:
         # file, so its cost stays flat however many files a long recording splits into.
         self._finished_names = ""
         self._finished_entries = ""
-        self._finished_start: int | None = None
-        self._finished_end = 0
         self._prepare_dir()
         self._open_file()
         self._write_metadata_yaml("recording")
@@ -374,10 +372,6 @@ class BagRecorder:
         f.stream = None
         f.channels = {}
         f.schemas = {}
-        if f.start is not None:
-            self._finished_start = (f.start if self._finished_start is None
-                                    else min(self._finished_start, f.start))
-        self._finished_end = max(self._finished_end, f.end)
         names, entries = self._yaml_file_entries(f)
         self._finished_names += names
         self._finished_entries += entries
@@ -415,12 +409,9 @@ class BagRecorder:
 
     def _write_metadata_yaml(self, state: str) -> None:
         self._yaml_written = time.monotonic()
-        f = self.current
-        open_file = f if f.stream is not None else None
-        starts = [s for s in (self._finished_start, open_file and open_file.start)
-                  if s is not None]
+        starts = [f.start for f in self.files if f.start is not None]
         start = min(starts) if starts else 0
-        end = max(self._finished_end, open_file.end if open_file else 0)
+        end = max((f.end for f in self.files), default=0)
         info = {
             "version": 9,
             "storage_identifier": "mcap",
@@ -437,23 +428,20 @@ class BagRecorder:
             } for topic, kind in self.topics.items()],
             "compression_format": "",
             "compression_mode": "",
-            "relative_file_paths": [open_file.name] if open_file else [],
-            "files": [self._file_entry(open_file)] if open_file else [],
+            "relative_file_paths": [],      # spliced in below
+            "files": [],
             "custom_data": {"bearing_sim.state": state, "bearing_sim.version": __version__},
             "ros_distro": "jazzy",
         }
+        # Both lists: the finished files' lines (dumped once each), then the open file's.
+        names, entries = self._finished_names, self._finished_entries
+        if self.current.stream is not None:
+            more = self._yaml_file_entries(self.current)
+            names, entries = names + more[0], entries + more[1]
         text = self._dump(info)
-        if self._finished_names:
-            # The finished files' lines go first in both lists (the open file is last).
-            # An empty list dumps as "key: []"; a list with the open file as "key:" and
-            # its items below.
-            if open_file:
-                text = text.replace(_NAMES_KEY, _NAMES_KEY + self._finished_names, 1)
-                text = text.replace(_FILES_KEY, _FILES_KEY + self._finished_entries, 1)
-            else:
-                text = text.replace("  relative_file_paths: []\n",
-                                    _NAMES_KEY + self._finished_names, 1)
-                text = text.replace("  files: []\n", _FILES_KEY + self._finished_entries, 1)
+        if names:
+            text = text.replace("  relative_file_paths: []\n", _NAMES_KEY + names, 1)
+            text = text.replace("  files: []\n", _FILES_KEY + entries, 1)
         tmp = self.path / ".metadata.yaml.tmp"
         try:
             tmp.write_text(text)
