@@ -181,7 +181,7 @@ def test_node_saves_the_dashboard(tmp_path):
     n = len(column(table, "signals/right/accel", "Scalars", "scalars"))
     assert blocks * 960 // 8 - 960 <= n <= (blocks + 1) * 960 // 8
     # The node runs unbounded, so its file has no footer: the SDK would hold the footer's
-    # manifest of every chunk in memory (about 4 MB per 1,000 blocks) until the end.
+    # manifest of every chunk in memory (2 to 4 MB per 1,000 blocks) until the end.
     assert not path.read_bytes().endswith(RRD_FOOTER_END)
 
 

@@ -208,7 +208,7 @@ class RerunSink:
         memory_limit: server buffer for late viewers (serve).
         footer: end a saved ``.rrd`` with rerun's footer, a manifest of every chunk
             (save). The SDK holds that manifest in memory until the file closes,
-            about 4 MB per 1,000 blocks of the dashboard, so a sink that runs
+            2 to 4 MB per 1,000 blocks of the dashboard, so a sink that runs
             unbounded (the live node) passes False; ``rerun rrd optimize`` adds a
             footer afterwards.
         allow_remote: let connect mode reach a viewer that is not on loopback.
