@@ -143,9 +143,9 @@ def retest(module: str, spec: dict, lane: Path, run_listed: bool = False) -> dic
     original = (lane / module).read_bytes()
     source_moved(module, record, lane)
     changed = 0
-    # As in a full run: a mutant whose tests run four times too long (an endless loop)
-    # is killed by its timeout.
-    timeout = max(30.0, 4.0 * record.get("baseline_s", 0.0) + 20.0)
+    # As in a full run: a mutant whose tests run far too long (an endless loop) is
+    # killed by its timeout.
+    timeout = record.get("timeout_s") or max(30.0, 4.0 * record.get("baseline_s", 0.0) + 20.0)
     for m in record["mutants"]:
         if m["outcome"] != "survived" or (m.get("listed") and not run_listed):
             continue
@@ -213,6 +213,17 @@ def source_moved(module: str, record: dict, lane: Path) -> None:
                            "run it again in full")
 
 
+def mutant_timeout(cold: float) -> float:
+    """The time (s) after which a mutant's tests count as hung, so killed.
+
+    ``cold`` is the unmutated subset's first run, which compiles the kernel as a
+    kernel mutant's run does. A mutant that loops for ever (a step of 1 * fs
+    instead of 1 / fs: about one kernel mutant in forty) costs the whole timeout;
+    twice the cold run and 10 s still leaves a loaded lane room.
+    """
+    return max(20.0, 2.0 * cold + 10.0)
+
+
 def run_module(module: str, spec: dict, exclude: list[str], lane: Path,
                shard: tuple[int, int] = (0, 1), resume: bool = False,
                run_listed: bool = False) -> dict:
@@ -227,14 +238,16 @@ def run_module(module: str, spec: dict, exclude: list[str], lane: Path,
         source_moved(module, before, lane)
     env, command = lane_env(lane), test_command(spec, lane)
     # The unmutated subset, twice: the first run fills the numba cache.
+    times = []
     for _ in range(2):
         t0 = time.monotonic()
         res = subprocess.run(command, shell=True, cwd=lane, env=env, capture_output=True,
                              text=True)
-        baseline = time.monotonic() - t0
+        times.append(time.monotonic() - t0)
     if res.returncode != 0:
         raise RuntimeError(f"{module}: its tests fail unmutated:\n{res.stdout[-3000:]}")
-    timeout = max(30.0, 4.0 * baseline + 20.0)
+    cold, baseline = times
+    timeout = mutant_timeout(cold)
     cfg = lane / "cosmic-ray.toml"
     exclude_toml = ", ".join(json.dumps(e) for e in exclude)
     cfg.write_text(f'''[cosmic-ray]
@@ -272,7 +285,8 @@ exclude-operators = [{exclude_toml}]
                        capture_output=True)
     mutants, pending = outcomes(module, lane, db)
     record = {"module": module, "target": spec.get("target", 80), "tests": spec["tests"],
-              "baseline_s": round(baseline, 2), "wall_s": round(time.monotonic() - t0, 1),
+              "baseline_s": round(baseline, 2), "timeout_s": round(timeout),
+              "wall_s": round(time.monotonic() - t0, 1),
               "mutants": mutants}
     if before is not None:
         # Shards of a resumed run each carry the earlier mutants once between them.
@@ -310,6 +324,7 @@ def outcomes(module: str, lane: Path, db: Path) -> tuple[list[dict], int]:
             "line": before if before is not None else source[row - 1].strip(),
             "outcome": result["test_outcome"] or result["worker_outcome"],
             **({"listed": True} if result.get("output") == LISTED else {}),
+            **({"timed_out": True} if result.get("output") == "timeout" else {}),
             "diff": "\n".join(d for d in (result.get("diff") or "").splitlines()
                               if d.startswith(("+", "-")) and not d.startswith(("+++", "---"))),
         })
@@ -350,6 +365,8 @@ def merge(records: list[dict]) -> dict:
             out["mutants"].append(m)
     out["mutants"].sort(key=lambda m: (m["line_no"], m["operator"], m["occurrence"]))
     out["baseline_s"] = max(r["baseline_s"] for r in records)
+    if all("timeout_s" in r for r in records):
+        out["timeout_s"] = max(r["timeout_s"] for r in records)
     out["wall_s"] = max(r["wall_s"] for r in records)
     if len(records) > 1:
         out["shards"] = len(records)
