@@ -217,11 +217,12 @@ def mutant_timeout(cold: float) -> float:
     """The time (s) after which a mutant's tests count as hung, so killed.
 
     ``cold`` is the unmutated subset's first run, which compiles the kernel as a
-    kernel mutant's run does. A mutant that loops for ever (a step of 1 * fs
-    instead of 1 / fs: about one kernel mutant in forty) costs the whole timeout;
-    twice the cold run and 10 s still leaves a loaded lane room.
+    kernel mutant's run does, and no mutant that ends runs longer than that, since
+    ``-x`` stops at its first failure. A mutant that loops for ever (a step of
+    1 * fs instead of 1 / fs: about one kernel mutant in twenty) costs the whole
+    timeout; half as long again and 5 s leaves a loaded lane room.
     """
-    return max(20.0, 2.0 * cold + 10.0)
+    return max(15.0, 1.5 * cold + 5.0)
 
 
 def run_module(module: str, spec: dict, exclude: list[str], lane: Path,
