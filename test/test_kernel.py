@@ -40,6 +40,26 @@ def random_state(model, scale):
     return y
 
 
+@pytest.mark.parametrize("writable,preset,xdg,expected", [
+    (False, None, "/x/cache", "/x/cache/bearing_sim_ros/numba"),
+    (False, None, None, os.path.join(os.path.expanduser("~"), ".cache", "bearing_sim_ros",
+                                     "numba")),
+    (False, "/mine", "/x/cache", "/mine"),
+    (True, None, "/x/cache", None),
+])
+def test_compiled_code_is_cached_in_the_users_cache_when_the_package_is_read_only(
+        monkeypatch, writable, preset, xdg, expected):
+    here = os.path.dirname(os.path.abspath(kernel.__file__))
+    monkeypatch.setattr(os, "access", lambda path, mode: writable if path == here else True)
+    for name, value in (("NUMBA_CACHE_DIR", preset), ("XDG_CACHE_HOME", xdg)):
+        if value is None:
+            monkeypatch.delenv(name, raising=False)
+        else:
+            monkeypatch.setenv(name, value)
+    kernel._cache_dir_fallback()
+    assert os.environ.get("NUMBA_CACHE_DIR") == expected
+
+
 @pytest.mark.parametrize("bearing", ["left", "right"])
 def test_right_hand_side_equals_the_reference_transcription(bearing):
     # Unequal journals, so no two parameters of the equations are the same number.
@@ -71,6 +91,124 @@ def test_right_hand_side_equals_the_reference_transcription(bearing):
                               + r.shaft_stiffness * (y[col] - y[2 + col % 2])
                               + (mass * r.gravity if col % 2 else 0.0))
             assert force[j] == pytest.approx(expected_force, rel=1e-9, abs=1e-6)
+
+
+def exact_edge_times(h, r0, rb, ra, period, width):
+    """Every tau in (0, h) where r0 + rb tau + ra tau^2 / 2 = edge + m period (numpy roots)."""
+    r1 = r0 + h * (rb + 0.5 * ra * h)
+    lo, hi = min(r0, r1), max(r0, r1)
+    times = []
+    for edge in (0.0, width):
+        for m in range(math.floor((lo - edge) / period), math.ceil((hi - edge) / period) + 1):
+            for tau in np.roots([0.5 * ra, rb, r0 - edge - m * period]):
+                if abs(tau.imag) < 1e-30 and 0.0 < tau.real < h:
+                    times.append(tau.real)
+    return np.sort(times)
+
+
+def test_break_times_are_the_roots_of_the_phase_quadratic():
+    """Window edges within one sample, for rows that speed up, slow down or run backwards,
+    on every ball or on one, against the roots of each ball's phase quadratic."""
+    found = sum(check_breaks(np.random.default_rng(seed)) for seed in range(12))
+    assert found >= 30
+
+
+def check_breaks(rng):
+    nb, h = 8, 1.0 / FS
+    ball_phase = 2 * math.pi * np.arange(nb) / nb
+    rows = 5
+    period = rng.choice([math.pi, 2 * math.pi], rows)
+    width = rng.uniform(0.01, 0.3, rows) * period
+    rate = rng.choice([-1, 1], rows) * rng.uniform(1e4, 6e4, rows)     # rad/s
+    # Large curvatures (so the quadratic term moves the roots), but the phase keeps
+    # its direction within the sample, as any speed profile does in 1/FS.
+    curv = -rate / h * rng.uniform(-0.9, 0.9, rows)
+    phase = rng.uniform(0, 1, rows) * period
+    d_ball = np.where(rng.random(rows) < 0.5, -1, rng.integers(0, nb, rows)).astype(np.int64)
+    d_g = np.where(period < 4, 0.0, 1.0)
+    # The kernel reuses one scratch buffer for every sample: stale entries (here later
+    # than any break) past the ones found must not leak into the sort.
+    out = np.full(kernel.MAX_BREAKS, 1.0)
+    n = kernel._breaks(h, nb, ball_phase, phase, rate, curv, np.zeros(rows, np.int64), d_ball,
+                       d_g, period, width, out)
+    expected = []
+    for k in range(rows):
+        for i in range(nb):
+            if d_ball[k] >= 0 and d_ball[k] != i:
+                continue
+            expected.extend(exact_edge_times(h, phase[k] + d_g[k] * ball_phase[i], rate[k],
+                                             curv[k], period[k], width[k]))
+    expected = np.sort(expected)
+    assert n == expected.size
+    assert out[:n] == pytest.approx(expected, rel=1e-9, abs=1e-18)
+    assert np.all(np.diff(out[:n]) >= 0)
+    return n
+
+
+def test_the_short_angle_step_is_cos_and_sin_to_rounding():
+    rng = np.random.default_rng(3)
+    for theta0, d in zip(rng.uniform(0, 2 * np.pi, 400), rng.uniform(-0.0199, 0.0199, 400)):
+        c, s = kernel._rotate(math.cos(theta0), math.sin(theta0), theta0, d)
+        assert abs(c - math.cos(theta0 + d)) < 1e-15 and abs(s - math.sin(theta0 + d)) < 1e-15
+    c, s = kernel._rotate(math.cos(1.0), math.sin(1.0), 1.0, 0.5)   # a long step: libm's
+    assert (c, s) == (math.cos(1.5), math.sin(1.5))
+
+
+def test_each_segment_gets_the_drops_of_the_windows_open_at_its_middle():
+    """Per ball, a drop while its phase at tau (phase + rate tau + curv tau^2 / 2, plus its
+    own offset) lies in [0, width] mod the period; on its bearing only, the largest of
+    the rows that cover it, and for a ball row on that one ball only."""
+    rng = np.random.default_rng(8)
+    nb = 8
+    ball_phase = 2 * math.pi * np.arange(nb) / nb
+    hits = 0
+    for _ in range(200):
+        rows = 4
+        period = rng.choice([math.pi, 2 * math.pi], rows)
+        width = rng.uniform(0.2, 1.5, rows)
+        phase = rng.uniform(0, 1, rows) * period
+        rate = rng.uniform(-3e4, 3e4, rows)
+        curv = rng.uniform(-1e8, 1e8, rows)
+        bearing = rng.integers(0, 2, rows).astype(np.int64)
+        ball = np.where(rng.random(rows) < 0.5, -1, rng.integers(0, nb, rows)).astype(np.int64)
+        g = np.where(period < 4, 0.0, 1.0)
+        u = rng.uniform(1e-6, 5e-6, rows)
+        tau = rng.uniform(0, 1 / FS)
+        u_left, u_right = np.full(nb, 9.0), np.full(nb, 9.0)
+        kernel._set_drops(tau, nb, ball_phase, phase, rate, curv, bearing, ball, g, period,
+                          width, u, u_left, u_right)
+        want = np.zeros((2, nb))
+        for k in range(rows):
+            for i in range(nb):
+                if ball[k] >= 0 and ball[k] != i:
+                    continue
+                rho = phase[k] + rate[k] * tau + 0.5 * curv[k] * tau ** 2 + g[k] * ball_phase[i]
+                if np.mod(rho, period[k]) <= width[k]:
+                    want[bearing[k], i] = max(want[bearing[k], i], u[k])
+        assert np.array_equal(u_left, want[0]) and np.array_equal(u_right, want[1])
+        hits += np.count_nonzero(want)
+    assert hits > 300
+
+
+def test_angles_inside_a_sample_follow_the_speed_quadratic():
+    rng = np.random.default_rng(11)
+    nb = 8
+    co = np.cos(2 * math.pi * np.arange(nb) / nb)
+    so = np.sin(2 * math.pi * np.arange(nb) / nb)
+    c, s = np.empty(nb), np.empty(nb)
+    for _ in range(200):
+        phi0, phic0 = rng.uniform(0, 2 * math.pi, 2)
+        w0, a0 = rng.uniform(0, 1000), rng.uniform(-1e6, 1e6)
+        wc0, ac0 = 0.38 * w0, 0.38 * a0
+        tau = rng.uniform(0, 1 / FS)
+        cph, sph, w = kernel._trig_at(tau, phi0, math.cos(phi0), math.sin(phi0), w0, a0,
+                                      phic0, math.cos(phic0), math.sin(phic0), wc0, ac0,
+                                      co, so, c, s, nb)
+        phi = phi0 + w0 * tau + 0.5 * a0 * tau ** 2
+        cage = phic0 + wc0 * tau + 0.5 * ac0 * tau ** 2 + 2 * math.pi * np.arange(nb) / nb
+        assert abs(cph - math.cos(phi)) < 1e-15 and abs(sph - math.sin(phi)) < 1e-15
+        assert w == pytest.approx(w0 + a0 * tau, rel=1e-15, abs=1e-12)
+        assert np.max(np.abs(c - np.cos(cage))) < 2e-15 and np.max(np.abs(s - np.sin(cage))) < 2e-15
 
 
 def test_unbalance_and_static_load_under_angular_acceleration():
@@ -172,78 +310,6 @@ def test_drops_switch_exactly_at_the_window_edges_during_a_ramp():
     assert np.all(np.min(np.abs(big[:, None] - edges[None, :]), axis=1) <= 1)
 
 
-@pytest.mark.parametrize("writable,preset,xdg,expected", [
-    (False, None, "/x/cache", "/x/cache/bearing_sim_ros/numba"),
-    (False, None, None, os.path.join(os.path.expanduser("~"), ".cache", "bearing_sim_ros",
-                                     "numba")),
-    (False, "/mine", "/x/cache", "/mine"),
-    (True, None, "/x/cache", None),
-])
-def test_compiled_code_is_cached_in_the_users_cache_when_the_package_is_read_only(
-        monkeypatch, writable, preset, xdg, expected):
-    here = os.path.dirname(os.path.abspath(kernel.__file__))
-    monkeypatch.setattr(os, "access", lambda path, mode: writable if path == here else True)
-    for name, value in (("NUMBA_CACHE_DIR", preset), ("XDG_CACHE_HOME", xdg)):
-        if value is None:
-            monkeypatch.delenv(name, raising=False)
-        else:
-            monkeypatch.setenv(name, value)
-    kernel._cache_dir_fallback()
-    assert os.environ.get("NUMBA_CACHE_DIR") == expected
-
-
-def exact_edge_times(h, r0, rb, ra, period, width):
-    """Every tau in (0, h) where r0 + rb tau + ra tau^2 / 2 = edge + m period (numpy roots)."""
-    r1 = r0 + h * (rb + 0.5 * ra * h)
-    lo, hi = min(r0, r1), max(r0, r1)
-    times = []
-    for edge in (0.0, width):
-        for m in range(math.floor((lo - edge) / period), math.ceil((hi - edge) / period) + 1):
-            for tau in np.roots([0.5 * ra, rb, r0 - edge - m * period]):
-                if abs(tau.imag) < 1e-30 and 0.0 < tau.real < h:
-                    times.append(tau.real)
-    return np.sort(times)
-
-
-def test_break_times_are_the_roots_of_the_phase_quadratic():
-    """Window edges within one sample, for rows that speed up, slow down or run backwards,
-    on every ball or on one, against the roots of each ball's phase quadratic."""
-    found = sum(check_breaks(np.random.default_rng(seed)) for seed in range(12))
-    assert found >= 30
-
-
-def check_breaks(rng):
-    nb, h = 8, 1.0 / FS
-    ball_phase = 2 * math.pi * np.arange(nb) / nb
-    rows = 5
-    period = rng.choice([math.pi, 2 * math.pi], rows)
-    width = rng.uniform(0.01, 0.3, rows) * period
-    rate = rng.choice([-1, 1], rows) * rng.uniform(1e4, 6e4, rows)     # rad/s
-    # Large curvatures (so the quadratic term moves the roots), but the phase keeps
-    # its direction within the sample, as any speed profile does in 1/FS.
-    curv = -rate / h * rng.uniform(-0.9, 0.9, rows)
-    phase = rng.uniform(0, 1, rows) * period
-    d_ball = np.where(rng.random(rows) < 0.5, -1, rng.integers(0, nb, rows)).astype(np.int64)
-    d_g = np.where(period < 4, 0.0, 1.0)
-    # The kernel reuses one scratch buffer for every sample: stale entries (here later
-    # than any break) past the ones found must not leak into the sort.
-    out = np.full(kernel.MAX_BREAKS, 1.0)
-    n = kernel._breaks(h, nb, ball_phase, phase, rate, curv, np.zeros(rows, np.int64), d_ball,
-                       d_g, period, width, out)
-    expected = []
-    for k in range(rows):
-        for i in range(nb):
-            if d_ball[k] >= 0 and d_ball[k] != i:
-                continue
-            expected.extend(exact_edge_times(h, phase[k] + d_g[k] * ball_phase[i], rate[k],
-                                             curv[k], period[k], width[k]))
-    expected = np.sort(expected)
-    assert n == expected.size
-    assert out[:n] == pytest.approx(expected, rel=1e-9, abs=1e-18)
-    assert np.all(np.diff(out[:n]) >= 0)
-    return n
-
-
 def test_every_output_column_holds_what_its_name_says():
     cfg = paper_config(**{"rotor.bearing_mass_left": 6.0, "rotor.bearing_mass_right": 3.0})
     session = Session(cfg)
@@ -262,72 +328,6 @@ def test_every_output_column_holds_what_its_name_says():
         assert row[O[name]] == pytest.approx(force[i], rel=1e-12)
     assert (row[O["shaft_angle"]], row[O["shaft_speed"]], row[O["cage_angle"]]) == (
         5.9, 300.0, 6.1)
-
-
-def test_the_short_angle_step_is_cos_and_sin_to_rounding():
-    rng = np.random.default_rng(3)
-    for theta0, d in zip(rng.uniform(0, 2 * np.pi, 400), rng.uniform(-0.0199, 0.0199, 400)):
-        c, s = kernel._rotate(math.cos(theta0), math.sin(theta0), theta0, d)
-        assert abs(c - math.cos(theta0 + d)) < 1e-15 and abs(s - math.sin(theta0 + d)) < 1e-15
-    c, s = kernel._rotate(math.cos(1.0), math.sin(1.0), 1.0, 0.5)   # a long step: libm's
-    assert (c, s) == (math.cos(1.5), math.sin(1.5))
-
-
-def test_each_segment_gets_the_drops_of_the_windows_open_at_its_middle():
-    """Per ball, a drop while its phase at tau (phase + rate tau + curv tau^2 / 2, plus its
-    own offset) lies in [0, width] mod the period; on its bearing only, the largest of
-    the rows that cover it, and for a ball row on that one ball only."""
-    rng = np.random.default_rng(8)
-    nb = 8
-    ball_phase = 2 * math.pi * np.arange(nb) / nb
-    hits = 0
-    for _ in range(200):
-        rows = 4
-        period = rng.choice([math.pi, 2 * math.pi], rows)
-        width = rng.uniform(0.2, 1.5, rows)
-        phase = rng.uniform(0, 1, rows) * period
-        rate = rng.uniform(-3e4, 3e4, rows)
-        curv = rng.uniform(-1e8, 1e8, rows)
-        bearing = rng.integers(0, 2, rows).astype(np.int64)
-        ball = np.where(rng.random(rows) < 0.5, -1, rng.integers(0, nb, rows)).astype(np.int64)
-        g = np.where(period < 4, 0.0, 1.0)
-        u = rng.uniform(1e-6, 5e-6, rows)
-        tau = rng.uniform(0, 1 / FS)
-        u_left, u_right = np.full(nb, 9.0), np.full(nb, 9.0)
-        kernel._set_drops(tau, nb, ball_phase, phase, rate, curv, bearing, ball, g, period,
-                          width, u, u_left, u_right)
-        want = np.zeros((2, nb))
-        for k in range(rows):
-            for i in range(nb):
-                if ball[k] >= 0 and ball[k] != i:
-                    continue
-                rho = phase[k] + rate[k] * tau + 0.5 * curv[k] * tau ** 2 + g[k] * ball_phase[i]
-                if np.mod(rho, period[k]) <= width[k]:
-                    want[bearing[k], i] = max(want[bearing[k], i], u[k])
-        assert np.array_equal(u_left, want[0]) and np.array_equal(u_right, want[1])
-        hits += np.count_nonzero(want)
-    assert hits > 300
-
-
-def test_angles_inside_a_sample_follow_the_speed_quadratic():
-    rng = np.random.default_rng(11)
-    nb = 8
-    co = np.cos(2 * math.pi * np.arange(nb) / nb)
-    so = np.sin(2 * math.pi * np.arange(nb) / nb)
-    c, s = np.empty(nb), np.empty(nb)
-    for _ in range(200):
-        phi0, phic0 = rng.uniform(0, 2 * math.pi, 2)
-        w0, a0 = rng.uniform(0, 1000), rng.uniform(-1e6, 1e6)
-        wc0, ac0 = 0.38 * w0, 0.38 * a0
-        tau = rng.uniform(0, 1 / FS)
-        cph, sph, w = kernel._trig_at(tau, phi0, math.cos(phi0), math.sin(phi0), w0, a0,
-                                      phic0, math.cos(phic0), math.sin(phic0), wc0, ac0,
-                                      co, so, c, s, nb)
-        phi = phi0 + w0 * tau + 0.5 * a0 * tau ** 2
-        cage = phic0 + wc0 * tau + 0.5 * ac0 * tau ** 2 + 2 * math.pi * np.arange(nb) / nb
-        assert abs(cph - math.cos(phi)) < 1e-15 and abs(sph - math.sin(phi)) < 1e-15
-        assert w == pytest.approx(w0 + a0 * tau, rel=1e-15, abs=1e-12)
-        assert np.max(np.abs(c - np.cos(cage))) < 2e-15 and np.max(np.abs(s - np.sin(cage))) < 2e-15
 
 
 @pytest.mark.parametrize("divisor,per_sample", [(1.0, 1), (2.0, 2), (2.5, 3)])
