@@ -8,6 +8,7 @@ import io
 import logging
 import os
 import re
+import time
 
 import pyarrow.csv as pacsv
 import pyarrow.parquet as pq
@@ -27,12 +28,30 @@ DESIGN = (f"base: {ROOT}/config/paper_jis6306.yaml\nduration: 1.0\n"
           "grid:\n  speed.initial: [1000.0]\n  rotor.eccentricity: [1.0e-5, 2.0e-5, 1.0e-3]\n")
 
 
+class SteppedClock:
+    """The engine's ``time`` module, but perf_counter advances STEP s at every call, so
+    the wall time and the rate it reports are known exactly whatever the machine."""
+
+    STEP = 1.0
+
+    def __init__(self):
+        self.now = 0.0
+
+    def perf_counter(self):
+        self.now += self.STEP
+        return self.now
+
+    def __getattr__(self, name):
+        return getattr(time, name)
+
+
 @pytest.fixture(scope="module")
 def ran(tmp_path_factory):
     out = tmp_path_factory.mktemp("engine") / "out"
     design = loads_design(DESIGN, out.parent / "design.yaml")
     err = io.StringIO()
-    with contextlib.redirect_stderr(err):
+    with contextlib.redirect_stderr(err), pytest.MonkeyPatch.context() as mp:
+        mp.setattr(engine_module, "time", SteppedClock())
         summary = run_design(design, out, workers=1, progress=True)
     return design, out, summary, err.getvalue()
 
@@ -41,7 +60,8 @@ def test_the_summary_counts_the_runs_and_only_the_simulated_seconds_of_good_ones
     _, _, s, _ = ran
     assert (s.runs, s.ok, s.failed, s.skipped, s.workers) == (3, 2, 1, 0, 1)
     assert s.simulated == pytest.approx(2.0, abs=1e-12)      # the failed run's 1 s: not
-    assert 0.0 < s.wall < 600.0 and s.rate == pytest.approx(s.simulated / s.wall)
+    # The clock is read at the start, once per finished run and at the end.
+    assert s.wall == 4 * SteppedClock.STEP and s.rate == pytest.approx(s.simulated / s.wall)
 
 
 def test_the_progress_line_counts_the_runs_and_shows_the_rate(ran):
@@ -49,10 +69,9 @@ def test_the_progress_line_counts_the_runs_and_shows_the_rate(ran):
     last = err.replace("\r", "\n").strip().splitlines()[-1]
     assert re.search(r"\b3/3\b", last), last
     rate = float(re.search(r"([0-9.]+) sim s/s", last).group(1))
-    # Simulated seconds over the time since the start: at the last run, which is before
-    # the summary's end (so at least its rate, less the display's rounding), and after
-    # the cluster started (at least half a second).
-    assert s.rate - 0.05 <= rate <= 2.0 / 0.5
+    # Simulated seconds over the time since the start, at the last of the three runs:
+    # 2 s (the failed run's second does not count) over three clock steps.
+    assert rate == pytest.approx(2.0 / (3 * SteppedClock.STEP), abs=0.05)
 
 
 def test_a_design_whose_runs_are_all_done_starts_no_cluster(ran):
