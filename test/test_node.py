@@ -244,3 +244,106 @@ def test_type_changed_to_outer_lands_in_the_load_zone_and_an_unloaded_one_is_rep
         values = fault_status(truth[-1])
         assert values["loaded"] == "False" and values["load_zone_fraction"] == "0.0"
         assert rig.session.unloaded_faults()
+
+
+class _HandOver:
+    """A sink that notes the wall time at which each block is handed over, and its end."""
+
+    def __init__(self):
+        self.times = []
+
+    def write(self, block, out_messages):
+        self.times.append((time.monotonic(), block.start + block.n))
+
+    def close(self):
+        pass
+
+
+def test_each_block_goes_out_once_due_never_before_even_while_the_executor_is_idle():
+    """The pacing thread sleeps until a block's last sample is due in wall time and only then
+    publishes it. It does not need the executor: while the test thread holds it for a
+    second without spinning, 50 blocks still go out, each on time."""
+    handed = _HandOver()
+    with in_process_rig(real_time_factor=1.0) as (rig, probe, rec, spin):
+        rig.sinks.append(handed)
+        spin(lambda: len(handed.times) >= 5)
+        n0 = len(handed.times)
+        time.sleep(1.0)                          # no spinning at all
+        during = handed.times[n0:]
+        # Due times as the node defines them (design.md: a block is late by the time its
+        # last sample has been due); the anchor does not move here.
+        times = list(handed.times)
+        due = [rig._due_wall(end) for _, end in times]
+    n_after = rig.blocks_published
+    assert 45 <= len(during) <= 51, len(during)
+    late = np.array([t for t, _ in times]) - np.array(due)
+    assert late.min() >= 0.0                     # never before it is due
+    # Well within a block period (20 ms) at the median: a wake-up per block, on time.
+    assert np.median(late) < 0.005, np.median(late)
+    time.sleep(0.1)
+    assert rig.blocks_published == n_after       # closed: the pacing thread has stopped
+
+
+def test_real_time_factor_changes_apply_and_commands_get_through_at_full_speed():
+    """real_time_factor 2, then 0 (as fast as it goes), then 0.5, set while streaming. At 0
+    the pacing thread runs flat out, and a parameter set still gets in between two blocks."""
+    with in_process_rig(real_time_factor=1.0) as (rig, probe, rec, spin):
+        spin(lambda: rig.blocks_published >= 3)
+
+        def rate(seconds):
+            s0, w0 = rig.session.time, time.monotonic()
+            spin(lambda: time.monotonic() > w0 + seconds, timeout=seconds + 5)
+            return (rig.session.time - s0) / (time.monotonic() - w0)
+
+        def set_rtf(value):
+            started = time.monotonic()
+            (result,) = set_params(probe, spin, [Parameter("real_time_factor", value=value)])
+            assert result.successful, result.reason
+            return time.monotonic() - started
+
+        set_rtf(2.0)
+        assert rate(1.0) == pytest.approx(2.0, rel=0.1)
+        set_rtf(0.0)
+        assert rate(0.3) > 4.0                   # the paper case runs some 20-40x real time
+        assert set_rtf(0.5) < 2.0                # the set waited at most for a block or two
+        rate(0.1)                                # the change is in effect from here on
+        assert rate(1.0) == pytest.approx(0.5, rel=0.1)
+        seqs = [decode(m).seq for m in rec[f"{NS}/right/accel"]]
+    assert seqs == list(range(len(seqs)))        # nothing lost across the changes
+
+
+def test_an_unexpected_error_while_stepping_stops_streaming_counted_and_a_change_resumes():
+    """An error the rig does not expect (here: building a block's messages) must not kill
+    the pacing thread silently: streaming stops, /diagnostics says why, the block that
+    was simulated but never published is counted in the next preamble, and a parameter
+    change resumes."""
+    with in_process_rig(real_time_factor=5.0) as (rig, probe, rec, spin):
+        accel = rec[f"{NS}/right/accel"]
+        spin(lambda: len(accel) >= 3)
+        stream = rig.rig.stream
+        build = stream.block_messages
+
+        def broken(*args, **kwargs):
+            raise RuntimeError("a broken message builder")
+
+        stream.block_messages = broken
+        spin(lambda: rig.integrator_error != "")
+        assert "pacing thread failed" in rig.integrator_error
+        assert "a broken message builder" in rig.integrator_error
+        stream.block_messages = build
+        n = rig.blocks_published
+        time.sleep(0.3)
+        assert rig.blocks_published == n                  # stopped, not retrying blindly
+        rig.publish_diagnostics()
+        spin(lambda: rec["/diagnostics"] and diagnostic_values(
+            rec["/diagnostics"][-1].status[0])["streaming"] == "stopped")
+        (result,) = set_params(probe, spin, [Parameter("sensor.noise_stddev", value=0.02)])
+        assert result.successful
+        spin(lambda: len(accel) >= n + 5)
+        blocks = [decode(m) for m in accel]
+    seqs = [b.seq for b in blocks]
+    gaps = [(a.seq, b.seq) for a, b in zip(blocks, blocks[1:]) if b.seq != a.seq + 1]
+    assert gaps == [(gaps[0][0], gaps[0][0] + 2)], gaps      # the one block lost
+    after = next(b for b in blocks if b.seq == gaps[0][1])
+    assert after.dropped == 1 and blocks[0].dropped == 0
+    assert seqs[0] == 0

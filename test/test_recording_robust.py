@@ -151,8 +151,10 @@ def test_node_recording_equals_cli_recording(tmp_path):
     with in_process_rig(real_time_factor=5.0, record_path=str(bag), publish_clock=True) as (
             rig, probe, rec, spin):
         spin(lambda: rig.blocks_published >= 40)
-        blocks = rig.blocks_published
         rig.stop_recording()
+    # The recording began with the first block, so it holds as many blocks as it has
+    # accelerometer messages.
+    blocks = sum(1 for x in open_bag(bag).messages() if x.topic == f"{NS}/right/accel")
     cli_bag = tmp_path / "offline"
     assert cli.main(["simulate", "--config", str(PAPER), "-d", str(blocks * 0.02), "-q",
                      "--set", "publish_clock=true", "--record", str(cli_bag)]) == 0

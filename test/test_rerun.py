@@ -176,7 +176,7 @@ def test_node_saves_the_dashboard(tmp_path):
     with in_process_rig(real_time_factor=5.0, rerun="save", rerun_target=str(path)) as (
             rig, probe, rec, spin):
         spin(lambda: rig.blocks_published >= 60)
-        blocks = rig.blocks_published
+    blocks = rig.blocks_published     # the pacing thread streams until the rig is closed
     table = read_rrd(path)
     n = len(column(table, "signals/right/accel", "Scalars", "scalars"))
     assert blocks * 960 // 8 - 960 <= n <= (blocks + 1) * 960 // 8

@@ -2,10 +2,12 @@
 
     ros2 run bearing_sim_ros bearing_sim_node --ros-args --params-file config/paper_jis6306.yaml
 
-A steady-clock timer advances the simulation to match wall time x
-``real_time_factor``; every block goes out on the full-rate topics, the
-decimated Imu, the joint state and (when it changes) the ground truth.
-Falling behind is reported on ``/diagnostics`` and in the log, never hidden.
+A pacing thread advances the simulation to match wall time x
+``real_time_factor``: it sleeps until the next block is due, steps it and
+publishes it, so the executor only wakes for commands, parameters and the 1 Hz
+diagnostics. Every block goes out on the full-rate topics, the decimated Imu,
+the joint state and (when it changes) the ground truth. Falling behind is
+reported on ``/diagnostics`` and in the log, never hidden.
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ import gc
 import math
 import os
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -53,6 +56,8 @@ PUBLISHER_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE,
 MAX_CATCH_UP = 5      # blocks per tick when behind
 MAX_LAG = 1.0         # wall seconds behind before pacing is re-anchored
 BURST = 0.02          # wall seconds of work per tick when real_time_factor is 0
+YIELD = 2e-4          # s the pacing thread sleeps between bursts, so callbacks get the lock
+IDLE = 0.5            # s between looks while streaming is stopped (a change wakes it sooner)
 LATENCY_WINDOW = 3000  # blocks kept for latency percentiles
 SWITCH_INTERVAL = 5e-4  # s, the most the pacing thread waits for the GIL at a hand-over
 
@@ -62,8 +67,10 @@ class BearingSimNode(Node):
 
     Args:
         sinks: extra consumers of every block (recorder, rerun): objects with
-            ``write(block, out_messages)`` and ``close()``. A sink that raises is
-            closed and dropped with an error in the log; the rig keeps streaming.
+            ``write(block, out_messages)`` and ``close()``. ``write`` runs on the
+            pacing thread, so a slow sink delays blocks (the node's own recorder
+            and rerun sink hand their work to writer threads). A sink that raises
+            is closed and dropped with an error in the log; the rig keeps streaming.
         wall_clock: monotonic seconds, for pacing (tests may inject one).
         **kwargs: passed to ``rclpy.node.Node`` (context, parameter_overrides, ...).
     """
@@ -122,10 +129,16 @@ class BearingSimNode(Node):
         self._behind_logged = 0.0
 
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self._timer = None
+        # The pacing thread steps and publishes; executor callbacks (commands, parameters,
+        # diagnostics) change or read the rig under the same lock, between blocks.
+        self._lock = threading.RLock()
+        self._wake = threading.Event()      # set: look at the pacing again now
+        self._halt = threading.Event()
+        self._pacer: threading.Thread | None = None
         self._anchor_wall = None      # set at the first tick: spinning may start much later
         self._anchor_sample = 0
-        self._start_timer()
+        # The thread starts at the executor's first spin, as a timer would have.
+        self._begin_timer = self.create_timer(0.0, self._begin, clock=self._steady)
         self._diag_timer = self.create_timer(1.0, self.publish_diagnostics, clock=self._steady)
         if self.config.rig.record_path:
             self.start_recording(self.config.rig.record_path)
@@ -174,14 +187,42 @@ class BearingSimNode(Node):
         else:
             print(f"[{level.upper()}] [bearing_sim]: {text}", file=sys.stderr)
 
-    def _start_timer(self) -> None:
-        if self._timer is not None:
-            self.destroy_timer(self._timer)
-        if self.real_time_factor > 0:
-            period = 0.5 / (self.config.sampling.block_rate * self.real_time_factor)
-        else:
-            period = 0.001
-        self._timer = self.create_timer(max(period, 0.001), self.tick, clock=self._steady)
+    def _begin(self) -> None:
+        """First spin of the executor: start the pacing thread."""
+        with self._lock:
+            if self._begin_timer is not None:
+                self.destroy_timer(self._begin_timer)
+                self._begin_timer = None
+            if self._pacer is None and not self._halt.is_set():
+                self._pacer = threading.Thread(target=self._pace, name="pacing", daemon=True)
+                self._pacer.start()
+
+    def _pace(self) -> None:
+        """The pacing thread: each block when it is due, and no wake-up in between."""
+        while not self._halt.is_set():
+            try:
+                with self._lock:
+                    delay = self.tick()
+            except Exception as exc:  # noqa: BLE001 - reported, and a change retries
+                with self._lock:
+                    self.integrator_error = f"the pacing thread failed: {exc!r}"
+                self._say("error", f"{self.integrator_error}; streaming stopped; a parameter "
+                                   "change or speed command retries")
+                delay = None
+            if delay is None:
+                delay = IDLE
+            if delay > 0.0:
+                self._wake.wait(delay)
+                self._wake.clear()
+            else:
+                time.sleep(YIELD)
+
+    def _stop_pacing(self) -> None:
+        self._halt.set()
+        self._wake.set()
+        pacer, self._pacer = self._pacer, None
+        if pacer is not None and pacer is not threading.current_thread():
+            pacer.join()
 
     def _due_wall(self, sample: int) -> float:
         """Wall time at which ``sample`` is due under the current anchor (s)."""
@@ -190,24 +231,30 @@ class BearingSimNode(Node):
         fs = self.config.sampling.rate
         return self._anchor_wall + (sample - self._anchor_sample) / (fs * self.real_time_factor)
 
-    def tick(self) -> None:
-        """Timer callback: produce the blocks that are due."""
+    def tick(self) -> float | None:
+        """Produce the blocks that are due (the pacing thread calls it under the lock).
+
+        Returns:
+            Wall seconds until the next block is due (0: go on at once), or None
+            while streaming is stopped.
+        """
         if self.integrator_error:
-            return
+            return None
         if self._anchor_wall is None:
             self._anchor()
         n = self.config.sampling.block_size
         if self.real_time_factor == 0:
             deadline = self._wall() + BURST
-            while self._wall() < deadline and self.step() is not None:
-                pass
-            return
+            while self._wall() < deadline:
+                if self.step() is None:
+                    return None
+            return 0.0
         produced = 0
         while self._due_wall(self.session.sample + n) <= self._wall():
             if produced == MAX_CATCH_UP:
-                break
+                return 0.0
             if self.step() is None:
-                return
+                return None
             produced += 1
         lag = self._wall() - self._due_wall(self.session.sample + n)
         if lag > MAX_LAG:
@@ -217,6 +264,7 @@ class BearingSimNode(Node):
                 "re-anchoring pacing (the stream stays contiguous, simulation time falls "
                 "behind wall time)")
             self._anchor()
+        return max(0.0, self._due_wall(self.session.sample + n) - self._wall())
 
     def step(self):
         """Advance one block and hand it to every publisher and sink; returns the block."""
@@ -237,8 +285,12 @@ class BearingSimNode(Node):
             self.get_logger().error(f"{exc}; streaming stopped at t = {self.session.time:.3f} s"
                                     "; a parameter change or speed command retries the block")
             return None
-        truth = self.session.ground_truth()
-        out = self.rig.stream.block_messages(block, truth, dropped=self.dropped)
+        try:
+            truth = self.session.ground_truth()
+            out = self.rig.stream.block_messages(block, truth, dropped=self.dropped)
+        except Exception:
+            self.dropped += 1     # simulated, never published: the next preamble counts it
+            raise
         failed = False
         for msg in out:
             if not self.context.ok():       # shutting down mid-block: nothing to report
@@ -294,6 +346,10 @@ class BearingSimNode(Node):
                     self.get_logger().error(f"{type(sink).__name__} could not log an event: {exc}")
 
     def _on_speed_cmd(self, msg: Float64) -> None:
+        with self._lock:
+            self._speed_cmd(msg)
+
+    def _speed_cmd(self, msg: Float64) -> None:
         try:
             self.rig.set_speed(msg.data)
         except SpeedCommandError as exc:
@@ -311,6 +367,7 @@ class BearingSimNode(Node):
             return
         self.integrator_error = ""
         self._anchor()              # no catch-up burst for the time spent stopped
+        self._wake.set()
         self.get_logger().info(f"{why} after the divergence: streaming resumes from the restored "
                                f"state at t = {self.session.time:.3f} s")
 
@@ -319,6 +376,10 @@ class BearingSimNode(Node):
                                    for p in params if p.name in KNOWN_KEYS})
 
     def _validate_parameters(self, params) -> SetParametersResult:
+        with self._lock:
+            return self._validate(params)
+
+    def _validate(self, params) -> SetParametersResult:
         try:
             new = self._candidate(params)
             self._check_sink_targets(new, {p.name for p in params})
@@ -343,6 +404,10 @@ class BearingSimNode(Node):
                          r.rerun_allow_remote)
 
     def _apply_parameters(self, params) -> None:
+        with self._lock:
+            self._apply(params)
+
+    def _apply(self, params) -> None:
         old = self.config
         new = self._candidate(params)
         self.rig.apply(new)
@@ -362,7 +427,7 @@ class BearingSimNode(Node):
             self._warn_unloaded()
         if new.rig.real_time_factor != old.rig.real_time_factor:
             self._anchor()
-            self._start_timer()
+            self._wake.set()
         if new != old:
             self._resume("a parameter change")
         if new.rig.record_path != old.rig.record_path:
@@ -396,6 +461,10 @@ class BearingSimNode(Node):
         A path that cannot be written is logged with the reason; the rig keeps
         streaming either way. Returns whether recording started.
         """
+        with self._lock:            # between two blocks
+            return self._start_recording(path)
+
+    def _start_recording(self, path: str) -> bool:
         c = self.config.rig
         fqn = self.get_fully_qualified_name()
         try:
@@ -426,15 +495,17 @@ class BearingSimNode(Node):
 
     def start_rerun(self, background: bool = True) -> None:
         """Open the rerun dashboard (off the pacing thread unless ``background=False``)."""
-        sink = self.dashboard.start(self.config, background)
-        if sink is not None:
-            self.sinks.append(sink)
+        with self._lock:
+            sink = self.dashboard.start(self.config, background)
+            if sink is not None:
+                self.sinks.append(sink)
 
     def stop_rerun(self, wait: bool = False) -> None:
         """Close the dashboard; its last flush runs off the pacing thread unless ``wait``."""
-        sink = self.dashboard.stop(wait)
-        if sink is not None and sink in self.sinks:
-            self.sinks.remove(sink)
+        with self._lock:
+            sink = self.dashboard.stop(wait)
+            if sink is not None and sink in self.sinks:
+                self.sinks.remove(sink)
 
     @property
     def viewer(self):
@@ -446,7 +517,12 @@ class BearingSimNode(Node):
         return self.dashboard.error
 
     def stop_recording(self) -> None:
-        """Finalise the current recording, if any."""
+        """Finalise the current recording, if any; the last block in it is the last one
+        published before the call."""
+        with self._lock:
+            self._stop_recording()
+
+    def _stop_recording(self) -> None:
         if self.recording is None:
             return
         sink, self.recording = self.recording, None
@@ -471,6 +547,10 @@ class BearingSimNode(Node):
 
     def publish_diagnostics(self) -> None:
         """The 1 Hz ``/diagnostics`` status: pacing, losses, rejections, integrator."""
+        with self._lock:
+            self._publish_diagnostics()
+
+    def _publish_diagnostics(self) -> None:
         now, sim = self._wall(), self.session.time
         w0, s0 = self._window
         achieved = math.nan
@@ -528,7 +608,8 @@ class BearingSimNode(Node):
     # -- shutdown -----------------------------------------------------------------------
 
     def close(self) -> None:
-        """Finalise every sink (recordings are closed with their index)."""
+        """Stop pacing, then finalise every sink (recordings are closed with their index)."""
+        self._stop_pacing()
         self.stop_recording()
         self.stop_rerun(wait=True)
         for sink in self.sinks:
@@ -537,6 +618,10 @@ class BearingSimNode(Node):
             except Exception as exc:  # noqa: BLE001
                 self._say("error", f"closing {type(sink).__name__} failed: {exc}")
         self.sinks = []
+
+    def destroy_node(self):
+        self._stop_pacing()        # nothing is published through destroyed publishers
+        return super().destroy_node()
 
 
 def _check_params_files(argv) -> None:
