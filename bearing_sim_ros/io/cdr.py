@@ -22,9 +22,10 @@ _HEADER = b"\x00\x01\x00\x00"   # CDR_LE encapsulation, options 0
 _U32 = struct.Struct("<I")
 _I32U32 = struct.Struct("<iI")
 _F64 = struct.Struct("<d")
-_F64x3 = struct.Struct("<3d")
-_F64x4 = struct.Struct("<4d")
-_F64x9 = struct.Struct("<9d")
+#: An Imu after its header: orientation (4), its covariance (9), angular velocity (3), its
+#: covariance (9), linear acceleration (3), its covariance (9); each field 8-aligned, so
+#: together one 8-aligned run of 37 doubles.
+_IMU_BODY = struct.Struct("<37d")
 
 
 class _Writer:
@@ -84,19 +85,16 @@ def _float64_multi_array(f: dict, w: _Writer) -> None:
     w.f64_seq(f["data"])
 
 
-def _vec3(v: dict) -> tuple:
-    return v["x"], v["y"], v["z"]
-
-
 def _imu(f: dict, w: _Writer) -> None:
     w.header(f["header"])
-    o = f["orientation"]
-    w.f64_fixed(_F64x4, (o["x"], o["y"], o["z"], o["w"]))
-    w.f64_fixed(_F64x9, f["orientation_covariance"])
-    w.f64_fixed(_F64x3, _vec3(f["angular_velocity"]))
-    w.f64_fixed(_F64x9, f["angular_velocity_covariance"])
-    w.f64_fixed(_F64x3, _vec3(f["linear_acceleration"]))
-    w.f64_fixed(_F64x9, f["linear_acceleration_covariance"])
+    o, av, la = f["orientation"], f["angular_velocity"], f["linear_acceleration"]
+    oc, ac, lc = (f["orientation_covariance"], f["angular_velocity_covariance"],
+                  f["linear_acceleration_covariance"])
+    if not len(oc) == len(ac) == len(lc) == 9:
+        raise ValueError(f"an Imu covariance has {len(oc)}, {len(ac)}, {len(lc)} elements, "
+                         "not 9")
+    w.f64_fixed(_IMU_BODY, (o["x"], o["y"], o["z"], o["w"], *oc, av["x"], av["y"], av["z"], *ac,
+                            la["x"], la["y"], la["z"], *lc))
 
 
 def _joint_state(f: dict, w: _Writer) -> None:

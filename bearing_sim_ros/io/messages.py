@@ -117,7 +117,7 @@ class MessageStream:
         b = config.bearing
         self._ratios = frequency_ratios(b.pitch_diameter, b.ball_diameter, b.ball_count,
                                         b.contact_angle)
-        self._decimators: dict[str, Decimator] = {}
+        self._decimator: Decimator | None = None
         self.set_imu_rate(config.rig.imu_rate)
         self._gt_signature = None
         self._gt_last = -math.inf
@@ -127,8 +127,9 @@ class MessageStream:
     def set_imu_rate(self, rate: float) -> None:
         """Change the Imu rate (Hz, 0 = off); filters restart."""
         self.imu_rate = float(rate)
-        self._decimators = {} if rate == 0 else {
-            b: Decimator(self.config.sampling.rate, rate, 2) for b in BEARINGS}
+        # One filter for both bearings' x and y (each channel is filtered on its own).
+        self._decimator = (None if rate == 0 else
+                           Decimator(self.config.sampling.rate, rate, 2 * len(BEARINGS)))
 
     def set_sensor(self, sensor) -> None:
         """Use new sensor parameters for the Imu covariance."""
@@ -147,10 +148,13 @@ class MessageStream:
                 fields = blocks.encode(block.t0, block.sample_rate, block.seq, dropped,
                                        block.channels[f"{b}/{kind}"])
                 out.append(OutMessage(f"{b}/{kind}", FLOAT64_MULTI_ARRAY, t_end, fields))
-        for b, dec in self._decimators.items():
-            idx, values = dec.process(block.start, block.channels[f"{b}/accel"])
-            out.extend(self._imu(b, i / block.sample_rate, v, dec, t_end)
-                       for i, v in zip(idx, values))
+        dec = self._decimator
+        if dec is not None:
+            idx, values = dec.process(block.start, np.concatenate(
+                [block.channels[f"{b}/accel"] for b in BEARINGS], axis=1))
+            for k, b in enumerate(BEARINGS):
+                out.extend(self._imu(b, i / block.sample_rate, v, dec, t_end)
+                           for i, v in zip(idx, values[:, 2 * k:2 * k + 2]))
         out.append(OutMessage("shaft/joint_state", JOINT_STATE, t_end, {
             "header": {"stamp": stamp(block.t0), "frame_id": ""},
             "name": ["shaft"],
