@@ -42,7 +42,7 @@ run: $(STAMP)
 test: $(STAMP)
 	$(BIN)/python -m pytest $(PYTEST_ARGS)
 
-# Mutation testing of the core (about 1.5 hours on 2 cores; not part of make test).
+# Mutation testing of the core (66 minutes on 2 cores; not part of make test).
 # MODULES="bearing_sim_ros/io/blocks.py ..." limits it; results in mutation/RESULTS.md.
 MODULES ?=
 LANES ?= 2

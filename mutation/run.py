@@ -217,9 +217,10 @@ def mutant_timeout(cold: float) -> float:
     """The time (s) after which a mutant's tests count as hung, so killed.
 
     ``cold`` is the unmutated subset's first run, which compiles the kernel as a
-    kernel mutant's run does, and no mutant that ends runs longer than that, since
-    ``-x`` stops at its first failure. A mutant that loops for ever (a step of
-    1 * fs instead of 1 / fs: about one kernel mutant in twenty) costs the whole
+    kernel mutant's run does: a surviving mutant runs the whole subset as that run
+    did, and a killed one stops at its first failure (``-x``). A mutant that loops
+    for ever (a step of
+    1 * fs instead of 1 / fs: 13 of the kernel's 603) costs the whole
     timeout; half as long again and 5 s leaves a loaded lane room.
     """
     return max(15.0, 1.5 * cold + 5.0)
