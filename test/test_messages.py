@@ -113,19 +113,23 @@ def test_imu_samples_sit_on_the_global_grid_with_gravity_and_their_covariance():
 
 
 def test_imu_reads_the_filtered_accelerometer_plus_gravity():
+    """Each bearing's Imu is its own accelerometer through the filter, x and y, bit for bit
+    (the two bearings share one filter call, each channel filtered on its own)."""
     cfg = paper_config(imu_rate=1000.0)
     session = Session(cfg)
     stream = m.MessageStream(cfg)
-    ref = m.Decimator(48000, 1000.0, 2)
+    refs = {b: m.Decimator(48000, 1000.0, 2) for b in ("left", "right")}
     for _ in range(4):
         block = session.advance()
-        idx, expect = ref.process(block.start, block.channels["left/accel"])
-        imus = [x for x in stream.block_messages(block, session.ground_truth())
-                if x.topic == "left/imu"]
-        got = np.array([[x.fields["linear_acceleration"]["x"],
-                         x.fields["linear_acceleration"]["y"]] for x in imus])
-        assert np.allclose(got[:, 0], expect[:, 0], rtol=0, atol=1e-12)
-        assert np.allclose(got[:, 1], expect[:, 1] + cfg.rotor.gravity, rtol=0, atol=1e-12)
+        messages = stream.block_messages(block, session.ground_truth())
+        for bearing, ref in refs.items():
+            idx, expect = ref.process(block.start, block.channels[f"{bearing}/accel"])
+            imus = [x for x in messages if x.topic == f"{bearing}/imu"]
+            got = np.array([[x.fields["linear_acceleration"]["x"],
+                             x.fields["linear_acceleration"]["y"]] for x in imus])
+            assert got.shape == expect.shape
+            assert np.array_equal(got[:, 0], expect[:, 0]), bearing
+            assert np.array_equal(got[:, 1], expect[:, 1] + cfg.rotor.gravity), bearing
 
 
 def test_the_decimator_does_not_care_how_the_stream_is_cut():

@@ -152,9 +152,10 @@ class MessageStream:
         if dec is not None:
             idx, values = dec.process(block.start, np.concatenate(
                 [block.channels[f"{b}/accel"] for b in BEARINGS], axis=1))
+            per_bearing = values.reshape(len(idx), len(BEARINGS), 2)     # sample, bearing, x/y
             for k, b in enumerate(BEARINGS):
                 out.extend(self._imu(b, i / block.sample_rate, v, dec, t_end)
-                           for i, v in zip(idx, values[:, 2 * k:2 * k + 2]))
+                           for i, v in zip(idx, per_bearing[:, k]))
         out.append(OutMessage("shaft/joint_state", JOINT_STATE, t_end, {
             "header": {"stamp": stamp(block.t0), "frame_id": ""},
             "name": ["shaft"],
