@@ -21,7 +21,6 @@ __all__ = ["encode", "ENCODERS"]
 _HEADER = b"\x00\x01\x00\x00"   # CDR_LE encapsulation, options 0
 _U32 = struct.Struct("<I")
 _I32U32 = struct.Struct("<iI")
-_F64 = struct.Struct("<d")
 #: An Imu after its header: orientation (4), its covariance (9), angular velocity (3), its
 #: covariance (9), linear acceleration (3), its covariance (9); each field 8-aligned, so
 #: together one 8-aligned run of 37 doubles.
