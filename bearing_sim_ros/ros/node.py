@@ -13,6 +13,7 @@ reported on ``/diagnostics`` and in the log, never hidden.
 from __future__ import annotations
 
 import collections
+import functools
 import gc
 import math
 import os
@@ -60,6 +61,15 @@ YIELD = 2e-4          # s the pacing thread sleeps between bursts, so callbacks 
 IDLE = 0.5            # s between looks while streaming is stopped (a change wakes it sooner)
 LATENCY_WINDOW = 3000  # blocks kept for latency percentiles
 SWITCH_INTERVAL = 5e-4  # s, the most the pacing thread waits for the GIL at a hand-over
+
+
+def _between_blocks(method):
+    """Run ``method`` under the node's lock, so between two blocks of the pacing thread."""
+    @functools.wraps(method)
+    def locked(self, *args, **kwargs):
+        with self._lock:
+            return method(self, *args, **kwargs)
+    return locked
 
 
 class BearingSimNode(Node):
@@ -345,11 +355,8 @@ class BearingSimNode(Node):
                 except Exception as exc:  # noqa: BLE001
                     self.get_logger().error(f"{type(sink).__name__} could not log an event: {exc}")
 
+    @_between_blocks
     def _on_speed_cmd(self, msg: Float64) -> None:
-        with self._lock:
-            self._speed_cmd(msg)
-
-    def _speed_cmd(self, msg: Float64) -> None:
         try:
             self.rig.set_speed(msg.data)
         except SpeedCommandError as exc:
@@ -375,11 +382,8 @@ class BearingSimNode(Node):
         return self.rig.candidate({p.name: (() if p.value is None else p.value)
                                    for p in params if p.name in KNOWN_KEYS})
 
+    @_between_blocks
     def _validate_parameters(self, params) -> SetParametersResult:
-        with self._lock:
-            return self._validate(params)
-
-    def _validate(self, params) -> SetParametersResult:
         try:
             new = self._candidate(params)
             self._check_sink_targets(new, {p.name for p in params})
@@ -403,11 +407,8 @@ class BearingSimNode(Node):
             check_target(r.rerun_target or f"rerun+http://127.0.0.1:{r.rerun_port}/proxy",
                          r.rerun_allow_remote)
 
+    @_between_blocks
     def _apply_parameters(self, params) -> None:
-        with self._lock:
-            self._apply(params)
-
-    def _apply(self, params) -> None:
         old = self.config
         new = self._candidate(params)
         self.rig.apply(new)
@@ -455,16 +456,13 @@ class BearingSimNode(Node):
 
     # -- recording ----------------------------------------------------------------------
 
+    @_between_blocks
     def start_recording(self, path: str) -> bool:
         """Record every rig topic from the next block into a new bag at ``path``.
 
         A path that cannot be written is logged with the reason; the rig keeps
         streaming either way. Returns whether recording started.
         """
-        with self._lock:            # between two blocks
-            return self._start_recording(path)
-
-    def _start_recording(self, path: str) -> bool:
         c = self.config.rig
         fqn = self.get_fully_qualified_name()
         try:
@@ -493,19 +491,19 @@ class BearingSimNode(Node):
                                "compression) until record_path is cleared or the node stops")
         return True
 
+    @_between_blocks
     def start_rerun(self, background: bool = True) -> None:
         """Open the rerun dashboard (off the pacing thread unless ``background=False``)."""
-        with self._lock:
-            sink = self.dashboard.start(self.config, background)
-            if sink is not None:
-                self.sinks.append(sink)
+        sink = self.dashboard.start(self.config, background)
+        if sink is not None:
+            self.sinks.append(sink)
 
+    @_between_blocks
     def stop_rerun(self, wait: bool = False) -> None:
         """Close the dashboard; its last flush runs off the pacing thread unless ``wait``."""
-        with self._lock:
-            sink = self.dashboard.stop(wait)
-            if sink is not None and sink in self.sinks:
-                self.sinks.remove(sink)
+        sink = self.dashboard.stop(wait)
+        if sink is not None and sink in self.sinks:
+            self.sinks.remove(sink)
 
     @property
     def viewer(self):
@@ -516,13 +514,10 @@ class BearingSimNode(Node):
     def viewer_error(self) -> str:
         return self.dashboard.error
 
+    @_between_blocks
     def stop_recording(self) -> None:
         """Finalise the current recording, if any; the last block in it is the last one
         published before the call."""
-        with self._lock:
-            self._stop_recording()
-
-    def _stop_recording(self) -> None:
         if self.recording is None:
             return
         sink, self.recording = self.recording, None
@@ -545,12 +540,9 @@ class BearingSimNode(Node):
         arr = np.asarray(self._latency)
         return float(np.percentile(arr, 50)), float(np.percentile(arr, 99))
 
+    @_between_blocks
     def publish_diagnostics(self) -> None:
         """The 1 Hz ``/diagnostics`` status: pacing, losses, rejections, integrator."""
-        with self._lock:
-            self._publish_diagnostics()
-
-    def _publish_diagnostics(self) -> None:
         now, sim = self._wall(), self.session.time
         w0, s0 = self._window
         achieved = math.nan
