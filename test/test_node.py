@@ -285,8 +285,12 @@ def test_each_block_goes_out_once_due_never_before_even_while_the_executor_is_id
 
 
 def test_real_time_factor_changes_apply_and_commands_get_through_at_full_speed():
-    """real_time_factor 2, then 0 (as fast as it goes), then 0.5, set while streaming. At 0
-    the pacing thread runs flat out, and a parameter set still gets in between two blocks."""
+    """real_time_factor 1.5, then 0 (as fast as it goes), then 0.5, set while streaming. At 0
+    the pacing thread runs flat out, and a parameter set still gets in between two blocks.
+
+    The in-process recorder decodes every message in this process, which caps the rate a
+    slow machine reaches (CI once gave 1.9 at a factor of 2 and 3.3 at 0). So the paced
+    factors stay well inside that, and factor 0 need only beat every paced one clearly."""
     with in_process_rig(real_time_factor=1.0) as (rig, probe, rec, spin):
         spin(lambda: rig.blocks_published >= 3)
 
@@ -301,10 +305,10 @@ def test_real_time_factor_changes_apply_and_commands_get_through_at_full_speed()
             assert result.successful, result.reason
             return time.monotonic() - started
 
-        set_rtf(2.0)
-        assert rate(1.0) == pytest.approx(2.0, rel=0.1)
+        set_rtf(1.5)
+        assert rate(1.0) == pytest.approx(1.5, rel=0.1)
         set_rtf(0.0)
-        assert rate(0.3) > 4.0                   # the paper case runs some 20-40x real time
+        assert rate(1.0) > 2.0                   # unpaced: above any factor it was paced at
         assert set_rtf(0.5) < 2.0                # the set waited at most for a block or two
         rate(0.1)                                # the change is in effect from here on
         assert rate(1.0) == pytest.approx(0.5, rel=0.1)
