@@ -47,6 +47,14 @@ from numba import njit  # noqa: E402
 
 __all__ = ["advance", "rhs_forces", "N_OUT", "OUT", "P"]
 
+# Every kernel function is compiled with numpy's error model: a division by zero gives
+# inf or nan, as in numpy, instead of a test and a Python exception on every division.
+# Those tests cost some 40 % of the kernel's time (bench_offline.py); the divisors are
+# masses, periods, rates and steps that the configuration checks are positive, and
+# _root tests its one data-dependent divisor itself. The numbers are the same bit for bit.
+jit = njit(cache=True, error_model="numpy")
+inline_jit = njit(cache=True, error_model="numpy", inline="always")
+
 TWO_PI = 2.0 * math.pi
 MAX_BREAKS = 512
 
@@ -66,7 +74,7 @@ OUT = dict(
 N_OUT = len(OUT)
 
 
-@njit(cache=True, inline="always")
+@inline_jit
 def _contact(x, y, c, s, gamma, kb, u, nb):
     """Total Hertz force (N) of one bearing: -sum kb [x c + y s - gamma - u]_+^1.5 (c, s)."""
     fx = 0.0
@@ -80,7 +88,7 @@ def _contact(x, y, c, s, gamma, kb, u, nb):
     return fx, fy
 
 
-@njit(cache=True)
+@jit
 def _rhs(y, c, s, u_left, u_right, cph, sph, w, alpha, p, nb, dy, force):
     """Time derivative of ``y`` into ``dy``; bearing forces (N) into ``force``."""
     m_r = p[0]
@@ -114,7 +122,7 @@ def _rhs(y, c, s, u_left, u_right, cph, sph, w, alpha, p, nb, dy, force):
     force[3] = fy_r
 
 
-@njit(cache=True, inline="always")
+@inline_jit
 def _rotate(c0, s0, theta0, d):
     """cos and sin of theta0 + d, given c0 = cos(theta0), s0 = sin(theta0).
 
@@ -129,7 +137,7 @@ def _rotate(c0, s0, theta0, d):
     return math.cos(theta0 + d), math.sin(theta0 + d)
 
 
-@njit(cache=True, inline="always")
+@inline_jit
 def _trig_at(tau, phi0, cph0, sph0, w0, a0, phic0, cc0, sc0, wc0, ac0, co, so, c, s, nb):
     """Ball cos/sin into c, s; returns (cos phi, sin phi, w) at tau into the sample."""
     cc, sc = _rotate(cc0, sc0, phic0, tau * (wc0 + 0.5 * ac0 * tau))
@@ -140,7 +148,7 @@ def _trig_at(tau, phi0, cph0, sph0, w0, a0, phic0, cc0, sc0, wc0, ac0, co, so, c
     return cph, sph, w0 + a0 * tau
 
 
-@njit(cache=True)
+@jit
 def _set_drops(tau, nb, ball_phase, phase, rate, curv, d_bearing, d_ball, d_g, d_p, d_w, d_u,
                u_left, u_right):
     """Fill per-ball compression drops (m) valid on a segment containing ``tau``."""
@@ -163,7 +171,7 @@ def _set_drops(tau, nb, ball_phase, phase, rate, curv, d_bearing, d_ball, d_g, d
                     u_right[i] = d_u[k]
 
 
-@njit(cache=True, inline="always")
+@inline_jit
 def _root(r0, r1, rb, ra, level):
     """Time at which rho(tau) = r0 + rb tau + ra tau^2 / 2 reaches ``level`` (stable form)."""
     c0 = r0 - level
@@ -177,7 +185,7 @@ def _root(r0, r1, rb, ra, level):
     return -2.0 * c0 / den
 
 
-@njit(cache=True)
+@jit
 def _breaks(h, nb, ball_phase, phase, rate, curv, d_bearing, d_ball, d_g, d_p, d_w, out):
     """Times in (0, h) at which any defect window opens or closes; sorted into ``out``.
 
@@ -224,7 +232,7 @@ def _breaks(h, nb, ball_phase, phase, rate, curv, d_bearing, d_ball, d_g, d_p, d
     return n
 
 
-@njit(cache=True)
+@jit
 def advance(y, angles, phase, fs, w, acc, wc, accc, p, nb, co, so, d_bearing, d_ball, d_a, d_b,
             d_g, d_p, d_w, d_u, h_max, out):
     """Advance ``len(w)`` output samples in place; write sample rows into ``out``.
@@ -354,7 +362,7 @@ def advance(y, angles, phase, fs, w, acc, wc, accc, p, nb, co, so, d_bearing, d_
     return steps
 
 
-@njit(cache=True)
+@jit
 def rhs_forces(y, phi, phic, w, alpha, p, nb, co, so, u_left, u_right):
     """Derivative and bearing forces at one instant (for equilibrium and tests)."""
     c = np.empty(nb)
