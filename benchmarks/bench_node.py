@@ -59,6 +59,20 @@ def cpu_seconds(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
+def thread_cpu(pid: int) -> dict[str, float]:
+    """CPU seconds of each thread of a process, summed by thread name (``comm``)."""
+    out: dict[str, float] = {}
+    for task in Path(f"/proc/{pid}/task").iterdir():
+        try:
+            name = (task / "comm").read_text().strip()
+            fields = (task / "stat").read_text().rsplit(")", 1)[1].split()
+        except OSError:                    # the thread ended meanwhile
+            continue
+        out[name] = out.get(name, 0.0) + (int(fields[11]) + int(fields[12])) / \
+            os.sysconf("SC_CLK_TCK")
+    return out
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=60.0)
@@ -76,6 +90,9 @@ def main() -> None:
                         help="start 1, 2, ... N rigs in namespaces /rig0.. on one core and "
                              "report how many keep real time with 0 lost blocks")
     parser.add_argument("--core", type=int, default=0, help="the core the rigs share (--rigs)")
+    parser.add_argument("--threads", action="store_true",
+                        help="also print the node's CPU per thread (pacing, record-writer, "
+                             "rerun-writer, DDS and rerun SDK threads...)")
     parser.add_argument("node_args", nargs="*")
     args = parser.parse_args()
     rclpy.init()
@@ -261,10 +278,12 @@ def measure(args, node_args, tree: Path | None = None) -> float:
             rclpy.spin_once(node, timeout_sec=0.05)
         first = len(arrivals)
         cpu0, wall0 = cpu_seconds(proc.pid), time.monotonic()
+        threads0 = thread_cpu(proc.pid) if getattr(args, "threads", False) else {}
         end = wall0 + args.seconds
         while time.monotonic() < end:
             rclpy.spin_once(node, timeout_sec=0.05)
         cpu1, wall1 = cpu_seconds(proc.pid), time.monotonic()
+        threads1 = thread_cpu(proc.pid) if threads0 else {}
         last = len(arrivals)
         deadline = time.monotonic() + 1.5
         while time.monotonic() < deadline:        # one more /diagnostics
@@ -297,6 +316,12 @@ def measure(args, node_args, tree: Path | None = None) -> float:
               f" lateness p50 {float(d['latency_p50_blocks']):.2f} / p99 "
               f"{float(d['latency_p99_blocks']):.2f} block periods, overruns {d['overruns']}, "
               f"dropped {d['dropped_blocks']}, re-anchors {d['re_anchors']}")
+    if threads1:
+        span = wall1 - wall0
+        share = {k: 100 * (v - threads0.get(k, 0.0)) / span for k, v in threads1.items()}
+        print("  CPU per thread       : " + ", ".join(
+            f"{k} {v:.1f} %" for k, v in sorted(share.items(), key=lambda kv: -kv[1])
+            if v >= 0.05))
     if proc.returncode != 0:
         print(f"  node exited with {proc.returncode}:\n{out}")
     return cpu

@@ -156,3 +156,19 @@ def test_the_node_killed_while_recording_loses_at_most_the_chunk_and_the_queue(t
     for topic in ("/bearing_sim/right/accel", "/bearing_sim/left/displacement"):
         _, seq, _ = block_arrays(msgs, topic)
         assert seq.size > 100 and np.array_equal(seq, np.arange(seq.size))
+
+
+@pytest.mark.skipif(not __import__("sys").platform.startswith("linux"), reason="Linux /proc")
+def test_the_writer_thread_shows_its_name_to_top_and_ps():
+    """``top -H`` and ``ps -L`` read a thread's name from /proc: a writer thread that
+    falls behind must be told apart from the pacing thread there, not show as python."""
+    inner = Calls()
+    sink = ThreadedSink(inner, name="record-writer-and-more")
+    try:
+        sink.write(0, [])
+        sink.drain()
+        tid = inner.thread.native_id
+        with open(f"/proc/self/task/{tid}/comm") as f:
+            assert f.read().strip() == "record-writer-a"          # the kernel keeps 15 bytes
+    finally:
+        sink.close()

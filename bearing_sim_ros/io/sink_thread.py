@@ -22,9 +22,24 @@ import queue
 import threading
 import time
 
-__all__ = ["ThreadedSink", "SinkStalled"]
+__all__ = ["ThreadedSink", "SinkStalled", "name_os_thread"]
 
 _STOP = object()
+
+
+def name_os_thread(name: str) -> None:
+    """Give the calling thread ``name`` (15 bytes at most) where ``top -H`` and ``ps -L`` see it.
+
+    Python names its threads for itself only; without this every thread of the
+    node shows as the process's name. Linux only: elsewhere it does nothing.
+    """
+    try:
+        import ctypes
+
+        libc = ctypes.CDLL(None)
+        libc.prctl(15, name.encode()[:15] + b"\0", 0, 0, 0)          # PR_SET_NAME
+    except (OSError, AttributeError):
+        pass
 
 
 class SinkStalled(RuntimeError):
@@ -136,6 +151,7 @@ class ThreadedSink:
     # -- the writer thread --------------------------------------------------------------
 
     def _run(self) -> None:
+        name_os_thread(self._thread.name)
         failed = False
         while True:
             item = self._queue.get()

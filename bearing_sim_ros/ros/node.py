@@ -40,7 +40,7 @@ from ..io import messages
 from ..io.recorder import (BagRecorder, RecorderError, RecordingSink, check_record_path,
                            path_under_root, recording_metadata)
 from ..io.rerun_sink import RerunError, check_target
-from ..io.sink_thread import ThreadedSink
+from ..io.sink_thread import ThreadedSink, name_os_thread
 from ..physics.params import ParameterError
 from ..rig import Rig
 from ..simulation import IntegratorError, SpeedCommandError
@@ -209,6 +209,7 @@ class BearingSimNode(Node):
 
     def _pace(self) -> None:
         """The pacing thread: each block when it is due, and no wake-up in between."""
+        name_os_thread("pacing")
         while not self._halt.is_set():
             try:
                 with self._lock:
