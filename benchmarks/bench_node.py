@@ -277,6 +277,7 @@ def measure(args, node_args, tree: Path | None = None) -> float:
         while time.monotonic() < end_warm:
             rclpy.spin_once(node, timeout_sec=0.05)
         first = len(arrivals)
+        diag0 = len(diags)
         cpu0, wall0 = cpu_seconds(proc.pid), time.monotonic()
         threads0 = thread_cpu(proc.pid) if getattr(args, "threads", False) else {}
         end = wall0 + args.seconds
@@ -316,6 +317,12 @@ def measure(args, node_args, tree: Path | None = None) -> float:
               f" lateness p50 {float(d['latency_p50_blocks']):.2f} / p99 "
               f"{float(d['latency_p99_blocks']):.2f} block periods, overruns {d['overruns']}, "
               f"dropped {d['dropped_blocks']}, re-anchors {d['re_anchors']}")
+        # The counter runs from start-up; the window's own share is what a steady
+        # recording sees (the first /diagnostics of the window is at most 1 s into it).
+        if diag0 > 0:
+            during = int(d["overruns"]) - int(diags[diag0 - 1]["overruns"])
+            print(f"  overruns             : {during} in the measured {args.seconds:g} s, "
+                  f"{int(d['overruns']) - during} from start-up through the warm-up")
     if threads1:
         span = wall1 - wall0
         share = {k: 100 * (v - threads0.get(k, 0.0)) / span for k, v in threads1.items()}

@@ -189,3 +189,83 @@ def test_a_bounded_run_saves_the_footer(full_rate_rrd):
     # simulate ends, so its .rrd keeps rerun's footer (random access in the viewer).
     path, _ = full_rate_rrd
     assert path.read_bytes().endswith(RRD_FOOTER_END)
+
+
+class SlowViewer:
+    """Stands in for RerunSink: takes ``delay`` s to open, notes each block it gets."""
+
+    delay = 0.0
+    fail = False
+    made: list = []
+
+    def __init__(self, config, mode, target="", **kwargs):
+        import time
+        time.sleep(self.delay)
+        if self.fail:
+            raise RerunError("no viewer there (a stand-in)")
+        self.url, self.web_url, self.path = "rerun+http://127.0.0.1:1/proxy", "", ""
+        self.starts = []
+        SlowViewer.made.append(self)
+
+    def write(self, block, messages=None):
+        self.starts.append(block.start)
+
+    def close(self):
+        pass
+
+
+@pytest.mark.ros
+@pytest.mark.parametrize("delay, wait, from_start", [(0.6, 10.0, True), (2.0, 0.3, False)])
+def test_a_dashboard_asked_for_at_launch_gets_the_first_block(monkeypatch, delay, wait,
+                                                              from_start):
+    """The first block waits for a viewer being opened at launch (rerun's import and
+    server start would otherwise compete with the first blocks' deadlines, and the view
+    would miss the start), but only for STARTUP_WAIT: a hanging viewer never holds up
+    the stream longer."""
+    import time
+
+    from bearing_sim_ros.io import rerun_sink
+    from bearing_sim_ros.ros import node
+    from rig_harness import in_process_rig
+
+    monkeypatch.setattr(rerun_sink, "RerunSink", SlowViewer)
+    monkeypatch.setattr(SlowViewer, "delay", delay)
+    monkeypatch.setattr(SlowViewer, "made", [])
+    monkeypatch.setattr(node, "STARTUP_WAIT", wait)
+    with in_process_rig(real_time_factor=5.0, rerun="serve") as (rig, probe, rec, spin):
+        started = time.monotonic()
+        spin(lambda: rig.blocks_published >= 1)
+        first = time.monotonic() - started
+        spin(lambda: SlowViewer.made and len(SlowViewer.made[0].starts) >= 10)
+    (viewer,) = SlowViewer.made
+    if from_start:
+        assert viewer.starts[0] == 0            # the view has the run from t = 0
+        assert viewer.starts == [960 * k for k in range(len(viewer.starts))]
+    else:
+        assert first < wait + 0.5               # streaming went on without the viewer
+        assert viewer.starts[0] > 0             # which joined later, at a block boundary
+
+
+@pytest.mark.ros
+def test_a_viewer_that_opens_after_one_that_failed_keeps_the_rig_streaming(monkeypatch):
+    """The node logs the failure as a warning and the later opening as info, both from
+    the pacing thread. rclpy refuses a logging line whose severity changes (ValueError),
+    which once stopped the stream at the second viewer."""
+    from rclpy.parameter import Parameter
+
+    from bearing_sim_ros.io import rerun_sink
+    from rig_harness import in_process_rig
+    from test_node import set_params
+
+    monkeypatch.setattr(rerun_sink, "RerunSink", SlowViewer)
+    monkeypatch.setattr(SlowViewer, "made", [])
+    monkeypatch.setattr(SlowViewer, "fail", True)
+    with in_process_rig(real_time_factor=5.0, rerun="serve") as (rig, probe, rec, spin):
+        spin(lambda: rig.blocks_published >= 3 and "stand-in" in rig.viewer_error)
+        monkeypatch.setattr(SlowViewer, "fail", False)
+        (result,) = set_params(probe, spin, [Parameter("rerun_port", value=9871)])
+        assert result.successful, result.reason
+        spin(lambda: SlowViewer.made and len(SlowViewer.made[0].starts) >= 10)
+        n = rig.blocks_published
+        spin(lambda: rig.blocks_published >= n + 10)
+        assert rig.integrator_error == ""              # the pacing thread lives on

@@ -15,6 +15,7 @@ from __future__ import annotations
 import collections
 import gc
 import threading
+import time
 
 __all__ = ["Dashboard"]
 
@@ -76,6 +77,13 @@ class Dashboard:
             return self.adopt()
         self._spawn(open_sink, f"rerun-{c.rerun}")
         return None
+
+    def wait_opening(self, timeout: float) -> bool:
+        """Wait up to ``timeout`` s for the openings in flight; True if none is left."""
+        end = time.monotonic() + timeout
+        for thread in [t for t in self._threads if t.name != "rerun-close"]:
+            thread.join(max(0.0, end - time.monotonic()))
+        return not any(t.is_alive() for t in self._threads if t.name != "rerun-close")
 
     def adopt(self):
         """Take what the opening thread finished; returns the new sink, or None."""

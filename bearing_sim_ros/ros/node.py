@@ -59,6 +59,7 @@ MAX_LAG = 1.0         # wall seconds behind before pacing is re-anchored
 BURST = 0.02          # wall seconds of work per tick when real_time_factor is 0
 YIELD = 2e-4          # s the pacing thread sleeps between bursts, so callbacks get the lock
 IDLE = 0.5            # s between looks while streaming is stopped (a change wakes it sooner)
+STARTUP_WAIT = 10.0   # s the first block waits at most for a dashboard asked for at launch
 LATENCY_WINDOW = 3000  # blocks kept for latency percentiles
 SWITCH_INTERVAL = 5e-4  # s, the most the pacing thread waits for the GIL at a hand-over
 
@@ -191,9 +192,20 @@ class BearingSimNode(Node):
             self._window = (self._anchor_wall, self.session.time)
 
     def _say(self, level: str, text: str) -> None:
-        """Log through ROS while the context lives, to stderr after shutdown."""
+        """Log through ROS while the context lives, to stderr after shutdown.
+
+        One call line per level: rclpy remembers the severity of each calling line
+        and raises ValueError if that line logs at another one later (a dashboard
+        that failed, then one that opened, would have killed the pacing thread).
+        """
         if self.context.ok():
-            getattr(self.get_logger(), level)(text)
+            log = self.get_logger()
+            if level == "info":
+                log.info(text)
+            elif level == "warning":
+                log.warning(text)
+            else:
+                log.error(text)
         else:
             print(f"[{level.upper()}] [bearing_sim]: {text}", file=sys.stderr)
 
@@ -210,6 +222,16 @@ class BearingSimNode(Node):
     def _pace(self) -> None:
         """The pacing thread: each block when it is due, and no wake-up in between."""
         name_os_thread("pacing")
+        # A dashboard asked for at launch is up before the first block: the viewer sees
+        # the run from t = 0, and importing rerun and starting its server (about a
+        # second of the GIL) do not compete with the first blocks' deadlines. Bounded,
+        # so a viewer that hangs delays the stream by STARTUP_WAIT at most.
+        end = time.monotonic() + STARTUP_WAIT
+        while not self._halt.is_set() and not self.dashboard.wait_opening(0.1):
+            if time.monotonic() > end:
+                self._say("warning", f"rerun {self.dashboard.mode} still opening after "
+                                     f"{STARTUP_WAIT:g} s; streaming starts without it")
+                break
         while not self._halt.is_set():
             try:
                 with self._lock:
