@@ -41,7 +41,7 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-            "bearing-sim = bearing_sim_ros.cli:main",
+            "bearing-sim = bearing_sim_ros.cli:script",
             "bearing_sim_node = bearing_sim_ros.ros.node:main",
             "bag_replay = bearing_sim_ros.ros.replay:main",
             "envelope_detector = bearing_sim_ros.ros.detector:main",

@@ -97,8 +97,11 @@ def _open_recorder(path, cfg, source, node="/bearing_sim", start_sample=0, scena
     return RecordingSink(recorder, node=node, min_free_bytes=c.record_min_free_bytes)
 
 
+class _NotRecording(Exception):
+    """Stands for RecorderError where nothing records (the recorder stays unimported)."""
+
+
 def cmd_simulate(args) -> int:
-    from .io.recorder import RecorderError, check_record_path
     from .rig import Rig
 
     cfg = _config(args)
@@ -112,6 +115,8 @@ def cmd_simulate(args) -> int:
         if target is not None and not Path(target).resolve().parent.is_dir():
             raise CliError(f"cannot write {target!r}: its directory does not exist")
     if args.record:
+        from .io.recorder import RecorderError, check_record_path
+
         try:
             check_record_path(args.record)
         except RecorderError as exc:
@@ -162,8 +167,12 @@ def cmd_simulate(args) -> int:
 
 def _run_blocks(args, cfg, rig, n_blocks, sink, viewers, spool) -> None:
     """Step the rig ``n_blocks`` times into every sink, then close the sinks."""
-    from .io.recorder import RecorderError
     from tqdm import tqdm
+
+    if sink is not None:
+        from .io.recorder import RecorderError
+    else:
+        RecorderError = _NotRecording
 
     session = rig.session
     n = cfg.sampling.block_size
@@ -538,5 +547,20 @@ def main(argv=None) -> int:
         return 130
 
 
+def script() -> int:
+    """Console script ``bearing-sim``: :func:`main`, then a quick exit.
+
+    The process ends right after: freezing the garbage collector first spares the
+    interpreter's last collections over numba's and numpy's objects, about 0.1 s
+    of a ``simulate --out`` that takes 1 s. Files are closed and atexit handlers
+    still run; :func:`main` itself (called in-process by tests) never freezes.
+    """
+    code = main()
+    import gc
+
+    gc.freeze()
+    return code
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(script())

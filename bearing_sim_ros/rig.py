@@ -13,11 +13,13 @@ No ROS imports here.
 from __future__ import annotations
 
 import json
-from typing import Callable
+from typing import TYPE_CHECKING, Callable
 
 from .config import Config, from_flat, with_kind_defaults
-from .io.messages import MessageStream, OutMessage
 from .simulation import Block, Session
+
+if TYPE_CHECKING:                   # imported at first use: simulate --out never needs it
+    from .io.messages import MessageStream, OutMessage
 
 __all__ = ["Rig", "RUNTIME_KEYS", "EVENT_KINDS", "replay"]
 
@@ -63,6 +65,8 @@ class Rig:
     def stream(self) -> MessageStream:
         """The rig's message stream, made at first use (``simulate --out`` never needs it)."""
         if self._stream is None:
+            from .io.messages import MessageStream
+
             self._stream = MessageStream(self.config, hardware_id=self.hardware_id)
         return self._stream
 
