@@ -130,3 +130,18 @@ def test_interrupt_leaves_no_partial_file(tmp_path, monkeypatch):
     assert cli.main(["simulate", "--config", str(PAPER), "-d", "1", "-q", "--out",
                      str(out)]) == 130
     assert list(tmp_path.iterdir()) == []
+
+
+def test_simulate_out_loads_nothing_it_does_not_use(tmp_path):
+    """``simulate --out`` is the researcher's loop: it writes the NPZ without loading the
+    message stream, the recorder (mcap), rerun, scipy.signal or the dataset engine."""
+    out = tmp_path / "run.npz"
+    code = ("import sys\n"
+            "from bearing_sim_ros import cli\n"
+            f"assert cli.main(['simulate', '-d', '0.1', '-q', '--out', {str(out)!r}]) == 0\n"
+            "print(sorted(m for m in ('bearing_sim_ros.io.messages', 'bearing_sim_ros.io.recorder',"
+            " 'mcap', 'rerun', 'scipy.signal', 'dask') if m in sys.modules))\n")
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True)
+    assert run.stdout.strip() == "[]", run.stdout + run.stderr
+    assert np.load(out)["right/accel"].shape == (4800, 2)

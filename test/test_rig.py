@@ -135,3 +135,24 @@ def test_changes_before_the_first_block_reach_the_stream_made_later():
     rig.apply(rig.candidate({"imu_rate": 50.0, "sensor.noise_stddev": 0.2}))
     assert rig._stream is None
     assert rig.stream.imu_rate == 50.0
+
+
+def test_a_rig_read_block_by_block_never_loads_the_message_stream():
+    """``simulate --out`` and the dataset workers step the rig without messages: the
+    message stream (and what it imports) is loaded at its first use only, so their
+    start-up does not pay for it. In a fresh process, since this one has it loaded."""
+    import pathlib
+    import subprocess
+    import sys
+
+    code = ("import sys\n"
+            "from conftest import paper_config\n"
+            "from bearing_sim_ros.rig import Rig\n"
+            "rig = Rig(paper_config())\n"
+            "block, messages = rig.step(messages=False)\n"
+            "print(messages, 'bearing_sim_ros.io.messages' in sys.modules)\n"
+            "rig.step()\n"
+            "print('bearing_sim_ros.io.messages' in sys.modules)\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True, cwd=str(pathlib.Path(__file__).parent))
+    assert out.stdout.split() == ["[]", "False", "True"], out.stderr
