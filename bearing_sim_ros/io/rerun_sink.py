@@ -353,10 +353,16 @@ class RerunSink:
         d_o = (b.pitch_diameter + b.ball_diameter) * 1e3 / 2      # mm, raceway radii
         d_i = (b.pitch_diameter - b.ball_diameter) * 1e3 / 2
         ring = np.linspace(0, 2 * np.pi, 97)
+        r_pitch = b.pitch_diameter * 1e3 / 2
         for name in BEARINGS:
             rec.log(f"bearing/{name}/rings", rr.LineStrips2D(
                 [np.column_stack([r * np.cos(ring), -r * np.sin(ring)]) for r in (d_o, d_i)],
                 colors=[(90, 90, 90), (90, 90, 90)], radii=0.08), static=True)
+            # The cage is a circle at the pitch radius whatever its angle: the balls show
+            # where it is, so it is drawn once rather than five times a second.
+            rec.log(f"bearing/{name}/cage", rr.LineStrips2D(
+                [np.column_stack([r_pitch * np.cos(ring), -r_pitch * np.sin(ring)])],
+                colors=[(200, 170, 90)], radii=0.05), static=True)
         rec.set_time(TIMELINE, duration=0.0)
         self._target = self.config.speed.initial
         fault = self.config.fault
@@ -455,10 +461,6 @@ class RerunSink:
         for name in BEARINGS:
             rec.log(f"bearing/{name}/balls", rr.Points2D(balls, radii=b.ball_diameter * 1e3 / 2,
                                                          colors=[(170, 170, 200)]))
-            cage_ring = np.linspace(0, 2 * np.pi, 61)
-            rec.log(f"bearing/{name}/cage", rr.LineStrips2D(
-                [np.column_stack([r_pitch * np.cos(cage_ring), -r_pitch * np.sin(cage_ring)])],
-                colors=[(200, 170, 90)], radii=0.05))
             marks, labels = [], []
             for f in faults:
                 d = f.defect
