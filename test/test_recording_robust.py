@@ -315,3 +315,80 @@ def test_truncated_bag_replays_its_intact_part(tmp_path):
     with pytest.raises(BagError, match="truncated before its first message"):
         f.write_bytes(data[:200])
         open_bag(bag).scan()
+
+
+def test_a_kill_at_any_point_of_a_commit_leaves_a_readable_bag(tmp_path, monkeypatch):
+    """A SIGKILL can cut a pwrite short between two pages. Freeze the file after each write
+    of one chunk's commit, and at page boundaries inside each, and read every frozen state with the readers users
+    have (mcap, rosbags, this package's): each holds every message committed before it.
+    (Before, the chunk went over the trailer in one 1 MB write: a kill inside it left a
+    file that neither mcap nor rosbags could open; test_sigkill_... hit it now and then.)
+    The first state, right after the new trailer, is the one rosbags cannot read."""
+    import shutil
+
+    from bearing_sim_ros.io.recorder import BagRecorder, RecordingSink, recording_metadata
+    from bearing_sim_ros.rig import Rig
+
+    cfg = __import__("conftest").paper_config()
+    bag = tmp_path / "bag"
+    sink = RecordingSink(BagRecorder(bag, recording_metadata(cfg, source="t", node=NS)))
+    rig = Rig(cfg)
+    mcap = bag / "bag_0.mcap"
+    frozen = []                     # (messages committed before, file bytes)
+    real = rec_mod._pwrite_all
+    state = {"armed": False, "writes": 0}
+    PAGE = rec_mod.PAGE
+
+    def pwrite_all(fd, view, offset):
+        if state["armed"]:
+            # A kill cuts a write only between two pages: at the first, the middle and
+            # the last page boundary inside this write, and right after it.
+            inside = range(offset // PAGE * PAGE + PAGE, offset + len(view), PAGE)
+            done = offset
+            for cut in sorted({*inside[:1], *inside[len(inside) // 2:][:1], *inside[-1:]}):
+                real(fd, view[done - offset:cut - offset], done)
+                done = cut
+                frozen.append(mcap.read_bytes())
+            real(fd, view[done - offset:], done)
+            frozen.append(mcap.read_bytes())
+            state["writes"] += 1
+        else:
+            real(fd, view, offset)
+
+    monkeypatch.setattr(rec_mod, "_pwrite_all", pwrite_all)
+    commits = 0
+    while commits < 3:              # three chunks committed, then one commit watched
+        rig_block, messages = rig.step()
+        sink.write(rig_block, messages)
+        stream = sink.recorder.current.stream
+        commits = stream.committed // (1 << 20)
+    before = sum(sink.recorder.counts.values())
+    state["armed"] = True
+    while not frozen:
+        rig_block, messages = rig.step()
+        sink.write(rig_block, messages)
+    state["armed"] = False
+    assert state["writes"] == 5 and len(frozen) >= 8    # the commit's five writes, cut
+    good = mcap_messages(bag)                           # the live file after the commit
+    counts = []
+    for k, data in enumerate(frozen):
+        copy = tmp_path / f"frozen{k}"
+        shutil.copytree(bag, copy)
+        (copy / "bag_0.mcap").write_bytes(data)
+        via_mcap = mcap_messages(copy)
+        # All but the chunk in the writer (about ten blocks of 15 messages) and this one.
+        assert len(via_mcap) >= before - 15 * 24, k
+        counts.append(len(via_mcap))
+        if k == 0:
+            # Between the first two writes (9 and 50 bytes, microseconds apart) the old
+            # trailer still sits before the new one, and rosbags, which reads every
+            # record up to the last footer, stops at its magic. The one such moment.
+            with pytest.raises(OSError):
+                rosbags_messages(copy)
+        else:
+            assert len(rosbags_messages(copy)) == len(via_mcap), k
+        assert [m[2] for m in via_mcap] == [m[2] for m in good[:len(via_mcap)]], k
+        b = open_bag(copy)
+        assert b.scan() == len(via_mcap) and not b.damage, (k, b.damage)
+    assert counts[-1] == len(good) > counts[0]          # the last state has the new chunk
+    sink.close()

@@ -55,7 +55,7 @@ def test_calls_arrive_in_order_and_the_caller_does_not_wait_for_the_sink():
             expected.append(("event", {"kind": "speed"}))
     # The sink is still held in its first write, yet every call has returned.
     assert inner.calls in ([], [("truth", 0)])
-    assert sink.waits == 0 and sink.queued >= 39
+    assert sink.waits == 0 and sink.queued >= 20    # a hand-over per block, one event
     gate.set()
     sink.drain()
     assert inner.calls == expected
@@ -172,3 +172,27 @@ def test_the_writer_thread_shows_its_name_to_top_and_ps():
             assert f.read().strip() == "record-writer-a"          # the kernel keeps 15 bytes
     finally:
         sink.close()
+
+
+def test_a_batching_sink_wakes_its_writer_once_per_batch_and_loses_nothing():
+    """batch=5: calls go over five blocks at a time, in order; an event goes over at once
+    (with what is held before it), and drain and close hand over the remainder."""
+    inner = Calls()
+    sink = ThreadedSink(inner, batch=5)
+    for k in range(4):
+        sink.set_truth(k)
+        sink.write(k, None)
+    time.sleep(0.05)
+    assert inner.calls == [] and sink.queued == 0          # held: four blocks, no wake-up
+    sink.write(4, None)
+    sink.drain()
+    assert [c for c in inner.calls if c[0] == "write"] == [("write", k) for k in range(5)]
+    sink.write(5, None)
+    sink.on_event({"kind": "speed"})
+    time.sleep(0.05)
+    assert inner.calls[-2:] == [("write", 5), ("event", {"kind": "speed"})]
+    sink.write(6, None)
+    sink.write(7, None)
+    sink.close()
+    assert [c[1] for c in inner.calls if c[0] == "write"] == list(range(8))
+    assert inner.closed

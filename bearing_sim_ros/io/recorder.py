@@ -66,6 +66,24 @@ def _trailer() -> bytes:
 
 TRAILER = _trailer()
 
+#: A record of a private opcode (0x80..0xFF are the spec's own): every MCAP reader
+#: skips a record it does not know by its length. See _CommitFile.commit.
+PAD_OPCODE = 0x80
+PAGE = 4096         # a fatal signal cuts a write short only between two pages
+
+
+def _pad(length: int) -> bytes:
+    """The 9-byte header of a padding record whose ``length`` bytes follow it."""
+    return bytes([PAD_OPCODE]) + length.to_bytes(8, "little")
+
+
+def _pwrite_all(fd: int, view: memoryview, offset: int) -> None:
+    """pwrite all of ``view`` at ``offset`` (a short write goes on from where it stopped)."""
+    while view:
+        n = os.pwrite(fd, view, offset)
+        view = view[n:]
+        offset += n
+
 
 class _CommitFile:
     """Write target for ``mcap.writer.Writer`` that commits whole chunks atomically."""
@@ -88,29 +106,67 @@ class _CommitFile:
         pass
 
     def commit(self, final: bool = False) -> None:
-        """Write pending bytes (plus a provisional trailer unless ``final``)."""
+        """Write pending bytes; the file then ends in a provisional trailer unless ``final``.
+
+        A reader must find a whole recording at every instant, even when the process
+        is killed mid-commit: a SIGKILL can cut a pwrite short at any page. Readers
+        look for the footer at the end of the file, and some (rosbags) then scan
+        every record up to it. So between commits the file is ``[content][pad]
+        [trailer]``, ``pad`` an empty padding record, and a commit of ``d`` bytes
+        goes in steps that each leave a readable file, wherever a write is cut:
+
+        1. the trailer at the new end, ``d`` bytes further or up to a page more, so
+           that it lies within one page (a hole before it);
+        2. the pad header's length set to ``d``: the hole and the old trailer
+           become the pad's payload (steps 1 and 2 are 9 and 50-byte writes,
+           microseconds apart: the only moment a reader scanning every record would
+           fail, against the whole 1 MB write of a chunk before);
+        3. the hole reserved (``posix_fallocate``), so a full disk fails here, with
+           the file still whole;
+        4. the new data after its first 9 bytes, and a pad header after it up to
+           the trailer, all inside the pad's payload;
+        5. the first 9 bytes over the pad header.
+
+        The first commit and the final one (the summary, at close) write in one go.
+        (What remains: a 9-byte header write of steps 2 or 5 that straddles two pages
+        could be cut between them, a window of nanoseconds once in 450 commits.)
+        """
         if not self.pending and not final:
             return
-        data = bytes(self.pending) + (b"" if final else TRAILER)
-        end = self.committed + len(data)
+        c, d = self.committed, len(self.pending)
+        if final or c == 0:
+            data = memoryview(bytes(self.pending) + (b"" if final else _pad(0) + TRAILER))
+            self._reserve(c + len(data))
+            _pwrite_all(self.fd, data, c)
+            end = c + len(data)
+        else:
+            data = memoryview(bytes(self.pending))
+            t = len(TRAILER)
+            at = c + d + 9                     # the new trailer, on one page: a write
+            if at % PAGE > PAGE - t:           # within a page is never cut in two
+                at += PAGE - at % PAGE
+            end = at + t
+            _pwrite_all(self.fd, memoryview(TRAILER), at)                    # 1
+            _pwrite_all(self.fd, memoryview(_pad(at - c - 9)), c)            # 2
+            self._reserve(end)                                               # 3
+            _pwrite_all(self.fd, data[9:], c + 9)                            # 4
+            _pwrite_all(self.fd, memoryview(_pad(at - c - d - 9)), c + d)
+            _pwrite_all(self.fd, data[:9], c)                                # 5
+        self.committed += d
+        self.pending.clear()
+        self.size = max(self.size, end)
+        if final:
+            os.ftruncate(self.fd, self.committed)
+            self.size = self.committed
+
+    def _reserve(self, end: int) -> None:
+        """Allocate the file's blocks up to ``end`` (ENOSPC now rather than mid-write)."""
         if end > self.size:
             try:
                 os.posix_fallocate(self.fd, self.size, end - self.size)
             except OSError as exc:
                 if exc.errno not in (errno.EOPNOTSUPP, errno.EINVAL):
                     raise
-        view = memoryview(data)
-        offset = self.committed
-        while view:
-            n = os.pwrite(self.fd, view, offset)
-            view = view[n:]
-            offset += n
-        self.committed += len(self.pending)
-        self.pending.clear()
-        self.size = max(self.size, end)
-        if final:
-            os.ftruncate(self.fd, self.committed)
-            self.size = self.committed
 
     def close(self) -> None:
         """Close the file once; later calls do nothing (the fd number may be reused)."""

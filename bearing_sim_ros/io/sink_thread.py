@@ -2,10 +2,11 @@
 
 A recorder finishing a chunk (a 1 MB ``pwrite``, its index, ``metadata.yaml``)
 or the rerun sink sending a batch takes 10 to 50 ms now and then: longer than
-a block period. :class:`ThreadedSink` puts each call (``set_truth``, ``write``,
-``on_event``) on a bounded queue that one writer thread works through in
-order, so the sink sees exactly the calls it would have seen, and the caller
-only pays for the hand-over.
+a block period. :class:`ThreadedSink` hands the calls (``set_truth``, ``write``,
+``on_event``) of each block, or of ``batch`` blocks, over as one item on a
+bounded queue that one writer thread works through in order, so the sink sees
+exactly the calls it would have seen, and the caller only pays for the
+hand-over.
 
 *Falling behind.* When the queue is full, the caller waits for room (nothing
 is ever dropped) and :attr:`waits` counts it; after ``stall`` seconds without
@@ -13,7 +14,8 @@ room it raises :class:`SinkStalled`, and the caller drops the sink as it would
 one that failed. *Errors* raised by the sink in the thread come back to the
 caller at its next call. :meth:`close` works off the queue, then closes the
 sink; a SIGKILL costs the sink's own unwritten data plus the calls still
-queued (none in steady state, at most ``max_blocks`` blocks).
+queued (none in steady state, at most ``max_blocks`` blocks) and those held
+for the next batch (fewer than ``batch`` blocks).
 """
 
 from __future__ import annotations
@@ -52,23 +54,31 @@ class ThreadedSink:
     Args:
         sink: an object with ``write(block, messages)`` and ``close()``, and
             optionally ``set_truth(truth)`` and ``on_event(event)``.
-        max_blocks: calls the queue holds (about one per block and one for its
-            ground truth); 20 is 0.2 s at the default 50 blocks/s.
+        max_blocks: blocks the queue holds; 20 is 0.4 s at the default 50 blocks/s.
         stall: seconds the caller waits for room before :class:`SinkStalled`.
         name: the thread's name.
+        batch: blocks handed over at once. The writer thread then wakes once per
+            ``batch`` blocks rather than twice per block, and each wake-up costs a
+            thread switch and a trip through the GIL for both threads. The calls
+            held back (at most ``batch - 1`` blocks) go over at the next full
+            batch, an event, :meth:`drain` or :meth:`close`; a SIGKILL loses them
+            too.
 
     Other attributes are the wrapped sink's (``recorder``, ``path``, ``url``...).
     """
 
     def __init__(self, sink, *, max_blocks: int = 20, stall: float = 5.0,
-                 name: str = "sink-writer"):
+                 name: str = "sink-writer", batch: int = 1):
         self.inner = sink
         self.stall = float(stall)
-        self.waits = 0              # calls that found the queue full
-        self.high_water = 0         # most calls ever queued at once
+        self.batch = max(1, int(batch))
+        self.waits = 0              # hand-overs that found the queue full
+        self.high_water = 0         # most hand-overs ever queued at once
         self.error: BaseException | None = None
         self._failed: BaseException | None = None
-        self._queue: queue.Queue = queue.Queue(maxsize=max(1, int(max_blocks)))
+        self._held: list = []       # calls not handed over yet (fewer than batch writes)
+        self._held_writes = 0
+        self._queue: queue.Queue = queue.Queue(maxsize=max(1, int(max_blocks) // self.batch))
         self._closed = False
         self._thread = threading.Thread(target=self._run, name=name, daemon=True)
         self._thread.start()
@@ -94,11 +104,12 @@ class ThreadedSink:
 
     @property
     def queued(self) -> int:
-        """Calls waiting for the writer thread now."""
+        """Hand-overs waiting for the writer thread now."""
         return self._queue.qsize()
 
     def drain(self, timeout: float = 10.0) -> None:
-        """Wait until every queued call has run (and raise what one of them raised)."""
+        """Wait until every call so far has run (and raise what one of them raised)."""
+        self._hand_over()
         deadline = time.monotonic() + timeout
         while self._queue.unfinished_tasks and time.monotonic() < deadline:
             if not self._thread.is_alive():
@@ -115,6 +126,8 @@ class ThreadedSink:
         """
         if self._closed:
             return
+        if self._held and self.error is None and self._failed is None:
+            self._hand_over()
         self._closed = True
         if self._thread.is_alive():
             self._queue.put(_STOP)
@@ -128,7 +141,16 @@ class ThreadedSink:
         self._raise()
         if self._closed:
             raise RuntimeError(f"{type(self.inner).__name__} is closed")
-        item = (method, args)
+        self._held.append((method, args))
+        if method == "write":
+            self._held_writes += 1
+        if self._held_writes >= self.batch or method == "on_event":
+            self._hand_over()
+
+    def _hand_over(self) -> None:
+        if not self._held:
+            return
+        item, self._held, self._held_writes = self._held, [], 0
         try:
             self._queue.put_nowait(item)
         except queue.Full:
@@ -158,13 +180,13 @@ class ThreadedSink:
             try:
                 if item is _STOP:
                     return
-                if failed:
-                    continue            # the caller hears of the error and drops the sink
-                method, args = item
-                try:
-                    getattr(self.inner, method)(*args)
-                except BaseException as exc:  # noqa: BLE001 - handed to the caller
-                    self.error = exc
-                    failed = True
+                for method, args in item:
+                    if failed:
+                        break           # the caller hears of the error and drops the sink
+                    try:
+                        getattr(self.inner, method)(*args)
+                    except BaseException as exc:  # noqa: BLE001 - handed to the caller
+                        self.error = exc
+                        failed = True
             finally:
                 self._queue.task_done()

@@ -64,7 +64,7 @@ class Dashboard:
             try:
                 # Batches go out on a writer thread: the pacing thread only queues blocks.
                 sink = ThreadedSink(RerunSink(config, c.rerun, c.rerun_target, **kwargs),
-                                    name="rerun-writer")
+                                    name="rerun-writer", batch=5)
                 error = ""
                 gc.freeze()     # rerun's modules, just imported, live as long as the node
             except Exception as exc:  # noqa: BLE001 - any failure is reported, never raised

@@ -59,6 +59,10 @@ MAX_LAG = 1.0         # wall seconds behind before pacing is re-anchored
 BURST = 0.02          # wall seconds of work per tick when real_time_factor is 0
 YIELD = 2e-4          # s the pacing thread sleeps between bursts, so callbacks get the lock
 IDLE = 0.5            # s between looks while streaming is stopped (a change wakes it sooner)
+#: Blocks handed to a writer thread at once (0.1 s at 50 blocks/s): it wakes ten
+#: times a second, not a hundred, and every wake-up costs both threads a trip
+#: through the GIL. A SIGKILL loses at most these few blocks more.
+SINK_BATCH = 5
 STARTUP_WAIT = 10.0   # s the first block waits at most for a dashboard asked for at launch
 LATENCY_WINDOW = 3000  # blocks kept for latency percentiles
 SWITCH_INTERVAL = 5e-4  # s, the most the pacing thread waits for the GIL at a hand-over
@@ -506,7 +510,7 @@ class BearingSimNode(Node):
         # queues each block (and waits, counted, if the disk falls behind).
         self.recording = ThreadedSink(
             RecordingSink(recorder, node=fqn, min_free_bytes=c.record_min_free_bytes),
-            name="record-writer")
+            name="record-writer", batch=SINK_BATCH)
         self.sinks.append(self.recording)
         self.recording_error = ""
         rate = 6 * self.config.sampling.rate * 2 * 8 / 1e6
