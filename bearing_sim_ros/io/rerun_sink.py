@@ -422,10 +422,10 @@ class RerunSink:
         if not self._pending_t:
             return
         rr, rec = self.rr, self.rec
-        t = np.concatenate(self._pending_t)
+        t = [rr.TimeColumn(TIMELINE, duration=np.concatenate(self._pending_t))]  # one for all
         values = np.concatenate(self._pending)
         for k, entity in enumerate(SIGNALS):
-            rec.send_columns(entity, indexes=[rr.TimeColumn(TIMELINE, duration=t)],
+            rec.send_columns(entity, indexes=t,
                              columns=rr.Scalars.columns(scalars=values[:, 2 * k:2 * k + 2]))
         tb = [rr.TimeColumn(TIMELINE, duration=np.asarray(self._pending_block_t))]
         rec.send_columns("shaft/speed", indexes=tb,
