@@ -118,7 +118,7 @@ class _CommitFile:
         1. the trailer at the new end, ``d`` bytes further or up to a page more, so
            that it lies within one page (a hole before it);
         2. the pad header's length set to ``d``: the hole and the old trailer
-           become the pad's payload (steps 1 and 2 are 9 and 50-byte writes,
+           become the pad's payload (steps 1 and 2 are 50 and 9-byte writes,
            microseconds apart: the only moment a reader scanning every record would
            fail, against the whole 1 MB write of a chunk before);
         3. the hole reserved (``posix_fallocate``), so a full disk fails here, with
