@@ -10,13 +10,14 @@ recording bit for bit.
 
 **Crash safety.** The mcap library's Writer formats every record and the
 final summary. It writes into :class:`_CommitFile`, which keeps the bytes
-in memory. When a chunk is complete, the file receives them together with a
-provisional ``DataEnd`` + ``Footer`` trailer, in one ``pwrite`` that
-overwrites the previous trailer. The space is reserved first
-(``posix_fallocate``), so a full disk fails before anything is overwritten.
-A process killed at any instant therefore leaves a valid, unindexed MCAP
-holding every chunk but the one in progress. A clean close writes the
-summary and index, like any MCAP writer. ``metadata.yaml`` is rewritten
+in memory. Between chunks the file ends in an empty padding record and a
+provisional ``DataEnd`` + ``Footer`` trailer; a complete chunk goes in behind
+the padding in a few writes ordered so that a kill cut anywhere (a write is
+cut only between pages) leaves a readable file (:meth:`_CommitFile.commit`).
+The space is reserved before the data goes in (``posix_fallocate``), so a
+full disk fails with the file whole. A process killed at any instant
+therefore leaves a valid, unindexed MCAP holding every chunk but the one in
+progress. A clean close writes the summary and index, like any MCAP writer. ``metadata.yaml`` is rewritten
 atomically as the recording grows.
 """
 
