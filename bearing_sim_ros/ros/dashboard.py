@@ -23,8 +23,9 @@ __all__ = ["Dashboard"]
 class Dashboard:
     """One rerun sink at a time, for a node whose pacing thread must never wait."""
 
-    def __init__(self, say):
+    def __init__(self, say, batch: int = 1):
         self.say = say
+        self.batch = batch          # blocks handed to the writer thread at once
         self.sink = None            # the adopted RerunSink, or None
         self.error = ""             # why the last one failed ("" = none)
         self.mode = "off"
@@ -64,7 +65,7 @@ class Dashboard:
             try:
                 # Batches go out on a writer thread: the pacing thread only queues blocks.
                 sink = ThreadedSink(RerunSink(config, c.rerun, c.rerun_target, **kwargs),
-                                    name="rerun-writer", batch=5)
+                                    name="rerun-writer", batch=self.batch)
                 error = ""
                 gc.freeze()     # rerun's modules, just imported, live as long as the node
             except Exception as exc:  # noqa: BLE001 - any failure is reported, never raised

@@ -109,7 +109,7 @@ class BearingSimNode(Node):
         self._wall = wall_clock
         self.recording: RecordingSink | None = None
         self.recording_error = ""
-        self.dashboard = Dashboard(self._say)
+        self.dashboard = Dashboard(self._say, batch=SINK_BATCH)
         # Runtime record paths and rerun save targets stay under this (read-only) directory.
         self.record_root = Path(config.rig.record_root or os.getcwd()).resolve()
 
