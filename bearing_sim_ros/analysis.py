@@ -18,6 +18,7 @@ diagnosis node.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -53,11 +54,25 @@ def _band(fs: float, band) -> tuple[float, float]:
     return lo, hi
 
 
+@functools.lru_cache(maxsize=32)
+def _bandpass(order: int, lo: float, hi: float, fs: float) -> np.ndarray:
+    # Designing the filter takes about as long as running it over a second at 48 kHz,
+    # and a dashboard or a detector asks for the same one every time.
+    return signal.butter(order, [lo, hi], btype="bandpass", fs=fs, output="sos")
+
+
+@functools.lru_cache(maxsize=32)
+def _hann(n: int) -> np.ndarray:
+    win = np.hanning(n)
+    win.flags.writeable = False
+    return win
+
+
 def envelope(x: np.ndarray, fs: float, band=DEFAULT_BAND, order: int = 4) -> np.ndarray:
     """|Hilbert| envelope of ``x`` band-passed to ``band`` (Hz), mean NOT removed."""
     x = np.asarray(x, dtype=float)
     lo, hi = _band(fs, band)
-    sos = signal.butter(order, [lo, hi], btype="bandpass", fs=fs, output="sos")
+    sos = _bandpass(int(order), float(lo), float(hi), float(fs)).copy()  # scipy wants it writable
     filtered = signal.sosfiltfilt(sos, x - x.mean())
     return np.abs(signal.hilbert(filtered))
 
@@ -66,7 +81,7 @@ def envelope_spectrum(x: np.ndarray, fs: float, band=DEFAULT_BAND, pad: int = 8)
     """Amplitude spectrum of the mean-removed envelope, Hann window, zero-padded ``pad`` times."""
     env = envelope(x, fs, band)
     env = env - env.mean()
-    win = np.hanning(env.size)
+    win = _hann(env.size)
     nfft = pad * env.size
     amp = np.abs(np.fft.rfft(env * win, n=nfft)) * 2.0 / win.sum()
     return Spectrum(np.fft.rfftfreq(nfft, 1.0 / fs), amp)

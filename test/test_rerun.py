@@ -98,6 +98,13 @@ def test_decimated_counts_and_orbits(tmp_path):
         assert len(column(table, entity, "Scalars", "scalars")) == 48000 // 8
     orbits = column(table, "orbits/right", "LineStrips2D", "strips")
     assert len(orbits) == 5                  # at 5 Hz of simulation time
+    # Style is logged once, static, and joins every orbit and ball update.
+    assert {tuple(v) for v in column(table, "orbits/right", "LineStrips2D", "labels")} == \
+        {("right",)}
+    balls = column(table, "bearing/right/balls", "Points2D", "positions")
+    assert len(balls) == 5 and len(balls[0]) == 8
+    radii = column(table, "bearing/right/balls", "Points2D", "radii")
+    assert {tuple(np.round(r, 4)) for r in radii} == {(5.95,)}   # ball radius, mm
     texts = [t for cell in column(table, "events", "TextLog", "text") for t in cell]
     assert "rig started: inner fault 0.5 mm on the right bearing" in texts
 

@@ -95,11 +95,10 @@ class Decimator:
 
     def process(self, start: int, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(global sample indices kept, filtered values there) for samples from ``start``."""
-        from scipy import signal  # lazily: only the rigs that filter pay
-        y, self.zi = signal.sosfilt(self.sos, x, axis=0, zi=self.zi)
+        from .filters import sosfilt_block  # lazily: numba loads with the kernel, not here
+        y = sosfilt_block(self.sos, x, self.zi)          # self.zi carries on in place
         first = (-start) % self.factor
-        keep = np.arange(first, x.shape[0], self.factor)
-        return start + keep, y[keep]
+        return start + np.arange(first, x.shape[0], self.factor), y[first::self.factor]
 
 
 class MessageStream:

@@ -71,6 +71,7 @@ MARKERS = (("f_R", "shaft", (46, 160, 67)), ("FTF", "ftf", (148, 103, 189)),
            ("BPFO", "bpfo", (31, 119, 180)), ("BPFI", "bpfi", (214, 39, 40)),
            ("2xBSF", "two_bsf", (255, 127, 14)))
 XY_COLORS = [(31, 119, 180), (255, 127, 14)]
+ORBITS = {"left": (31, 119, 180), "disk": (44, 160, 44), "right": (214, 39, 40)}
 
 
 class RerunError(RuntimeError):
@@ -264,6 +265,9 @@ class RerunSink:
         self._scales = np.repeat([sc for _, sc, _ in SIGNALS.values()], 2)
         self._decimator = (Decimator(self.fs, self.fs / self.decimation, 2 * len(SIGNALS))
                            if self.decimation > 1 else None)
+        self._scalars_descriptor = rr.Scalars.descriptor_scalars()
+        self._offset_cache: dict[tuple[int, int], np.ndarray] = {}
+        self._marked: dict[str, bool] = {}     # bearing -> whether defect marks are shown
         self._pending: list[np.ndarray] = []
         self._pending_t: list[np.ndarray] = []
         self._pending_block_t: list[float] = []
@@ -360,9 +364,14 @@ class RerunSink:
                 colors=[(90, 90, 90), (90, 90, 90)], radii=0.08), static=True)
             # The cage is a circle at the pitch radius whatever its angle: the balls show
             # where it is, so it is drawn once rather than five times a second.
+            rec.log(f"bearing/{name}/balls", rr.Points2D.from_fields(
+                radii=[b.ball_diameter * 1e3 / 2], colors=[(170, 170, 200)]), static=True)
             rec.log(f"bearing/{name}/cage", rr.LineStrips2D(
                 [np.column_stack([r_pitch * np.cos(ring), -r_pitch * np.sin(ring)])],
                 colors=[(200, 170, 90)], radii=0.05), static=True)
+        for name, color in ORBITS.items():
+            rec.log(f"orbits/{name}", rr.LineStrips2D.from_fields(
+                colors=[color], labels=[name], radii=[0.05]), static=True)
         rec.set_time(TIMELINE, duration=0.0)
         self._target = self.config.speed.initial
         fault = self.config.fault
@@ -424,30 +433,50 @@ class RerunSink:
         rr, rec = self.rr, self.rec
         t = [rr.TimeColumn(TIMELINE, duration=np.concatenate(self._pending_t))]  # one for all
         values = np.concatenate(self._pending)
+        n = values.shape[0]
+        # (entity, sample, x/y), each entity's rows contiguous: one flat batch per entity.
+        per_entity = values.T.reshape(len(SIGNALS), 2, n).transpose(0, 2, 1).copy()
+        pairs = self._offsets(n, 2)
         for k, entity in enumerate(SIGNALS):
-            rec.send_columns(entity, indexes=t,
-                             columns=rr.Scalars.columns(scalars=values[:, 2 * k:2 * k + 2]))
+            rec.send_columns(entity, indexes=t, columns=[self._scalars(per_entity[k], pairs)])
         tb = [rr.TimeColumn(TIMELINE, duration=np.asarray(self._pending_block_t))]
+        ones = self._offsets(len(self._pending_speed), 1)
         rec.send_columns("shaft/speed", indexes=tb,
-                         columns=rr.Scalars.columns(scalars=np.asarray(self._pending_speed)))
+                         columns=[self._scalars(np.asarray(self._pending_speed), ones)])
         rec.send_columns("shaft/target", indexes=tb,
-                         columns=rr.Scalars.columns(scalars=np.asarray(self._pending_target)))
+                         columns=[self._scalars(np.asarray(self._pending_target), ones)])
         for buf in (self._pending, self._pending_t, self._pending_block_t, self._pending_speed,
                     self._pending_target):
             buf.clear()
 
+    def _scalars(self, values: np.ndarray, offsets: np.ndarray):
+        """A Scalars column of rows ``offsets`` apart from ``values`` (what
+        ``Scalars.columns`` builds, without its per-call conversions)."""
+        rr = self.rr
+        return rr.ComponentColumn(self._scalars_descriptor,
+                                  rr.components.ScalarBatch(values.ravel()), offsets=offsets)
+
+    def _offsets(self, rows: int, width: int) -> np.ndarray:
+        key = (rows, width)
+        offsets = self._offset_cache.get(key)
+        if offsets is None:
+            if len(self._offset_cache) > 16:            # sizes change only with the config
+                self._offset_cache.clear()
+            offsets = self._offset_cache[key] = np.arange(0, rows * width + 1, width,
+                                                          dtype=np.int32)
+        return offsets
+
     def _log_orbits(self) -> None:
         rr, rec = self.rr, self.rec
-        colors = {"left": (31, 119, 180), "disk": (44, 160, 44), "right": (214, 39, 40)}
         ring = np.roll(self._orbit, -self._orbit_pos, axis=0)     # oldest first
         ring = ring[np.isfinite(ring[:, 0])]
         if ring.shape[0] < 3:
             return
-        for k, name in enumerate(("left", "disk", "right")):
+        for k, name in enumerate(ORBITS):
             arr = ring[:, 2 * k:2 * k + 2].copy()
             arr[:, 1] *= -1.0                # rerun's 2-D y axis points down
-            rec.log(f"orbits/{name}", rr.LineStrips2D([arr], colors=[colors[name]],
-                                                      labels=[name], radii=0.05))
+            # Only the strip changes: colour, label and width were logged once, static.
+            rec.log(f"orbits/{name}", rr.LineStrips2D.from_fields(strips=[arr]))
 
     def _log_bearing(self, block) -> None:
         rr, rec = self.rr, self.rec
@@ -459,8 +488,7 @@ class RerunSink:
         balls = np.column_stack([r_pitch * np.cos(th), -r_pitch * np.sin(th)])
         faults = self._faults
         for name in BEARINGS:
-            rec.log(f"bearing/{name}/balls", rr.Points2D(balls, radii=b.ball_diameter * 1e3 / 2,
-                                                         colors=[(170, 170, 200)]))
+            rec.log(f"bearing/{name}/balls", rr.Points2D.from_fields(positions=balls))
             marks, labels = [], []
             for f in faults:
                 d = f.defect
@@ -474,9 +502,12 @@ class RerunSink:
                     ang, r = th[d.ball_index % b.ball_count], r_pitch
                 marks.append((r * math.cos(ang), -r * math.sin(ang)))
                 labels.append(f"{d.kind} {d.diameter * 1e3:g} mm")
-            rec.log(f"bearing/{name}/defect", rr.Points2D(marks, radii=1.2, labels=labels,
-                                                          colors=[(214, 39, 40)])
-                    if marks else rr.Clear(recursive=False))
+            if marks:
+                rec.log(f"bearing/{name}/defect", rr.Points2D(marks, radii=1.2, labels=labels,
+                                                              colors=[(214, 39, 40)]))
+            elif self._marked.get(name, True):      # once, when the marks go (or at start)
+                rec.log(f"bearing/{name}/defect", rr.Clear(recursive=False))
+            self._marked[name] = bool(marks)
 
     def _log_spectrum(self, speed: float) -> None:
         rr, rec = self.rr, self.rec
