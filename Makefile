@@ -20,9 +20,16 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 export AMENT_PREFIX_PATH ?= $(abspath $(VENV))
 export PYTHONDONTWRITEBYTECODE ?=
 
-.PHONY: run test bench mutation venv clean
+.PHONY: run test bench mutation venv aot clean
 
 venv: $(STAMP)
+
+# The kernel's ahead-of-time build (numba pycc, ~10 s when the kernel source changed, a
+# check otherwise): start-up to the first block in ~0.1 s instead of ~0.5 s. Without a
+# C compiler it says so and the JIT does the work.
+aot: $(STAMP)
+	@$(BIN)/python -m bearing_sim_ros.physics.aot >/dev/null || \
+	    echo "warning: no ahead-of-time kernel; numba's JIT compiles it at first use"
 
 $(STAMP): requirements.txt requirements-ros.txt setup.py
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -35,12 +42,12 @@ $(STAMP): requirements.txt requirements-ros.txt setup.py
 RERUN_PORT ?= 9876
 RERUN_WEB_PORT ?= 9090
 
-run: $(STAMP)
+run: aot
 	$(BIN)/bearing_sim_node --ros-args --params-file $(CONFIG) \
 	    -p rerun:=serve -p rerun_port:=$(RERUN_PORT) -p rerun_web_port:=$(RERUN_WEB_PORT) $(ARGS)
 
-test: $(STAMP)
-	$(BIN)/python -m pytest $(PYTEST_ARGS)
+test: aot
+	BEARING_SIM_REQUIRE_AOT=1 $(BIN)/python -m pytest $(PYTEST_ARGS)
 
 # Mutation testing of the core (66 minutes on 2 cores; not part of make test).
 # MODULES="bearing_sim_ros/io/blocks.py ..." limits it; results in mutation/RESULTS.md.
@@ -50,8 +57,9 @@ mutation: $(STAMP)
 	$(BIN)/python -m pip install --quiet -r requirements-mutation.txt
 	$(BIN)/python mutation/run.py --lanes $(LANES) $(MODULES)
 
-bench: $(STAMP)
+bench: aot
 	$(BIN)/python benchmarks/bench_offline.py
 
 clean:
 	rm -rf $(VENV) build install log .pytest_cache
+	find bearing_sim_ros -name '_*_aot_*.so' -delete

@@ -43,7 +43,7 @@ def _cache_dir_fallback() -> None:
 _cache_dir_fallback()
 
 import numpy as np  # noqa: E402
-from numba import njit  # noqa: E402
+from .compiled import lazy_njit  # noqa: E402  (numba itself loads at the first call)
 
 __all__ = ["advance", "rhs_forces", "N_OUT", "OUT", "P"]
 
@@ -52,8 +52,8 @@ __all__ = ["advance", "rhs_forces", "N_OUT", "OUT", "P"]
 # Those tests cost some 40 % of the kernel's time (bench_offline.py); the divisors are
 # masses, periods, rates and steps that the configuration checks are positive, and
 # _root tests its one data-dependent divisor itself. The numbers are the same bit for bit.
-jit = njit(cache=True, error_model="numpy")
-inline_jit = njit(cache=True, error_model="numpy", inline="always")
+jit = lazy_njit(cache=True, error_model="numpy")
+inline_jit = lazy_njit(cache=True, error_model="numpy", inline="always")
 
 TWO_PI = 2.0 * math.pi
 MAX_BREAKS = 512

@@ -1,0 +1,116 @@
+"""Build the ahead-of-time twins of the compiled entry points.
+
+    python -m bearing_sim_ros.physics.aot          # build what is missing or stale
+    python -m bearing_sim_ros.physics.aot --check  # say what is built, build nothing
+
+Each module of :data:`compiled.ENTRY_POINTS` gets one extension module
+``_<stem>_aot_<hash>`` beside its source (or in ``NUMBA_CACHE_DIR`` when that
+folder is read-only), compiled by numba's pycc from the same Python source and
+options as the JIT, for a generic CPU of the platform so that a build copied
+to another machine of the same kind still runs. Builds of earlier source are
+removed. It takes some 10 s and a C compiler; without one the rig still runs,
+on the JIT, and only its start-up is slower (``make venv`` runs this).
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import importlib.machinery
+import os
+import sys
+import tempfile
+import time
+import warnings
+from pathlib import Path
+
+from .compiled import ENTRY_POINTS, _Deferred, aot_dirs, aot_name
+
+__all__ = ["build", "built", "main"]
+
+
+def _target_dir(source: Path) -> Path:
+    for folder in aot_dirs(source):
+        if os.access(folder, os.W_OK) or not folder.exists():
+            return folder
+    raise PermissionError(f"no writable folder for the compiled twin of {source}: "
+                          f"{', '.join(str(d) for d in aot_dirs(source))}")
+
+
+def built(module_name: str) -> Path | None:
+    """The current twin of ``module_name`` on disk, or None."""
+    module = importlib.import_module(module_name)
+    name = aot_name(module_name, module.__file__)
+    for folder in aot_dirs(module.__file__):
+        for suffix in importlib.machinery.EXTENSION_SUFFIXES:
+            if (folder / (name + suffix)).is_file():
+                return folder / (name + suffix)
+    return None
+
+
+def build(module_name: str) -> Path:
+    """Compile the twin of ``module_name``'s entry points; returns its path."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")          # pycc's own deprecation notice
+        from numba.pycc import CC
+
+    module = importlib.import_module(module_name)
+    source = Path(module.__file__)
+    name = aot_name(module_name, source)
+    folder = _target_dir(source)
+    folder.mkdir(parents=True, exist_ok=True)
+    cc = CC(name)
+    cc.verbose = False
+    for func, signature in ENTRY_POINTS[module_name].items():
+        deferred = getattr(module, func)
+        if not isinstance(deferred, _Deferred):
+            raise TypeError(f"{module_name}.{func} is not a lazy_njit function")
+        cc.export(func, signature)(deferred.py_func)
+    # Compile in a scratch folder and move the result in whole: a reader never sees a
+    # half-written extension, and a failed build leaves nothing behind.
+    with tempfile.TemporaryDirectory(dir=folder) as scratch:
+        cc.output_dir = scratch
+        cc.compile()
+        made = [p for p in Path(scratch).iterdir() if p.name.startswith(name + ".")]
+        if len(made) != 1:
+            raise RuntimeError(f"pycc made {[p.name for p in made]} for {name}")
+        target = folder / made[0].name
+        os.replace(made[0], target)
+    stem = name.rsplit("_", 1)[0] + "_"
+    for old in folder.glob(stem + "*"):          # twins of earlier source
+        if old != target and old.name.split(".")[0] != name:
+            old.unlink(missing_ok=True)
+    return target
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m bearing_sim_ros.physics.aot",
+                                     description=__doc__.split("\n\n")[0])
+    parser.add_argument("--check", action="store_true",
+                        help="report which twins are current, build nothing (exit 1 if any "
+                             "is missing)")
+    args = parser.parse_args(argv)
+    missing = 0
+    for module_name in ENTRY_POINTS:
+        path = built(module_name)
+        if path is not None:
+            print(f"{module_name}: current ({path})")
+            continue
+        if args.check:
+            print(f"{module_name}: not built for this source")
+            missing += 1
+            continue
+        start = time.perf_counter()
+        try:
+            path = build(module_name)
+        except Exception as exc:  # noqa: BLE001 - the JIT still works; say why and go on
+            print(f"{module_name}: not built ({type(exc).__name__}: {exc}); the JIT will "
+                  "compile it at first use", file=sys.stderr)
+            missing += 1
+            continue
+        print(f"{module_name}: built {path.name} in {time.perf_counter() - start:.1f} s")
+    return 1 if missing else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

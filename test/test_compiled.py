@@ -1,0 +1,180 @@
+"""The deferred JIT and the ahead-of-time twins: same numbers, right path, no numba at start.
+
+``make test`` builds the twins first (``make aot``) and sets
+BEARING_SIM_REQUIRE_AOT, so there a missing or stale build fails here rather
+than leaving these comparisons unrun.
+"""
+
+import os
+import pickle
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from bearing_sim_ros.io import filters
+from bearing_sim_ros.physics import aot, compiled, kernel
+from bearing_sim_ros.simulation import Session, concatenate
+
+from conftest import ROOT, load_config
+
+CONFIGS = ["paper_jis6306", "outer_jis6306", "ball_jis6306", "combined_jis6306",
+           "healthy_jis6306", "cwru_6205_de_12k"]
+ENTRIES = [getattr(kernel, name) for name in compiled.ENTRY_POINTS[kernel.__name__]] + \
+          [getattr(filters, name) for name in compiled.ENTRY_POINTS[filters.__name__]]
+
+
+def twins_built() -> bool:
+    return all(aot.built(m) is not None for m in compiled.ENTRY_POINTS)
+
+
+needs_twins = pytest.mark.skipif(
+    not twins_built() and not os.environ.get("BEARING_SIM_REQUIRE_AOT"),
+    reason="no ahead-of-time build for this source (make aot)")
+
+
+def test_make_test_has_current_twins():
+    if os.environ.get("BEARING_SIM_REQUIRE_AOT"):
+        for module in compiled.ENTRY_POINTS:
+            assert aot.built(module) is not None, f"{module}: run make aot"
+    else:
+        pytest.skip("not under make test")
+
+
+@pytest.fixture
+def jit_only(monkeypatch):
+    """Every entry point goes to numba's JIT, as without a build."""
+    for d in ENTRIES:
+        monkeypatch.setattr(d, "_aot", None)
+        monkeypatch.setattr(d, "_aot_looked", True)
+
+
+def run(name, seconds, speed=None):
+    session = Session(load_config(ROOT / "config" / f"{name}.yaml"))
+    blocks = list(session.run(seconds / 2))
+    if speed is not None:
+        session.set_speed(speed)                 # a ramp: the speed changes every sample
+    blocks += list(session.run(seconds / 2))
+    return concatenate(blocks)
+
+
+@needs_twins
+@pytest.mark.parametrize("name", CONFIGS)
+def test_the_twin_gives_the_jits_numbers_to_the_last_bit(name, monkeypatch):
+    calls = kernel.advance.aot_calls
+    built = run(name, 0.4, speed=250.0)
+    assert kernel.advance.aot_calls > calls                  # it did take the twin
+    with monkeypatch.context() as m:
+        for d in ENTRIES:
+            m.setattr(d, "_aot", None)
+            m.setattr(d, "_aot_looked", True)
+        jit_calls = kernel.advance.jit_calls
+        jitted = run(name, 0.4, speed=250.0)
+        assert kernel.advance.jit_calls > jit_calls
+    assert built.keys() == jitted.keys()
+    for channel in built:
+        assert np.array_equal(built[channel], jitted[channel]), channel
+
+
+@needs_twins
+def test_the_filter_twin_matches_the_jit():
+    from scipy import signal
+    sos = signal.butter(8, 2400, fs=48000, output="sos")
+    x = np.random.default_rng(5).normal(size=(960, 16))
+    zi_a, zi_j = np.ones((4, 2, 16)), np.ones((4, 2, 16))
+    y_aot, y_jit = np.empty_like(x), np.empty_like(x)
+    before = filters._sosfilt.aot_calls
+    filters._sosfilt(sos, x, zi_a, y_aot)
+    assert filters._sosfilt.aot_calls == before + 1
+    filters._sosfilt.dispatcher(sos, x, zi_j, y_jit)
+    assert np.array_equal(y_aot, y_jit) and np.array_equal(zi_a, zi_j)
+
+
+@needs_twins
+def test_arguments_of_other_types_go_to_the_jit_and_agree():
+    session = Session(load_config(ROOT / "config" / "paper_jis6306.yaml"))
+    model = session.model
+    y = np.linspace(-1e-5, 1e-5, 12)
+    args = [y, 0.3, 0.1, 300.0, 0.0, model.params, model.ball_count, model.ball_cos,
+            model.ball_sin, np.zeros(model.ball_count), np.zeros(model.ball_count)]
+    a0, j0 = kernel.rhs_forces.aot_calls, kernel.rhs_forces.jit_calls
+    exact = kernel.rhs_forces(*args)
+    assert (kernel.rhs_forces.aot_calls, kernel.rhs_forces.jit_calls) == (a0 + 1, j0)
+    strided = list(args)
+    strided[0] = np.repeat(y, 2)[::2]                        # not contiguous
+    other = kernel.rhs_forces(*strided)
+    intw = list(args)
+    intw[3] = 300                                            # an int where a float goes
+    third = kernel.rhs_forces(*intw)
+    assert kernel.rhs_forces.jit_calls == j0 + 2
+    for got in (other, third):
+        assert all(np.array_equal(g, e) for g, e in zip(got, exact))
+
+
+def test_without_a_build_the_rig_runs_on_the_jit(jit_only):
+    # Without any build (the fixture hides it) the rig runs, on numba's dispatchers.
+    data = run("paper_jis6306", 0.1)
+    assert data["right/accel"].shape == (4800, 2) and np.all(np.isfinite(data["right/accel"]))
+    assert kernel.advance.jit_calls > 0
+    assert type(kernel._rhs).__name__ == "CPUDispatcher"     # rebound once materialised
+    assert isinstance(kernel.advance, compiled._Deferred)    # entry points keep choosing
+
+
+def test_a_build_belongs_to_its_exact_source(tmp_path):
+    a, b = tmp_path / "a.py", tmp_path / "b.py"
+    a.write_text("x = 1\n")
+    b.write_text("x = 2\n")
+    assert compiled.source_key(a) != compiled.source_key(b)
+    b.write_text("x = 1\n")
+    assert compiled.source_key(a) == compiled.source_key(b)
+    assert compiled.aot_name("pkg.kernel", a) == f"_kernel_aot_{compiled.source_key(a)}"
+
+
+def test_guards_check_every_argument():
+    g = compiled.make_guard("i8(f8[::1], i8[::1], f8[:, ::1], i8, f8)")
+    ok = (np.zeros(3), np.zeros(2, np.int64), np.zeros((2, 3)), 4, 0.5)
+    assert g(ok)
+    bad = [
+        (np.zeros(3, np.float32),) + ok[1:],                     # dtype
+        ok[:1] + (np.zeros(2, np.int32),) + ok[2:],
+        ok[:2] + (np.zeros((3, 2)).T,) + ok[3:],                  # Fortran order
+        ok[:2] + (np.zeros(6),) + ok[3:],                         # dimensions
+        ok[:3] + (True, 0.5),                                     # a bool is not an int
+        ok[:3] + (np.int64(4), np.float64(0.5)),                  # numpy scalars are fine
+        ok[:4],                                                   # too few
+        ok + (1.0,),                                              # too many
+    ]
+    assert [g(b) for b in bad] == [False, False, False, False, False, True, False, False]
+    frozen = np.zeros(3)
+    frozen.flags.writeable = False
+    assert not g((frozen,) + ok[1:])                              # written in place
+
+
+def test_deferred_functions_pickle_as_themselves():
+    assert pickle.loads(pickle.dumps(kernel.advance)) is kernel.advance
+
+
+def fresh(code, **env):
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         cwd=ROOT, env=dict(os.environ, **env), timeout=300)
+    assert out.returncode == 0, out.stderr
+    return out.stdout.split()
+
+
+FIRST_BLOCK = (
+    "import sys\n"
+    "from bearing_sim_ros.config import load_config\n"
+    "from bearing_sim_ros.simulation import Session\n"
+    "from bearing_sim_ros.physics import kernel\n"
+    "Session(load_config('config/paper_jis6306.yaml')).advance()\n"
+    "print('numba' in sys.modules, kernel.advance.aot_calls, kernel.advance.jit_calls)\n")
+
+
+@needs_twins
+def test_a_first_block_never_imports_numba():
+    assert fresh(FIRST_BLOCK) == ["False", "1", "0"]
+
+
+def test_without_the_builds_the_jit_does_the_work():
+    assert fresh(FIRST_BLOCK, BEARING_SIM_NO_AOT="1") == ["True", "0", "1"]
