@@ -103,9 +103,17 @@ def expected_cost(module: str) -> float:
 def lane_env(lane: Path) -> dict:
     # Bounds checks on in compiled code: an index off by one in the kernel then fails
     # as it would in Python, instead of reading or writing past an array unseen.
+    # The ahead-of-time twins (build_twins) serve only unmutated source: a mutated
+    # module's hash matches no build, so its mutants always run on the JIT, checked.
     return dict(os.environ, PYTHONPATH=str(lane), NUMBA_CACHE_DIR=str(lane / ".numba"),
                 NUMBA_BOUNDSCHECK="1", ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
-                PYTHONDONTWRITEBYTECODE="1")
+                PYTHONDONTWRITEBYTECODE="1", BEARING_SIM_REQUIRE_AOT="1")
+
+
+def build_twins(lane: Path) -> None:
+    """``make aot`` in the lane, as ``make test`` does (a check once they are built)."""
+    subprocess.run([str(BIN / "python"), "-m", "bearing_sim_ros.aot"], cwd=lane,
+                   env=lane_env(lane), check=True, stdout=subprocess.DEVNULL)
 
 
 def test_command(spec: dict, lane: Path) -> str:
@@ -553,6 +561,7 @@ def main() -> int:
                     # The tree and the plan as they are now: a test added during a
                     # long run counts for the modules that start after it.
                     copy_tree(lane)
+                    build_twins(lane)
                     spec = load_plan()["modules"][module]
                     with fork_server(lane):
                         record = (retest(module, spec, lane, a.all) if a.retest else

@@ -14,7 +14,8 @@ import numpy as np
 import pytest
 
 from bearing_sim_ros.io import filters
-from bearing_sim_ros.physics import aot, compiled, kernel
+from bearing_sim_ros import aot, compiled
+from bearing_sim_ros.physics import kernel
 from bearing_sim_ros.simulation import Session, concatenate
 
 from conftest import ROOT, load_config

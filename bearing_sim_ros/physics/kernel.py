@@ -43,7 +43,7 @@ def _cache_dir_fallback() -> None:
 _cache_dir_fallback()
 
 import numpy as np  # noqa: E402
-from .compiled import lazy_njit  # noqa: E402  (numba itself loads at the first call)
+from ..compiled import lazy_njit  # noqa: E402  (numba itself loads at the first call)
 
 __all__ = ["advance", "rhs_forces", "N_OUT", "OUT", "P"]
 

@@ -1,7 +1,7 @@
 """Build the ahead-of-time twins of the compiled entry points.
 
-    python -m bearing_sim_ros.physics.aot          # build what is missing or stale
-    python -m bearing_sim_ros.physics.aot --check  # say what is built, build nothing
+    python -m bearing_sim_ros.aot          # build what is missing or stale
+    python -m bearing_sim_ros.aot --check  # say what is built, build nothing
 
 Each module of :data:`compiled.ENTRY_POINTS` gets one extension module
 ``_<stem>_aot_<hash>`` beside its source (or in ``NUMBA_CACHE_DIR`` when that
@@ -9,7 +9,8 @@ folder is read-only), compiled by numba's pycc from the same Python source and
 options as the JIT, for a generic CPU of the platform so that a build copied
 to another machine of the same kind still runs. Builds of earlier source are
 removed. It takes some 10 s and a C compiler; without one the rig still runs,
-on the JIT, and only its start-up is slower (``make venv`` runs this).
+on the JIT, and only its start-up is slower (``make aot``, which ``make run``,
+``make test`` and ``make bench`` run first).
 """
 
 from __future__ import annotations
@@ -84,7 +85,7 @@ def build(module_name: str) -> Path:
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m bearing_sim_ros.physics.aot",
+    parser = argparse.ArgumentParser(prog="python -m bearing_sim_ros.aot",
                                      description=__doc__.split("\n\n")[0])
     parser.add_argument("--check", action="store_true",
                         help="report which twins are current, build nothing (exit 1 if any "
