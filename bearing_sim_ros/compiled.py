@@ -60,20 +60,29 @@ _DEFERRED: dict[str, list["_Deferred"]] = {}      # module -> its deferred funct
 
 
 def _split_args(signature: str) -> list[str]:
-    """The argument types of ``ret(a, b[:, ::1], ...)``, split at top-level commas."""
-    inner = signature[signature.rindex("(", 0, signature.rindex(")")):]
-    depth, start, out = 0, 0, []
-    body = inner[1:-1]
-    for i, ch in enumerate(body):
-        if ch in "[(":
+    """The argument types of ``ret(a, b[:, ::1], ...)``: the last bracket, split at its
+    top-level commas.
+
+    >>> _split_args("UniTuple(f8[::1], 2)(f8[:, ::1],i8, f8)")
+    ['f8[:, ::1]', 'i8', 'f8']
+    """
+    depth, args, current = 0, [], ""
+    for ch in reversed(signature.rstrip()):
+        if ch in "])":
             depth += 1
-        elif ch in "])":
+            if depth == 1:
+                continue                          # the closing bracket of the arguments
+        elif ch in "[(":
             depth -= 1
-        elif ch == "," and depth == 0:
-            out.append(body[start:i].strip())
-            start = i + 1
-    out.append(body[start:].strip())
-    return [a for a in out if a]
+            if depth == 0:
+                break                             # its opening bracket: done
+        elif ch == "," and depth == 1:
+            args.append(current)
+            current = ""
+            continue
+        current = ch + current
+    args.append(current)
+    return [a.strip() for a in reversed(args) if a.strip()]
 
 
 _SCALARS = {"f8": (float, np.float64), "i8": (int, np.int64)}
@@ -92,31 +101,34 @@ def make_guard(signature: str):
     >>> g((np.zeros(3), 2, 1.0)), g((np.zeros(3), 2, 1)), g((np.zeros(6)[::2], 2, 1.0))
     (True, False, False)
     """
-    checks = []
-    for spec in _split_args(signature):
+    arrays, scalars = [], []
+    specs = _split_args(signature)
+    for k, spec in enumerate(specs):
         base = spec.split("[")[0]
         if "[" in spec:
-            checks.append(("array", _DTYPES[base], spec.count(",") + 1))
+            arrays.append((k, _DTYPES[base], spec.count(",") + 1))
         else:
-            checks.append(("scalar", _SCALARS[base], 0))
+            scalars.append((k, _SCALARS[base]))
+    count = len(specs)
 
     def guard(args) -> bool:
-        if len(args) != len(checks):
+        if len(args) != count:
             return False
-        for value, (kind, want, ndim) in zip(args, checks):
-            if kind == "scalar":
-                if type(value) not in want:
-                    return False
-            elif not (type(value) is np.ndarray and value.dtype == want
-                      and value.ndim == ndim and value.flags.c_contiguous
-                      and value.flags.writeable and value.flags.aligned):
+        for k, want in scalars:
+            if type(args[k]) not in want:
+                return False
+        for k, dtype, ndim in arrays:
+            value = args[k]
+            if not (type(value) is np.ndarray and value.dtype == dtype
+                    and value.ndim == ndim and value.flags.c_contiguous
+                    and value.flags.writeable and value.flags.aligned):
                 return False
         return True
     return guard
 
 
-def source_key(path: str | os.PathLike) -> str:
-    """Hash of a module's source and what its compiled twin depends on (16 hex digits)."""
+def source_key(path) -> str:
+    """Hash of the source file at ``path`` and of what its twin depends on (16 hex digits)."""
     h = hashlib.sha256(Path(path).read_bytes())
     h.update(f"numpy {np.__version__.split('.')[0]}; {sys.implementation.cache_tag}".encode())
     return h.hexdigest()[:16]
@@ -124,7 +136,7 @@ def source_key(path: str | os.PathLike) -> str:
 
 def aot_name(module_name: str, path) -> str:
     """The extension module name of ``module_name``'s twin: ``_<stem>_aot_<key>``."""
-    return f"_{module_name.rsplit('.', 1)[-1]}_aot_{source_key(path)}"
+    return f"_{module_name.rpartition('.')[2]}_aot_{source_key(path)}"
 
 
 def aot_dirs(path) -> list[Path]:

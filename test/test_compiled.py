@@ -5,10 +5,13 @@ BEARING_SIM_REQUIRE_AOT, so there a missing or stale build fails here rather
 than leaving these comparisons unrun.
 """
 
+import importlib.machinery
 import os
 import pickle
 import subprocess
 import sys
+import types
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -179,3 +182,40 @@ def test_a_first_block_never_imports_numba():
 
 def test_without_the_builds_the_jit_does_the_work():
     assert fresh(FIRST_BLOCK, BEARING_SIM_NO_AOT="1") == ["True", "0", "1"]
+
+
+def test_twins_are_looked_for_beside_the_source_and_in_numbas_cache(monkeypatch, tmp_path):
+    monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
+    assert compiled.aot_dirs(kernel.__file__) == [Path(kernel.__file__).resolve().parent]
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
+    assert compiled.aot_dirs(kernel.__file__) == [Path(kernel.__file__).resolve().parent,
+                                                  tmp_path]
+
+
+def test_a_twin_that_will_not_load_means_the_jit(monkeypatch, tmp_path):
+    source = tmp_path / "fake_kernel.py"
+    source.write_text("x = 1\n")
+    module = types.ModuleType("fake_kernel")
+    module.__file__ = str(source)
+    monkeypatch.setitem(sys.modules, "fake_kernel", module)
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "cache"))
+    assert compiled._load_aot("fake_kernel") is None                  # none built
+    name = compiled.aot_name("fake_kernel", source)
+    junk = tmp_path / "cache" / (name + importlib.machinery.EXTENSION_SUFFIXES[0])
+    junk.parent.mkdir()
+    junk.write_bytes(b"not an extension module")                      # another platform's
+    assert compiled._load_aot("fake_kernel") is None
+
+
+def test_a_deferred_function_looks_for_its_twin_once(monkeypatch):
+    looked = []
+    real = compiled._load_aot
+    monkeypatch.setattr(compiled, "_load_aot", lambda m: looked.append(m) or real(m))
+    d = compiled._Deferred(kernel.rhs_forces.py_func, {"cache": True})
+    d.module = kernel.__name__
+    first = d.aot
+    assert d.aot is first and looked == [kernel.__name__]
+    # numba's dispatcher API is reachable through the wrapper (compiled on demand).
+    assert isinstance(kernel.advance.signatures, list)
+    with pytest.raises(AttributeError):
+        kernel.advance.__no_such_dunder__
