@@ -164,6 +164,17 @@ def _load_aot(module_name: str):
     return None
 
 
+_EXTENSIONS: dict[str, object] = {}        # module -> its loaded twin (None: none)
+
+
+def _extension(module_name: str):
+    """The twin of a module, loaded once per process for all its entry points."""
+    with _LOCK:
+        if module_name not in _EXTENSIONS:
+            _EXTENSIONS[module_name] = _load_aot(module_name)
+        return _EXTENSIONS[module_name]
+
+
 class _Deferred:
     """A function compiled by numba on first use, or run from its ahead-of-time twin."""
 
@@ -198,7 +209,7 @@ class _Deferred:
             with _LOCK:
                 if not self._aot_looked:
                     if self.entry_point and not os.environ.get(NO_AOT):
-                        ext = _load_aot(self.module)
+                        ext = _extension(self.module)
                         self._aot = getattr(ext, self.__name__, None) if ext else None
                         self._guard = make_guard(ENTRY_POINTS[self.module][self.__name__])
                     self._aot_looked = True

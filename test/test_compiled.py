@@ -211,10 +211,13 @@ def test_a_deferred_function_looks_for_its_twin_once(monkeypatch):
     looked = []
     real = compiled._load_aot
     monkeypatch.setattr(compiled, "_load_aot", lambda m: looked.append(m) or real(m))
+    monkeypatch.setattr(compiled, "_EXTENSIONS", {})
     d = compiled._Deferred(kernel.rhs_forces.py_func, {"cache": True})
-    d.module = kernel.__name__
     first = d.aot
     assert d.aot is first and looked == [kernel.__name__]
+    # The module's other entry point shares the loaded twin: no second load.
+    other = compiled._Deferred(kernel.advance.py_func, {"cache": True})
+    assert (other.aot is None) == (first is None) and looked == [kernel.__name__]
     # numba's dispatcher API is reachable through the wrapper (compiled on demand).
     assert isinstance(kernel.advance.signatures, list)
     with pytest.raises(AttributeError):
