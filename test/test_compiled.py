@@ -214,7 +214,8 @@ def test_a_deferred_function_looks_for_its_twin_once(monkeypatch):
     monkeypatch.setattr(compiled, "_EXTENSIONS", {})
     d = compiled._Deferred(kernel.rhs_forces.py_func, {"cache": True})
     first = d.aot
-    assert d.aot is first and looked == [kernel.__name__]
+    guard = d._guard
+    assert d.aot is first and d._guard is guard and looked == [kernel.__name__]
     # The module's other entry point shares the loaded twin: no second load.
     other = compiled._Deferred(kernel.advance.py_func, {"cache": True})
     assert (other.aot is None) == (first is None) and looked == [kernel.__name__]
