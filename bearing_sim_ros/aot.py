@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import importlib.machinery
 import os
 import sys
 import tempfile
@@ -25,7 +24,7 @@ import time
 import warnings
 from pathlib import Path
 
-from .compiled import ENTRY_POINTS, _Deferred, aot_dirs, aot_name
+from .compiled import ENTRY_POINTS, _Deferred, aot_dirs, aot_name, twin_path
 
 __all__ = ["build", "built", "main"]
 
@@ -40,13 +39,7 @@ def _target_dir(source: Path) -> Path:
 
 def built(module_name: str) -> Path | None:
     """The current twin of ``module_name`` on disk, or None."""
-    module = importlib.import_module(module_name)
-    name = aot_name(module_name, module.__file__)
-    for folder in aot_dirs(module.__file__):
-        for suffix in importlib.machinery.EXTENSION_SUFFIXES:
-            if (folder / (name + suffix)).is_file():
-                return folder / (name + suffix)
-    return None
+    return twin_path(module_name, importlib.import_module(module_name).__file__)
 
 
 def build(module_name: str) -> Path:

@@ -35,7 +35,7 @@ from pathlib import Path
 import numpy as np
 
 __all__ = ["lazy_njit", "ENTRY_POINTS", "NO_AOT", "aot_name", "aot_dirs", "materialize",
-           "make_guard", "source_key"]
+           "make_guard", "source_key", "twin_path"]
 
 #: module -> {function: numba signature} of the entry points built ahead of time. The
 #: arrays are C-contiguous ("::1"), as the callers make them.
@@ -147,21 +147,28 @@ def aot_dirs(path) -> list[Path]:
     return dirs
 
 
+def twin_path(module_name: str, path) -> Path | None:
+    """The twin built from the source at ``path`` of ``module_name``, or None."""
+    name = aot_name(module_name, path)
+    for folder in aot_dirs(path):
+        for suffix in importlib.machinery.EXTENSION_SUFFIXES:
+            if (folder / (name + suffix)).is_file():
+                return folder / (name + suffix)
+    return None
+
+
 def _load_aot(module_name: str):
     module = sys.modules[module_name]
-    name = aot_name(module_name, module.__file__)
-    for folder in aot_dirs(module.__file__):
-        for suffix in importlib.machinery.EXTENSION_SUFFIXES:
-            candidate = folder / (name + suffix)
-            if candidate.is_file():
-                spec = importlib.util.spec_from_file_location(name, candidate)
-                try:
-                    ext = importlib.util.module_from_spec(spec)
-                    spec.loader.exec_module(ext)
-                except ImportError:
-                    return None              # a build for another platform: use the JIT
-                return ext
-    return None
+    candidate = twin_path(module_name, module.__file__)
+    if candidate is None:
+        return None
+    spec = importlib.util.spec_from_file_location(candidate.name.split(".")[0], candidate)
+    try:
+        ext = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(ext)
+    except ImportError:
+        return None                          # a build for another platform: use the JIT
+    return ext
 
 
 _EXTENSIONS: dict[str, object] = {}        # module -> its loaded twin (None: none)

@@ -29,6 +29,7 @@ on. rerun is imported only when a sink is created.
 
 from __future__ import annotations
 
+import functools
 import logging
 import math
 import os
@@ -72,6 +73,14 @@ MARKERS = (("f_R", "shaft", (46, 160, 67)), ("FTF", "ftf", (148, 103, 189)),
            ("2xBSF", "two_bsf", (255, 127, 14)))
 XY_COLORS = [(31, 119, 180), (255, 127, 14)]
 ORBITS = {"left": (31, 119, 180), "disk": (44, 160, 44), "right": (214, 39, 40)}
+
+
+@functools.lru_cache(maxsize=16)          # batch sizes change only with the config
+def _offsets(rows: int, width: int) -> np.ndarray:
+    """Row starts of ``rows`` rows of ``width`` values each, for a ComponentColumn."""
+    offsets = np.arange(0, rows * width + 1, width, dtype=np.int32)
+    offsets.flags.writeable = False          # shared by every batch of that size
+    return offsets
 
 
 class RerunError(RuntimeError):
@@ -266,7 +275,6 @@ class RerunSink:
         self._decimator = (Decimator(self.fs, self.fs / self.decimation, 2 * len(SIGNALS))
                            if self.decimation > 1 else None)
         self._scalars_descriptor = rr.Scalars.descriptor_scalars()
-        self._offset_cache: dict[tuple[int, int], np.ndarray] = {}
         self._marked: dict[str, bool] = {}     # bearing -> whether defect marks are shown
         self._pending: list[np.ndarray] = []
         self._pending_t: list[np.ndarray] = []
@@ -362,10 +370,10 @@ class RerunSink:
             rec.log(f"bearing/{name}/rings", rr.LineStrips2D(
                 [np.column_stack([r * np.cos(ring), -r * np.sin(ring)]) for r in (d_o, d_i)],
                 colors=[(90, 90, 90), (90, 90, 90)], radii=0.08), static=True)
-            # The cage is a circle at the pitch radius whatever its angle: the balls show
-            # where it is, so it is drawn once rather than five times a second.
             rec.log(f"bearing/{name}/balls", rr.Points2D.from_fields(
                 radii=[b.ball_diameter * 1e3 / 2], colors=[(170, 170, 200)]), static=True)
+            # The cage is a circle at the pitch radius whatever its angle: the balls show
+            # where it is, so it is drawn once rather than five times a second.
             rec.log(f"bearing/{name}/cage", rr.LineStrips2D(
                 [np.column_stack([r_pitch * np.cos(ring), -r_pitch * np.sin(ring)])],
                 colors=[(200, 170, 90)], radii=0.05), static=True)
@@ -436,11 +444,11 @@ class RerunSink:
         n = values.shape[0]
         # (entity, sample, x/y), each entity's rows contiguous: one flat batch per entity.
         per_entity = values.T.reshape(len(SIGNALS), 2, n).transpose(0, 2, 1).copy()
-        pairs = self._offsets(n, 2)
+        pairs = _offsets(n, 2)
         for k, entity in enumerate(SIGNALS):
             rec.send_columns(entity, indexes=t, columns=[self._scalars(per_entity[k], pairs)])
         tb = [rr.TimeColumn(TIMELINE, duration=np.asarray(self._pending_block_t))]
-        ones = self._offsets(len(self._pending_speed), 1)
+        ones = _offsets(len(self._pending_speed), 1)
         rec.send_columns("shaft/speed", indexes=tb,
                          columns=[self._scalars(np.asarray(self._pending_speed), ones)])
         rec.send_columns("shaft/target", indexes=tb,
@@ -455,16 +463,6 @@ class RerunSink:
         rr = self.rr
         return rr.ComponentColumn(self._scalars_descriptor,
                                   rr.components.ScalarBatch(values.ravel()), offsets=offsets)
-
-    def _offsets(self, rows: int, width: int) -> np.ndarray:
-        key = (rows, width)
-        offsets = self._offset_cache.get(key)
-        if offsets is None:
-            if len(self._offset_cache) > 16:            # sizes change only with the config
-                self._offset_cache.clear()
-            offsets = self._offset_cache[key] = np.arange(0, rows * width + 1, width,
-                                                          dtype=np.int32)
-        return offsets
 
     def _log_orbits(self) -> None:
         rr, rec = self.rr, self.rec
