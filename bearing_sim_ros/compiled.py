@@ -147,8 +147,8 @@ def aot_dirs(path) -> list[Path]:
     return dirs
 
 
-def twin_path(module_name: str, path) -> Path | None:
-    """The twin built from the source at ``path`` of ``module_name``, or None."""
+def twin_path(module_name: str, path):
+    """The Path of the twin built from the source at ``path`` of ``module_name``, or None."""
     name = aot_name(module_name, path)
     for folder in aot_dirs(path):
         for suffix in importlib.machinery.EXTENSION_SUFFIXES:
