@@ -68,7 +68,7 @@ def test_sample_rate_option(tmp_path):
     (["--set", "speed.max=100"], "--set speed.max=100: speed.initial = 300.0: must be <="),
     # The linear check at load time: the stiffest mode and the step it needs.
     (["--set", "rotor.shaft_stiffness=1e12"],
-     "stiffest mode (left bearing y, 8.894e+04 Hz"),
+     "stiffest mode (right bearing y and left bearing y, 8.894e+04 Hz"),
     (["--set", "rotor.shaft_stiffness=1e12"], "largest stable sampling.max_step is 5.06e-06 s"),
     (["--set", "bearing.contact_stiffness=1e3"],
      "bearing.contact_stiffness = 1000.0: too soft to carry the static load"),

@@ -259,3 +259,39 @@ def test_the_step_limit_skips_rigid_and_unstable_modes_only(monkeypatch, blocks,
     monkeypatch.setattr(model, "jacobian", lambda y0, cage_angle=0.0: _jacobian_with(*blocks))
     got = model.step_limit(np.zeros(12))
     assert got.max_step == pytest.approx(limit, rel=1e-6)
+
+
+@pytest.mark.parametrize("overrides,names", [
+    ({"rotor__shaft_stiffness": 1e12}, "right bearing y and left bearing y"),
+    ({"bearing__contact_stiffness": 1e16}, "right bearing y and left bearing y"),
+    ({"rotor__bearing_mass_left": 0.5}, "left bearing y"),
+])
+def test_the_step_limit_does_not_depend_on_the_eigensolvers_order(monkeypatch, overrides,
+                                                                   names):
+    """A symmetric rotor's top mode moves both journals alike, and LAPACK's order of tied
+    eigenvalues differs between CPUs: every order of the same eigenpairs names the same
+    positions, and a symmetric mode names both journals."""
+    cfg = paper_config(**overrides)
+    model = RotorBearingModel(cfg.rotor, cfg.bearing)
+    y0 = model.static_equilibrium()
+    eig = np.linalg.eig
+    lam, vec = eig(model.jacobian(y0))
+    results = set()
+    rng = np.random.default_rng(3)
+    for order in (np.arange(lam.size), np.arange(lam.size)[::-1], rng.permutation(lam.size)):
+        # The same eigenpairs in another order, each vector with another phase and its
+        # last bits changed (LAPACK's choices too): what a second machine may return.
+        phase = np.exp(1j * np.arange(lam.size))[order]
+        bits = 1.0 + 1e-12 * rng.standard_normal(vec.shape)
+        monkeypatch.setattr(np.linalg, "eig",
+                            lambda a, o=order, p=phase, b=bits: (lam[o], vec[:, o] * p * b))
+        limit = model.step_limit(y0)
+        results.add((limit.dof, round(limit.frequency, 3), limit.max_step))
+    assert len(results) == 1, results
+    assert results.pop()[0] == names
+
+
+def test_a_symmetric_rotor_too_soft_to_stand_names_both_journals():
+    with pytest.raises(ParameterError, match="at rest the right bearing y and the left "
+                                             "bearing y sit 0.225 m from centre"):
+        Session(paper_config(bearing__contact_stiffness=1e3))

@@ -85,6 +85,32 @@ def _damped_newton(residual, newton_step, q, *, tol: float, iterations: int = 60
     return None
 
 
+def _mode_frequency(lam: complex) -> float:
+    """Frequency (Hz) of an eigenvalue: its damped frequency, or |lambda| / 2 pi if real."""
+    return abs(lam.imag) / (2 * math.pi) or abs(lam) / (2 * math.pi)
+
+
+def _dominant_dofs(vectors: np.ndarray) -> str:
+    """The positions that dominate the modes whose eigenvectors are the columns of ``vectors``.
+
+    A symmetric mode moves both journals alike, and a basis of a degenerate
+    subspace is arbitrary, so one eigenvector's largest entry must not decide:
+    rounding would pick it. Each eigenvector, scaled to unit length over the
+    positions, adds its squared entries to a share per position (for an
+    orthonormal basis of a tied subspace, the diagonal of its projector: the
+    same for every basis). Every position with at least half the largest share
+    is named, in the fixed order of ``DOF_NAMES``.
+
+    >>> _dominant_dofs(np.array([[1.0, 1.0], [0, 0], [0, 0], [0, 0], [1.0, -1.0], [0, 0]]))
+    'right bearing x and left bearing x'
+    >>> _dominant_dofs(np.array([[0.0], [1.0], [0.0], [0.25], [0.0], [1.0 + 1e-12]]))
+    'right bearing y and left bearing y'
+    """
+    v = np.abs(vectors) ** 2
+    share = np.sum(v / np.sum(v, axis=0), axis=1)
+    return " and ".join(DOF_NAMES[i] for i in range(6) if share[i] >= 0.5 * share.max())
+
+
 @dataclass(frozen=True)
 class StepLimit:
     """The RK4 step limit set by the stiffest linear mode at the static equilibrium."""
@@ -229,13 +255,16 @@ class RotorBearingModel:
         q = np.nan_to_num(np.abs(y0[:6]), nan=math.inf)
         journals = [0, 1, 4, 5]
         i = max(journals, key=lambda j: q[j])
+        # A symmetric rotor's journals sit alike to rounding: name every one that ties.
+        tied = [DOF_NAMES[j] for j in journals if q[j] >= q[i] * (1.0 - self.TIE_RTOL)]
+        where = " and the ".join(tied) + (" sit" if len(tied) > 1 else " sits")
         if q[i] >= limit:
             load = (max(r.bearing_mass_left, r.bearing_mass_right) + 0.5 * r.disk_mass) \
                 * r.gravity + 0.5 * math.hypot(r.external_load_x, r.external_load_y)
             need = load / max(limit - b.clearance, 1e-12) ** 1.5
             raise ParameterError(
                 f"bearing.contact_stiffness = {b.contact_stiffness!r}: too soft to carry the "
-                f"static load; at rest the {DOF_NAMES[i]} sits {q[i]:.3g} m from centre, the model"
+                f"static load; at rest the {where} {q[i]:.3g} m from centre, the model"
                 f" allows {limit:g} m; needs >= {need:.2g} N/m^1.5 with these loads")
         i = 2 if q[2] >= q[3] else 3
         weight = math.hypot(r.external_load_x, r.disk_mass * r.gravity - r.external_load_y)
@@ -245,14 +274,21 @@ class RotorBearingModel:
             f" the {DOF_NAMES[i]} sits {q[i]:.3g} m from centre, the model allows {limit:g} m; "
             f"needs >= {need:.2g} N/m with these loads")
 
+    #: Modes whose stable steps agree to this relative tolerance are one degenerate mode:
+    #: a symmetric rotor's two bearing modes tie to rounding, and which of them LAPACK
+    #: returns first depends on the CPU's kernels, not on the physics.
+    TIE_RTOL = 1e-6
+
     def step_limit(self, y0: np.ndarray, cage_angle: float = 0.0) -> StepLimit:
         """Largest stable RK4 step (s) for the motion linearised about the rest state ``y0``.
 
         Every eigenvalue lambda of the Jacobian must keep h lambda inside RK4's
         stability region; the one that needs the smallest h names the mode.
+        Modes that tie with it (``TIE_RTOL``) are named together, so the result
+        does not depend on the order in which the eigensolver returns them.
         """
         lam, vec = np.linalg.eig(self.jacobian(y0, cage_angle))
-        best = StepLimit(math.inf, 0.0, "")
+        steps = np.full(lam.size, math.inf)
         for k in range(lam.size):
             mag = abs(lam[k])
             # Rigid, or physically unstable: not the step's to limit. An undamped mode's
@@ -260,11 +296,13 @@ class RotorBearingModel:
             # must not count as unstable.
             if mag == 0.0 or lam[k].real > 1e-9 * mag:
                 continue
-            h = rk4_stable_scale(lam[k] / mag) / mag
-            if h < best.max_step:
-                dof = DOF_NAMES[int(np.argmax(np.abs(vec[:6, k])))]
-                best = StepLimit(h, abs(lam[k].imag) / (2 * math.pi) or mag / (2 * math.pi), dof)
-        return best
+            steps[k] = rk4_stable_scale(lam[k] / mag) / mag
+        h = float(np.min(steps))
+        if not math.isfinite(h):
+            return StepLimit(math.inf, 0.0, "")
+        tied = np.nonzero(steps <= h * (1.0 + self.TIE_RTOL))[0]
+        return StepLimit(h, float(max(_mode_frequency(lam[k]) for k in tied)),
+                         _dominant_dofs(vec[:6, tied]))
 
     def linear_modes(self, cage_angle: float = 0.0) -> np.ndarray:
         """Undamped natural frequencies (Hz) linearised about the static equilibrium."""
