@@ -1,7 +1,8 @@
 # Two commands do all the set-up on a fresh machine:
 #   make run    create .venv if needed, start the rig on the paper's case,
 #               serving rerun on 127.0.0.1
-#   make test   create .venv if needed, run the whole test suite
+#   make test   create .venv if needed, run the whole test suite (in a random order;
+#               its seed is in pytest's header: make test SEED=N repeats that order)
 #
 # DDS discovery stays on this machine unless you already chose otherwise
 # (see the README, "Networking").
@@ -14,13 +15,17 @@ STAMP := $(VENV)/.installed
 CONFIG ?= config/paper_jis6306.yaml
 ARGS ?=
 PYTEST_ARGS ?=
+# The suite runs in a random order (modules shuffled, and the tests within each), so an
+# order dependence shows; SEED=N repeats the order a run printed.
+SEED ?=
+ORDER := --random-order-bucket=module $(if $(SEED),--random-order-seed=$(SEED))
 
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 # The ROS wheels install their ament index into the venv.
 export AMENT_PREFIX_PATH ?= $(abspath $(VENV))
 export PYTHONDONTWRITEBYTECODE ?=
 
-.PHONY: run test bench mutation venv aot clean
+.PHONY: run test test-stress bench mutation venv aot clean
 
 venv: $(STAMP)
 
@@ -46,8 +51,16 @@ run: aot
 	$(BIN)/bearing_sim_node --ros-args --params-file $(CONFIG) \
 	    -p rerun:=serve -p rerun_port:=$(RERUN_PORT) -p rerun_web_port:=$(RERUN_WEB_PORT) $(ARGS)
 
+# BEARING_SIM_NO_AOT=1 make test runs the suite on numba's JIT instead of the
+# ahead-of-time kernel (the other path a user may take).
 test: aot
-	BEARING_SIM_REQUIRE_AOT=1 $(BIN)/python -m pytest $(PYTEST_ARGS)
+	$(if $(BEARING_SIM_NO_AOT),,BEARING_SIM_REQUIRE_AOT=1) $(BIN)/python -m pytest $(ORDER) $(PYTEST_ARGS)
+
+# The suite under CPU load: two busy processes against it, the suite at nice 2 (not part
+# of make test; see test/stress.py). Waits scale from the machine's measured slowness.
+HOGS ?= 2
+test-stress: aot
+	BEARING_SIM_REQUIRE_AOT=1 $(BIN)/python test/stress.py --hogs $(HOGS) -- $(ORDER) $(PYTEST_ARGS)
 
 # Mutation testing of the core (66 minutes on 2 cores; not part of make test).
 # MODULES="bearing_sim_ros/io/blocks.py ..." limits it; results in mutation/RESULTS.md.

@@ -7,6 +7,7 @@ from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
+from timing import bound
 
 
 def rosbags_messages(path):
@@ -40,7 +41,7 @@ def block_arrays(messages, topic):
     return np.array(t0), np.array(seq), samples
 
 
-def wait_for_bag(bag, min_bytes, timeout=60.0):
+def wait_for_bag(bag, min_bytes, timeout=bound(60.0)):
     """Wait until the bag's first .mcap file holds more than ``min_bytes``."""
     import time
     deadline = time.monotonic() + timeout

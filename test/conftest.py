@@ -51,3 +51,15 @@ def rel_rms(a, b):
     """RMS of a - b over the AC RMS of b (mean removed, so offsets cannot flatter)."""
     a, b = np.asarray(a, float), np.asarray(b, float)
     return float(np.sqrt(np.mean((a - b) ** 2)) / np.std(b))
+
+
+def pytest_report_header(config):
+    """Say which kernel path runs and how slow this machine is, at the top of every run."""
+    from bearing_sim_ros import compiled
+    from timing import SLOWNESS
+
+    path = ("numba's JIT (BEARING_SIM_NO_AOT is set)" if os.environ.get(compiled.NO_AOT)
+            else "the ahead-of-time twins where built (make aot), else numba's JIT")
+    return [f"bearing_sim_ros: kernel from {path}",
+            f"bearing_sim_ros: this machine's slowness {SLOWNESS:.2f} (test/timing.py; waits "
+            "scale by it)"]

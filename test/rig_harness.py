@@ -21,6 +21,7 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from bearing_sim_ros.config import load_config
 from bearing_sim_ros.io import messages
 from bearing_sim_ros.ros.convert import MSG_CLASSES
+from timing import bound
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / "config" / "paper_jis6306.yaml"
@@ -64,7 +65,7 @@ class Recorder:
 
 def spinner(ex):
     """spin(cond, timeout): spin ``ex`` until ``cond()`` holds, or raise TimeoutError."""
-    def spin(cond, timeout=60.0):
+    def spin(cond, timeout=bound(60.0)):
         end = time.monotonic() + timeout
         while not cond():
             if time.monotonic() > end:
@@ -133,7 +134,7 @@ def default_sigint() -> None:
     signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
-def stop(proc, sig=signal.SIGINT, timeout=20.0):
+def stop(proc, sig=signal.SIGINT, timeout=bound(20.0)):
     """Signal a subprocess and return (exit code, output)."""
     if proc.poll() is None:
         proc.send_signal(sig)

@@ -24,9 +24,10 @@ from bearing_sim_ros import cli
 from bearing_sim_ros.io.bag import BagError, Pacer, open_bag
 
 from conftest import PAPER
+from timing import bound
 
 BIN = Path(sys.executable).parent
-TIME_BOUND = 20.0        # s per mutant, both paths together
+TIME_BOUND = bound(20.0)  # s per mutant, both paths together
 SEED = 20261215
 
 
@@ -151,7 +152,7 @@ def test_a_corrupt_chunk_is_reported_and_skipped(original, tmp_path):
     assert 0 < count - n < count // 5                   # one chunk of about 20 lost
     assert len(b.damage) == 1 and "CRC mismatch" in b.damage[0]
     res = subprocess.run([str(BIN / "bag_replay"), str(d), "--rate", "50", "--delay", "0"],
-                         capture_output=True, text=True, timeout=60)
+                         capture_output=True, text=True, timeout=bound(60))
     assert res.returncode == 0, res.stderr
     assert "CRC mismatch" in res.stderr and "Traceback" not in res.stderr
 
@@ -178,8 +179,8 @@ def test_a_far_log_time_is_never_waited_for(original, tmp_path):
         w.finish()
     started = time.monotonic()
     res = subprocess.run([str(BIN / "bag_replay"), str(d), "--rate", "10", "--delay", "0"],
-                         capture_output=True, text=True, timeout=60)
+                         capture_output=True, text=True, timeout=bound(60))
     assert res.returncode == 0, res.stderr
-    assert time.monotonic() - started < 20                # 0.1 s of replay, not 3079 s
+    assert time.monotonic() - started < bound(20)         # 0.1 s of replay, not 3079 s
     assert "1 messages with damaged log times were sent without waiting" in res.stderr
     assert "outside the recorded range" in res.stderr

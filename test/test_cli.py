@@ -9,11 +9,12 @@ import pytest
 from bearing_sim_ros import cli
 
 from conftest import PAPER
+from timing import bound
 
 
 def run_cli(*args):
     return subprocess.run([sys.executable, "-m", "bearing_sim_ros.cli", *args],
-                          capture_output=True, text=True, timeout=300)
+                          capture_output=True, text=True, timeout=bound(300))
 
 
 def test_frequencies_prints_corrected_table():

@@ -22,6 +22,7 @@ from bearing_sim_ros.physics import kernel
 from bearing_sim_ros.simulation import Session, concatenate
 
 from conftest import ROOT, load_config
+from timing import bound
 
 CONFIGS = ["paper_jis6306", "outer_jis6306", "ball_jis6306", "combined_jis6306",
            "healthy_jis6306", "cwru_6205_de_12k"]
@@ -33,9 +34,13 @@ def twins_built() -> bool:
     return all(aot.built(m) is not None for m in compiled.ENTRY_POINTS)
 
 
+#: BEARING_SIM_NO_AOT=1 make test: the rig ignores the twins, so nothing here may use them.
+NO_TWINS = bool(os.environ.get(compiled.NO_AOT))
+
 needs_twins = pytest.mark.skipif(
-    not twins_built() and not os.environ.get("BEARING_SIM_REQUIRE_AOT"),
-    reason="no ahead-of-time build for this source (make aot)")
+    NO_TWINS or (not twins_built() and not os.environ.get("BEARING_SIM_REQUIRE_AOT")),
+    reason="BEARING_SIM_NO_AOT is set" if NO_TWINS else
+    "no ahead-of-time build for this source (make aot)")
 
 
 def test_make_test_has_current_twins():
@@ -161,7 +166,7 @@ def test_deferred_functions_pickle_as_themselves():
 
 def fresh(code, **env):
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         cwd=ROOT, env=dict(os.environ, **env), timeout=300)
+                         cwd=ROOT, env=dict(os.environ, **env), timeout=bound(300))
     assert out.returncode == 0, out.stderr
     return out.stdout.split()
 
@@ -207,6 +212,7 @@ def test_a_twin_that_will_not_load_means_the_jit(monkeypatch, tmp_path):
     assert compiled._load_aot("fake_kernel") is None
 
 
+@pytest.mark.skipif(NO_TWINS, reason="BEARING_SIM_NO_AOT is set: no twin is looked for")
 def test_a_deferred_function_looks_for_its_twin_once(monkeypatch):
     looked = []
     real = compiled._load_aot

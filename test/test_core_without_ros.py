@@ -3,6 +3,8 @@
 import subprocess
 import sys
 
+from timing import bound
+
 CODE = r"""
 import sys
 for name in ("rclpy", "std_msgs", "sensor_msgs", "diagnostic_msgs", "rosgraph_msgs",
@@ -26,6 +28,6 @@ print("ok")
 
 def test_core_imports_and_runs_without_ros():
     res = subprocess.run([sys.executable, "-c", CODE], capture_output=True, text=True,
-                         timeout=300)
+                         timeout=bound(300))
     assert res.returncode == 0, res.stderr
     assert res.stdout.strip() == "ok"

@@ -23,6 +23,7 @@ from bearing_sim_ros.physics.kinematics import characteristic_frequencies
 from bearing_sim_ros.simulation import Session
 
 from conftest import ROOT
+from timing import bound
 
 BIN = Path(sys.executable).parent
 TINY = """
@@ -134,7 +135,7 @@ def test_resume_after_the_client_is_killed(reference, tmp_path):
 
     proc = subprocess.Popen([str(BIN / "bearing-sim"), "dataset", str(path), "--out", str(out),
                              "-j", "1", "-q"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
-    end = time.monotonic() + 120
+    end = time.monotonic() + bound(120)
     while len(list((out / "runs").glob("*.json"))) < 3:
         assert proc.poll() is None and time.monotonic() < end, "no progress before the kill"
         time.sleep(0.02)
@@ -142,7 +143,7 @@ def test_resume_after_the_client_is_killed(reference, tmp_path):
     proc.kill()
     proc.wait()
     # The orphaned worker may finish the run it holds (atomically) or die; wait for it.
-    _, alive = psutil.wait_procs(children, timeout=60)
+    _, alive = psutil.wait_procs(children, timeout=bound(60))
     for p in alive:
         p.kill()
     done_before = {p.stem for p in (out / "runs").glob("*.json")}
@@ -170,7 +171,7 @@ grid:
 """)
     res = subprocess.run([str(BIN / "bearing-sim"), "dataset", str(path), "--out",
                           str(tmp_path / "out"), "-j", "1", "-q"], capture_output=True, text=True,
-                         timeout=300)
+                         timeout=bound(300))
     assert res.returncode == 1, res.stderr
     assert "1 runs failed" in res.stderr and "Traceback" not in res.stderr
     rows = manifest(tmp_path / "out")
@@ -294,7 +295,7 @@ def test_the_cli_refuses_a_bad_design_with_one_line(tmp_path):
     path = write_design(tmp_path, "base: {root}/config/paper_jis6306.yaml\nduration: 1\n"
                         "grid: {{fault.diameter: [0.5]}}\n")
     res = subprocess.run([str(BIN / "bearing-sim"), "dataset", str(path), "--out",
-                          str(tmp_path / "out")], capture_output=True, text=True, timeout=120)
+                          str(tmp_path / "out")], capture_output=True, text=True, timeout=bound(120))
     assert res.returncode == 2
     assert len(res.stderr.strip().splitlines()) == 1, res.stderr
     assert "fault.diameter = 0.5: must be < bearing.ball_diameter" in res.stderr
@@ -367,7 +368,7 @@ def test_runs_on_a_real_scheduler_and_worker_started_as_processes(reference, tmp
         from distributed import Client
 
         with Client(f"tcp://127.0.0.1:{port}", timeout="30s") as c:
-            c.wait_for_workers(1, timeout=60)
+            c.wait_for_workers(1, timeout=bound(60))
         import psutil
         pids = [sched.pid, worker.pid] + [p.pid for p in psutil.Process(worker.pid).children(
             recursive=True)]
@@ -375,7 +376,7 @@ def test_runs_on_a_real_scheduler_and_worker_started_as_processes(reference, tmp
         out = tmp_path / "remote"
         env2 = dict(env, DASK_SCHEDULER_ADDRESS=f"tcp://127.0.0.1:{port}")
         res = subprocess.run([str(BIN / "bearing-sim"), "dataset", str(path), "--out", str(out),
-                              "-q"], env=env2, capture_output=True, text=True, timeout=300)
+                              "-q"], env=env2, capture_output=True, text=True, timeout=bound(300))
         assert res.returncode == 0, res.stderr
         assert "8 ok" in res.stderr and "1 workers" in res.stderr
         assert run_files(out) == run_files(ref)
@@ -384,7 +385,7 @@ def test_runs_on_a_real_scheduler_and_worker_started_as_processes(reference, tmp
             p.send_signal(signal.SIGINT)
         for p in (worker, sched):
             try:
-                p.wait(timeout=20)
+                p.wait(timeout=bound(20))
             except subprocess.TimeoutExpired:
                 p.kill()
 
@@ -405,7 +406,7 @@ def test_the_node_and_simulate_paths_never_import_dask():
             "print(sorted({m.split('.')[0] for m in sys.modules} & {'dask', 'distributed', "
             "'pyarrow'}))")
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         timeout=120)
+                         timeout=bound(120))
     assert res.returncode == 0, res.stderr
     assert res.stdout.strip() == "[]"
 
@@ -416,12 +417,12 @@ def test_ctrl_c_keeps_the_finished_runs_and_leaves_nothing_partial(reference, tm
     proc = subprocess.Popen([str(BIN / "bearing-sim"), "dataset", str(path), "--out", str(out),
                              "-j", "1", "-q"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True, preexec_fn=default_sigint)
-    end = time.monotonic() + 120
+    end = time.monotonic() + bound(120)
     while len(list((out / "runs").glob("*.json"))) < 2:
         assert proc.poll() is None and time.monotonic() < end, "no progress before Ctrl-C"
         time.sleep(0.02)
     proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=60)
+    _, err = proc.communicate(timeout=bound(60))
     assert proc.returncode == 130, err
     assert "run the same command to resume" in err and "Traceback" not in err
     rows = manifest(out)

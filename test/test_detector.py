@@ -17,6 +17,7 @@ from bearing_sim_ros.rig import Rig
 from bearing_sim_ros.scenario import loads_scenario
 
 from conftest import PAPER, ROOT, paper_config
+from timing import bound
 
 CONFIGS = {"none": "healthy_jis6306", "inner": "paper_jis6306", "outer": "outer_jis6306",
            "ball": "ball_jis6306"}
@@ -229,12 +230,12 @@ def test_runtime_fault_detected_within_bounded_delay(listener):
     try:
         spin(lambda: any(v["verdict"] == "none" for v in right(got)))
         client = AsyncParameterClient(node, "/bearing_sim")
-        spin(client.services_are_ready, timeout=20)
+        spin(client.services_are_ready, timeout=bound(20))
         future = client.set_parameters([Parameter("fault.type", value="inner"),
                                          Parameter("fault.start_angle", value=0.0)])
         spin(future.done)
         onset_guess = max(float(v["window_end_s"]) for v in right(got))
-        spin(lambda: any(v["verdict"] == "inner" for v in right(got)), timeout=30)
+        spin(lambda: any(v["verdict"] == "inner" for v in right(got)), timeout=bound(30))
     finally:
         codes = [stop(rig), stop(det)]
     assert all(code == 0 for code, _ in codes), codes
@@ -252,14 +253,20 @@ def test_detector_works_unchanged_on_a_replayed_bag(listener, tmp_path):
     assert cli.main(["simulate", "--config", str(ROOT / "config" / "outer_jis6306.yaml"),
                      "-d", "4", "-q", "--record", str(bag)]) == 0
     det = start_node(executable="envelope_detector")
-    # bag_replay creates its publishers, then waits --delay s for subscribers to find them.
-    replay = subprocess.Popen([str(BIN / "bag_replay"), str(bag), "--rate", "2", "--delay",
-                               "3"],
-                              stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    replay = None
     try:
-        spin(lambda: replay.poll() is not None and len(right(got)) >= 2, timeout=60)
+        # The detector is up once it listens for the blocks and can answer; only then does
+        # the replay start. bag_replay creates its publishers, then waits --delay s for
+        # subscribers to find them.
+        spin(lambda: node.count_subscribers("/bearing_sim/right/accel") >= 1
+             and node.count_publishers("/envelope_detector/diagnosis") >= 1)
+        replay = subprocess.Popen([str(BIN / "bag_replay"), str(bag), "--rate", "2",
+                                   "--delay", f"{bound(3):.1f}"],
+                                  stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        spin(lambda: replay.poll() is not None and len(right(got)) >= 2, timeout=bound(60))
     finally:
-        replay.wait(timeout=30)
+        if replay is not None:
+            replay.wait(timeout=bound(30))
         code, out = stop(det)
     assert replay.returncode == 0 and code == 0, out
     assert {v["verdict"] for v in right(got)} == {"outer"}

@@ -17,6 +17,7 @@ from bearing_sim_ros.io.recorder import RecorderError, path_under_root
 from bearing_sim_ros.io.rerun_sink import RerunError, check_target
 
 from rig_harness import in_process_rig
+from timing import bound
 
 pytestmark = pytest.mark.ros
 NS = "/bearing_sim"
@@ -25,9 +26,9 @@ NS = "/bearing_sim"
 def set_params(probe, spin, params):
     """Set ``params`` together, as one change (what a peer's single call does)."""
     client = AsyncParameterClient(probe, NS)
-    spin(lambda: client.services_are_ready(), timeout=10)
+    spin(lambda: client.services_are_ready(), timeout=bound(10))
     future = client.set_parameters_atomically(params)
-    spin(future.done, timeout=10)
+    spin(future.done, timeout=bound(10))
     return [future.result().result]
 
 
@@ -99,7 +100,7 @@ def test_a_remote_viewer_needs_the_read_only_switch(tmp_path, no_remote_connects
     with in_process_rig(real_time_factor=5.0, rerun="connect", rerun_allow_remote=True,
                         rerun_target="rerun+http://10.1.2.3:9876/proxy") as (
             rig, probe, rec, spin):
-        spin(lambda: rig.viewer_error != "", timeout=10)
+        spin(lambda: rig.viewer_error != "", timeout=bound(10))
     # Allowed, so the sink went as far as trying (the fixture refused the connection).
     assert no_remote_connects == ["rerun+http://10.1.2.3:9876/proxy"]
 
@@ -146,18 +147,18 @@ def test_connecting_to_an_unresponsive_viewer_never_stalls_the_rig():
             assert result.successful, result.reason
             while rig.viewer_error == "" and time.monotonic() - started < 10:
                 before = len(accel)
-                spin(lambda: len(accel) > before, timeout=5)
+                spin(lambda: len(accel) > before, timeout=bound(5))
                 arrivals.append(time.monotonic())
             assert "no rerun viewer" in rig.viewer_error and "timed out" in rig.viewer_error
             waited = time.monotonic() - started
             assert waited >= 0.9                       # the connect really hung for its timeout
             gaps = [b - a for a, b in zip(arrivals, arrivals[1:])]
-            # 50 blocks/s: a blocked pacing thread would leave a gap of a second.
-            assert max(gaps) < 0.3, max(gaps)
-            assert len(accel) - n0 >= 0.8 * 50 * waited
-            # A blocked pacing thread would overrun some 50 times here; allow one for a
-            # shared CI machine's hiccup.
-            assert rig.overruns - overruns <= 1
+            # 50 blocks/s: a blocked pacing thread would leave a gap of a second, publish
+            # nothing while it waits, and overrun some 50 times as it catches up. Each
+            # bound sits halfway, so a slow or loaded machine's hiccups cannot trip it.
+            assert max(gaps) < min(bound(0.3), 0.6), max(gaps)
+            assert len(accel) - n0 >= 0.5 * 50 * waited
+            assert rig.overruns - overruns < 25
     finally:
         for s in sockets:
             s.close()

@@ -12,6 +12,7 @@ from bearing_sim_ros.io.messages import MessageStream
 from bearing_sim_ros.simulation import Session
 
 from conftest import FS, paper_config, rel_rms, simulate
+from timing import bound
 
 
 def truth_values(session, index=1):
@@ -68,11 +69,11 @@ def test_physics_params_and_defects_import_without_a_cycle():
         code = (f"import sys, bearing_sim_ros.physics.{first} as m; "
                 "print('bearing_sim_ros.physics.params' in sys.modules)")
         res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                             timeout=120)
+                             timeout=bound(120))
         assert res.returncode == 0, res.stderr
     res = subprocess.run([sys.executable, "-c", "import sys, bearing_sim_ros.physics.defects; "
                           "print('bearing_sim_ros.physics.params' in sys.modules)"],
-                         capture_output=True, text=True, timeout=120)
+                         capture_output=True, text=True, timeout=bound(120))
     assert res.stdout.strip() == "False"             # defects needs only names
     from pathlib import Path
     import bearing_sim_ros.physics.params as params

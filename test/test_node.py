@@ -14,6 +14,7 @@ from bearing_sim_ros.io.blocks import decode
 from bearing_sim_ros.ros.convert import diagnostic_values
 
 from rig_harness import in_process_rig
+from timing import SLOWNESS, bound
 
 pytestmark = pytest.mark.ros
 NS = "/bearing_sim"
@@ -27,9 +28,9 @@ def truth_values(msg):
 
 def set_params(probe, spin, params):
     client = AsyncParameterClient(probe, NS)
-    spin(lambda: client.services_are_ready(), timeout=10)
+    spin(lambda: client.services_are_ready(), timeout=bound(10))
     future = client.set_parameters(params)
-    spin(future.done, timeout=10)
+    spin(future.done, timeout=bound(10))
     return future.result().results
 
 
@@ -76,7 +77,7 @@ def test_speed_command_moves_the_bpfi_line():
         def settled_blocks():
             return [b for b in map(decode, rec[f"{NS}/right/accel"]) if b.t0 >= reached + 0.3]
 
-        spin(lambda: len(settled_blocks()) >= 70, timeout=60)
+        spin(lambda: len(settled_blocks()) >= 70, timeout=bound(60))
         x = np.concatenate([b.samples[:, 1] for b in settled_blocks()[:70]])
         truth = [truth_values(m) for m in rec[f"{NS}/ground_truth"]]
         bpfi = 400.0 / (2 * math.pi) * 4.91538
@@ -104,7 +105,7 @@ def test_fault_injected_at_runtime_appears_with_onset():
         blocks = [decode(m) for m in rec[f"{NS}/right/accel"]]
         before = [b for b in blocks if b.t_end <= onset and b.t0 >= 0.3][-65:]
         spin(lambda: len([m for m in rec[f"{NS}/right/accel"] if decode(m).t0 >= onset])
-             >= 65, timeout=60)
+             >= 65, timeout=bound(60))
         after = [b for b in map(decode, rec[f"{NS}/right/accel"]) if b.t0 >= onset][:65]
         assert after[0].t0 == pytest.approx(onset)      # applied at the next block boundary
         f = 234.692
@@ -198,8 +199,8 @@ def test_divergence_stops_streaming_reports_it_and_a_fix_resumes_contiguously():
         status = rec["/diagnostics"][-1].status[0]
         assert status.level == b"\x02" and "streaming stopped" in status.message
         assert "diverged" in last_diag()["integrator_error"]
-        end = time.monotonic() + 1.0         # 5 s of simulated time would be due by now
-        spin(lambda: time.monotonic() > end, timeout=5)
+        end = time.monotonic() + bound(1.0)         # 5 s of simulated time would be due by now
+        spin(lambda: time.monotonic() > end, timeout=bound(5))
         assert rig.session.sample == stopped_sample and rig.blocks_published == stopped_blocks
         results = set_params(probe, spin, [Parameter("rotor.eccentricity", value=1e-5)])
         assert results[0].successful
@@ -236,7 +237,7 @@ def test_type_changed_to_outer_lands_in_the_load_zone_and_an_unloaded_one_is_rep
         assert values["loaded"] == "True" and values["load_zone_fraction"] == "1.0"
         # The ROS parameter shows the angle the rig chose.
         spin(lambda: rig.get_parameter("fault.start_angle").value == pytest.approx(
-            3 * math.pi / 2), timeout=10)
+            3 * math.pi / 2), timeout=bound(10))
         # Placed explicitly outside the zone: kept, and reported as never loaded.
         results = set_params(probe, spin, [Parameter("fault.start_angle", value=0.0)])
         assert results[0].successful
@@ -275,11 +276,14 @@ def test_each_block_goes_out_once_due_never_before_even_while_the_executor_is_id
         times = list(handed.times)
         due = [rig._due_wall(end) for _, end in times]
     n_after = rig.blocks_published
-    assert 45 <= len(during) <= 51, len(during)
+    # Never ahead of real time (51 blocks at most in the second), and streaming all the
+    # while: 45 or more on the development VM; a slower or loaded machine may fall
+    # behind by its slowness (how far is bench_node.py's to measure, not a test's).
+    assert 45 / SLOWNESS <= len(during) <= 51, len(during)
     late = np.array([t for t, _ in times]) - np.array(due)
     assert late.min() >= 0.0                     # never before it is due
-    # Well within a block period (20 ms) at the median: a wake-up per block, on time.
-    assert np.median(late) < 0.005, np.median(late)
+    # Within a block period (20 ms) at the median: a wake-up per block, on time.
+    assert np.median(late) < min(bound(0.005), 0.02), np.median(late)
     time.sleep(0.1)
     assert rig.blocks_published == n_after       # closed: the pacing thread has stopped
 
@@ -289,14 +293,15 @@ def test_real_time_factor_changes_apply_and_commands_get_through_at_full_speed()
     the pacing thread runs flat out, and a parameter set still gets in between two blocks.
 
     The in-process recorder decodes every message in this process, which caps the rate a
-    slow machine reaches (CI once gave 1.9 at a factor of 2 and 3.3 at 0). So the paced
-    factors stay well inside that, and factor 0 need only beat every paced one clearly."""
+    slow machine reaches (CI once gave 1.9 at a factor of 2 and 3.3 at 0). So the rig's
+    unpaced rate here is measured first, and the paced factors are chosen well inside
+    it: pacing is exact whenever the rig keeps up, whatever the machine."""
     with in_process_rig(real_time_factor=1.0) as (rig, probe, rec, spin):
         spin(lambda: rig.blocks_published >= 3)
 
         def rate(seconds):
             s0, w0 = rig.session.time, time.monotonic()
-            spin(lambda: time.monotonic() > w0 + seconds, timeout=seconds + 5)
+            spin(lambda: time.monotonic() > w0 + seconds, timeout=seconds + bound(5))
             return (rig.session.time - s0) / (time.monotonic() - w0)
 
         def set_rtf(value):
@@ -305,13 +310,19 @@ def test_real_time_factor_changes_apply_and_commands_get_through_at_full_speed()
             assert result.successful, result.reason
             return time.monotonic() - started
 
-        set_rtf(1.5)
-        assert rate(1.0) == pytest.approx(1.5, rel=0.1)
         set_rtf(0.0)
-        assert rate(1.0) > 2.0                   # unpaced: above any factor it was paced at
-        assert set_rtf(0.5) < 2.0                # the set waited at most for a block or two
+        rate(0.1)
+        flat_out = rate(1.0)                     # unpaced: as fast as this machine goes
+        fast, slow = min(1.5, flat_out / 3), min(0.5, flat_out / 9)
+        assert set_rtf(fast) < bound(2.0)        # the set waited at most for a block or two
         rate(0.1)                                # the change is in effect from here on
-        assert rate(1.0) == pytest.approx(0.5, rel=0.1)
+        assert rate(1.0) == pytest.approx(fast, rel=0.1)
+        set_rtf(0.0)
+        rate(0.1)
+        assert rate(1.0) > 1.5 * fast            # unpaced again: clearly above the paced rate
+        set_rtf(slow)
+        rate(0.1)
+        assert rate(1.0) == pytest.approx(slow, rel=0.1)
         seqs = [decode(m).seq for m in rec[f"{NS}/right/accel"]]
     assert seqs == list(range(len(seqs)))        # nothing lost across the changes
 

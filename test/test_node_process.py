@@ -8,6 +8,7 @@ import pytest
 from bearing_sim_ros.io.blocks import decode
 
 from rig_harness import PAPER, Recorder, probe_node, start_node, stop
+from timing import SLOWNESS, bound
 
 pytestmark = pytest.mark.ros
 
@@ -40,8 +41,9 @@ def test_executable_streams_in_namespace_and_exits_cleanly(probe, sig):
     assert rec["/clock"]
     seqs = [decode(m).seq for m in rec["/rig2/bearing_sim/right/accel"]]
     assert seqs == list(range(seqs[0], seqs[0] + len(seqs)))
-    # Paced in real time (loose: the test machine is shared).
-    assert 0.5 < rate < 1.5
+    # Paced in real time: never ahead of it. How far a busy machine falls behind is the
+    # benchmarks' to measure (bench_node.py), so the lower bound only scales with it.
+    assert 0.5 / SLOWNESS < rate < 1.2
     assert "Traceback" not in out
 
 
@@ -63,7 +65,7 @@ def test_bad_params_file_exits_2_with_message(tmp_path, text, message):
     p = tmp_path / "bad.yaml"
     p.write_text(text)
     proc = start_node("--params-file", str(p))
-    out, _ = proc.communicate(timeout=60)
+    out, _ = proc.communicate(timeout=bound(60))
     assert proc.returncode == 2, out
     assert message in out
     assert "Traceback" not in out

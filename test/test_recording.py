@@ -19,6 +19,7 @@ from bearing_sim_ros.simulation import Session, concatenate
 
 from bag_helpers import block_arrays, mcap_messages, rosbags_messages
 from conftest import PAPER, paper_config
+from timing import bound
 
 RIG_TOPICS = {f"/bearing_sim/{t}": ty for t, ty in m.TOPICS.items()}
 
@@ -143,7 +144,7 @@ def test_rerun_mcap_check_accepts_the_file(tmp_path):
     assert rerun, "the rerun CLI ships in rerun-sdk, which make installs"
     bag = record(tmp_path, "0.5")
     res = subprocess.run([str(rerun), "mcap", "check", str(bag / "bag_0.mcap")],
-                         capture_output=True, text=True, timeout=120)
+                         capture_output=True, text=True, timeout=bound(120))
     assert res.returncode == 0, res.stdout + res.stderr
     assert "/bearing_sim/right/accel" in res.stdout
 
@@ -235,6 +236,6 @@ def test_recording_refuses_existing_or_impossible_paths(tmp_path):
                             (tmp_path / "no" / "such", "does not exist")):
         res = subprocess.run([sys.executable, "-m", "bearing_sim_ros.cli", "simulate",
                               "--config", str(PAPER), "-d", "0.1", "-q", "--record",
-                              str(target)], capture_output=True, text=True, timeout=120)
+                              str(target)], capture_output=True, text=True, timeout=bound(120))
         assert res.returncode == 2 and message in res.stderr and str(target) in res.stderr
     assert (tmp_path / "full" / "x").read_text() == "keep me"

@@ -22,6 +22,7 @@ from bearing_sim_ros.ros.convert import diagnostic_values
 from bag_helpers import wait_for_bag, block_arrays, mcap_messages, rosbags_messages
 from conftest import PAPER
 from rig_harness import BIN, Recorder, in_process_rig, start_node, stop
+from timing import bound
 
 pytestmark = pytest.mark.ros
 NS = "/bearing_sim"
@@ -33,7 +34,7 @@ def test_sigkill_costs_at_most_the_last_chunk(tmp_path):
                              "-d", "600", "-q", "--record", str(bag)])
     wait_for_bag(bag, 12e6)
     proc.send_signal(signal.SIGKILL)
-    proc.wait(timeout=30)
+    proc.wait(timeout=bound(30))
     size = (bag / "killed_0.mcap").stat().st_size
     via_mcap = mcap_messages(bag)
     via_rosbags = rosbags_messages(bag)
@@ -51,7 +52,7 @@ def test_sigkill_costs_at_most_the_last_chunk(tmp_path):
     assert "no index" in b.cut
     res = subprocess.run([str(BIN / "bag_replay"), str(bag), "--rate", "1000",
                           "--topics", "/bearing_sim/ground_truth", "--delay", "0"],
-                         capture_output=True, text=True, timeout=120)
+                         capture_output=True, text=True, timeout=bound(120))
     assert res.returncode == 0, res.stderr
     assert "the recording was cut" in res.stderr
 
@@ -92,7 +93,7 @@ def test_real_full_disk(tmp_path):
         res = subprocess.run([str(BIN / "bearing-sim"), "simulate", "--config", str(PAPER),
                               "-d", "10", "-q", "--set", "record_min_free_bytes=0",
                               "--record", str(disk / "bag")],
-                             capture_output=True, text=True, timeout=300)
+                             capture_output=True, text=True, timeout=bound(300))
         assert res.returncode == 2
         assert "disk full" in res.stderr and str(disk / "bag") in res.stderr
         msgs = mcap_messages(disk / "bag")
@@ -111,7 +112,7 @@ def test_recording_stops_cleanly_at_the_free_space_floor(tmp_path):
         res = subprocess.run([str(BIN / "bearing-sim"), "simulate", "--config", str(PAPER),
                               "-d", "10", "-q", "--set", "record_min_free_bytes=16000000",
                               "--record", str(disk / "bag")],
-                             capture_output=True, text=True, timeout=300)
+                             capture_output=True, text=True, timeout=bound(300))
         assert res.returncode == 2
         assert "below record_min_free_bytes = 16000000" in res.stderr
         assert "finalised" in res.stderr and "Traceback" not in res.stderr
@@ -133,7 +134,7 @@ def test_node_stops_recording_at_the_floor_and_reports_it(tmp_path, monkeypatch)
         spin(lambda: rig.blocks_published >= 30)
         assert rig.recording is not None
         free["bytes"] = 4 * 10**8                  # the disk fills up from elsewhere
-        spin(lambda: rig.recording is None, timeout=20)
+        spin(lambda: rig.recording is None, timeout=bound(20))
         assert "below record_min_free_bytes = 500000000" in rig.recording_error
         n = rig.blocks_published
         spin(lambda: rig.blocks_published >= n + 20)    # the rig streams on
@@ -173,7 +174,7 @@ def test_node_recording_with_runtime_changes_regenerates_bit_identical(tmp_path)
             rig, probe, rec, spin):
         spin(lambda: rig.blocks_published >= 5)
         client = AsyncParameterClient(probe, NS)
-        spin(client.services_are_ready, timeout=10)
+        spin(client.services_are_ready, timeout=bound(10))
         future = client.set_parameters([Parameter("record_path", value=str(bag))])
         spin(future.done)
         assert future.result().results[0].successful
@@ -210,7 +211,7 @@ def test_node_keeps_streaming_when_the_record_path_is_bad(tmp_path):
         assert rig.recording is None and "does not exist" in rig.recording_error
         from rclpy.parameter_client import AsyncParameterClient
         client = AsyncParameterClient(probe, NS)
-        spin(client.services_are_ready, timeout=10)
+        spin(client.services_are_ready, timeout=bound(10))
         future = client.set_parameters([Parameter("record_path", value=str(tmp_path / "taken"))])
         spin(future.done)
         result = future.result().results[0]
@@ -228,7 +229,7 @@ def test_node_survives_a_full_disk(tmp_path):
         # The floor off: the disk really fills up.
         with in_process_rig(real_time_factor=5.0, record_path=str(disk / "bag"),
                             record_min_free_bytes=0) as (rig, probe, rec, spin):
-            spin(lambda: rig.recording_error != "", timeout=60)
+            spin(lambda: rig.recording_error != "", timeout=bound(60))
             assert "disk full" in rig.recording_error
             n = rig.blocks_published
             spin(lambda: rig.blocks_published >= n + 20)       # still streaming
@@ -261,12 +262,12 @@ def test_replay_round_trip_is_indistinguishable(tmp_path):
                              "--delay", "5"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                             text=True)
     try:
-        end = time.monotonic() + 60
+        end = time.monotonic() + bound(60)
         while proc.poll() is None and time.monotonic() < end:
             ex.spin_once(timeout_sec=0.05)
         for _ in range(40):
             ex.spin_once(timeout_sec=0.05)
-        out = proc.communicate(timeout=30)[0]
+        out = proc.communicate(timeout=bound(30))[0]
     finally:
         if proc.poll() is None:
             proc.kill()
@@ -296,7 +297,7 @@ def test_replay_of_corrupt_bags_is_a_clear_error(tmp_path, make, message):
     d.mkdir()
     make(d)
     res = subprocess.run([str(BIN / "bag_replay"), str(d)], capture_output=True, text=True,
-                         timeout=60)
+                         timeout=bound(60))
     assert res.returncode == 2
     assert message in res.stderr and "Traceback" not in res.stderr
 

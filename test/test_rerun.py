@@ -11,6 +11,7 @@ from bearing_sim_ros.physics.kinematics import characteristic_frequencies
 from bearing_sim_ros.simulation import Session, concatenate
 
 from conftest import PAPER, paper_config
+from timing import bound
 
 
 #: How an .rrd with rerun's footer ends (rerun-sdk 0.41: the footer's magic and version).
@@ -222,7 +223,8 @@ class SlowViewer:
 
 
 @pytest.mark.ros
-@pytest.mark.parametrize("delay, wait, from_start", [(0.6, 10.0, True), (2.0, 0.3, False)])
+@pytest.mark.parametrize("delay, wait, from_start", [(0.6, 10.0, True),
+                                                     (bound(2.0), 0.3, False)])
 def test_a_dashboard_asked_for_at_launch_gets_the_first_block(monkeypatch, delay, wait,
                                                               from_start):
     """The first block waits for a viewer being opened at launch (rerun's import and
@@ -249,7 +251,7 @@ def test_a_dashboard_asked_for_at_launch_gets_the_first_block(monkeypatch, delay
         assert viewer.starts[0] == 0            # the view has the run from t = 0
         assert viewer.starts == [960 * k for k in range(len(viewer.starts))]
     else:
-        assert first < wait + 0.5               # streaming went on without the viewer
+        assert first < wait + bound(0.5)        # streaming went on without the viewer
         assert viewer.starts[0] > 0             # which joined later, at a block boundary
 
 

@@ -14,6 +14,7 @@ from bearing_sim_ros.io.sink_thread import SinkStalled, ThreadedSink
 
 from bag_helpers import wait_for_bag, block_arrays, rosbags_messages
 from conftest import PAPER
+from timing import bound
 
 
 class Calls:
@@ -29,7 +30,7 @@ class Calls:
     def write(self, block, messages):
         self.thread = threading.current_thread()
         if self.gate is not None and len(self.calls) == 0:
-            assert self.gate.wait(10.0)
+            assert self.gate.wait(bound(10.0))
         if self.fail_at is not None and block == self.fail_at:
             raise OSError(28, "No space left on device")
         self.calls.append(("write", block))
@@ -91,9 +92,12 @@ def test_a_stalled_sink_is_reported_not_waited_for_forever():
 def test_an_error_in_the_writer_reaches_the_caller_and_later_calls_are_refused():
     inner = Calls(fail_at=3)
     sink = ThreadedSink(inner)
+    end = time.monotonic() + bound(10)
     with pytest.raises(OSError, match="No space"):
-        for k in range(50):
+        k = 0
+        while time.monotonic() < end:            # until the writer's failure comes back
             sink.write(k, None)
+            k += 1
             time.sleep(0.002)
     assert [c[1] for c in inner.calls] == [0, 1, 2]     # nothing after the failure ran
     with pytest.raises(RuntimeError, match="failed earlier: .*No space"):
@@ -189,7 +193,9 @@ def test_a_batching_sink_wakes_its_writer_once_per_batch_and_loses_nothing():
     assert [c for c in inner.calls if c[0] == "write"] == [("write", k) for k in range(5)]
     sink.write(5, None)
     sink.on_event({"kind": "speed"})
-    time.sleep(0.05)
+    end = time.monotonic() + bound(10)           # an event wakes the writer at once
+    while ("event", {"kind": "speed"}) not in inner.calls and time.monotonic() < end:
+        time.sleep(0.005)
     assert inner.calls[-2:] == [("write", 5), ("event", {"kind": "speed"})]
     sink.write(6, None)
     sink.write(7, None)
