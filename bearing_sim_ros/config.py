@@ -24,8 +24,11 @@ from typing import Any, Iterable, Mapping
 
 import yaml
 
+from .physics.background import BackgroundParams
+from .physics.installation import InstallationParams
 from .physics.params import (BearingParams, FaultParams, ParameterError, RotorParams,
                              SamplingParams, SensorParams, SpeedParams, coerce, check)
+from .physics.path import PathParams
 from .rig_params import RigParams
 from .yaml_text import malformed
 
@@ -39,6 +42,9 @@ GROUPS = {
     "speed": SpeedParams,
     "sampling": SamplingParams,
     "sensor": SensorParams,
+    "path": PathParams,
+    "background": BackgroundParams,
+    "installation": InstallationParams,
 }
 
 
@@ -56,6 +62,9 @@ class Config:
     speed: SpeedParams = field(default_factory=SpeedParams)
     sampling: SamplingParams = field(default_factory=SamplingParams)
     sensor: SensorParams = field(default_factory=SensorParams)
+    path: PathParams = field(default_factory=PathParams)
+    background: BackgroundParams = field(default_factory=BackgroundParams)
+    installation: InstallationParams = field(default_factory=InstallationParams)
     rig: RigParams = field(default_factory=RigParams)
 
     def __post_init__(self):
@@ -68,6 +77,18 @@ class Config:
             raise ConfigError(
                 f"sensor.mount_frequency = {self.sensor.mount_frequency!r}: must be below 0.45 x "
                 f"the simulated rate (sampling.rate x sampling.oversample = {sim_rate} Hz)")
+        if self.path.enabled:
+            for k, (f, _, _) in enumerate(self.path.modes()):
+                if f >= 0.45 * sim_rate:
+                    raise ConfigError(
+                        f"path.mode{k + 1}_frequency = {f!r}: must be below 0.45 x the simulated "
+                        f"rate (sampling.rate x sampling.oversample = {sim_rate} Hz)")
+        elif self.background.has_forces:
+            key = ("background.random_force_stddev" if self.background.random_force_stddev
+                   else "background.impact_rate")
+            raise ConfigError(f"{key} = {getattr(self.background, key.split('.')[1])!r}: a "
+                              "force on the housing needs path.enabled = true (it reaches the "
+                              "sensor through the housing's modes)")
         imu, fs = self.rig.imu_rate, self.sampling.rate
         if imu > 0 and (abs(fs / imu - round(fs / imu)) > 1e-9 * fs / imu or fs / imu < 4):
             raise ConfigError(f"imu_rate = {imu!r}: must divide sampling.rate = {fs} Hz by a "

@@ -11,6 +11,7 @@ No ROS, no I/O, no clock reads.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -18,12 +19,16 @@ import numpy as np
 
 from .config import Config
 from .physics import kernel
+from .physics.background import Background
 from .physics.defects import Defect, load_zone_fraction
 from .physics.drive import SpeedRamp
+from .physics.installation import Installation
+from .physics.intermittency import BallContact
 from .physics.kinematics import Frequencies, cage_ratio, characteristic_frequencies
 from .physics.model import RotorBearingModel
 from .physics.params import FaultParams, ParameterError
 from .physics.defects import parse_defect
+from .physics.path import TransmissionPath
 from .physics.sensor import SensorChain, streams
 
 __all__ = ["Session", "Block", "GroundTruth", "FaultState", "SpeedCommandError",
@@ -155,13 +160,18 @@ class Session:
     """One virtual rig, stepped block by block.
 
     Args:
-        config: the validated configuration.
+        config: the validated configuration. With ``installation.seed`` >= 0 the
+            session runs the installation it draws (``self.config``, with
+            ``self.base_config`` the one given).
     """
 
     #: |displacement| beyond which the integration is declared unstable (m).
     DISPLACEMENT_LIMIT = 1e-3
 
     def __init__(self, config: Config):
+        self.base_config = config
+        self.installation = Installation(config)
+        config = self.installation.apply(config)
         self.config = config
         self.sample_rate = config.sampling.rate
         self.oversample = config.sampling.oversample
@@ -189,6 +199,15 @@ class Session:
         self._rngs = streams(config.sensor.seed)
         self._accel = SensorChain(config.sensor, self.sample_rate, self.oversample, 4,
                                   self._rngs)
+        nb = config.bearing.ball_count
+        self._no_balls = np.empty((0, kernel.N_BALL_ROWS, nb))
+        self._path = (TransmissionPath(config.path, config.bearing, self.sim_rate)
+                      if config.path.enabled else None)
+        bg = config.background
+        self._background = ({name: Background(bg, self.sim_rate, i)
+                             for i, name in enumerate(BEARING_NAMES)}
+                            if bg.has_lines or bg.has_forces else None)
+        self._contact = self._ball_contact(None)
         b = config.bearing
         self._slip = 0.0                   # cage slip at the next simulated sample
         self._slip_phi = math.exp(-1.0 / (self.sim_rate * b.slip_correlation_time))
@@ -263,6 +282,22 @@ class Session:
         # A continuous function of the unwrapped angles, so a defect that only
         # grows keeps its phase (to rounding) and a new one starts where theory says.
         self._phase = table.phases_at(self.angles)
+        self._contact = self._ball_contact(self._contact)
+
+    def _ball_contact(self, previous):
+        """The wandering of each ball spall (None when none wanders; intermittency.py)."""
+        f = self.config.fault
+        if f.ball_axis_wander <= 0.0:
+            return None
+        rows = [(k, _identity(fs.defect), fs.defect.diameter, fs.defect.depth)
+                for k, fs in enumerate(self._faults) if fs.defect.kind == "ball"]
+        if not rows:
+            return None
+        self._contact_rows = np.array([r[0] for r in rows], dtype=np.int64)
+        return BallContact([r[1:] for r in rows], f.ball_track_width,
+                           self.config.bearing.ball_diameter, f.ball_track_offset,
+                           f.ball_axis_wander, f.ball_axis_correlation_time, self.sim_rate,
+                           self._rngs["contact"], previous)
 
     def _fault_state(self, defect: Defect, onset: float) -> FaultState:
         x, y = self._rest[4:6] if defect.bearing == "left" else self._rest[0:2]
@@ -290,7 +325,15 @@ class Session:
         return out
 
     def set_fault(self, fault: FaultParams) -> None:
-        """Replace the rig's defects by the one a ``fault`` group describes."""
+        """Replace the rig's defects by the one a ``fault`` group describes.
+
+        The installation's own draw (a ball spall's offset from the track) stays.
+        """
+        offset = self.config.fault.ball_track_offset - self.base_config.fault.ball_track_offset
+        if fault.ball_axis_wander > 0:
+            fault = fault.replace(ball_track_offset=max(-math.pi / 2, min(
+                math.pi / 2, fault.ball_track_offset + offset)))
+        self.config = dataclasses.replace(self.config, fault=fault)
         self.set_faults(defects_from(fault))
 
     def set_eccentricity(self, eccentricity: float) -> None:
@@ -351,7 +394,8 @@ class Session:
                        float(self.sample_rate), w, np.zeros(1), w * self._cage_ratio,
                        np.zeros(1), self.model.params, self.model.ball_count,
                        self.model.ball_cos, self.model.ball_sin, *self._table.columns,
-                       self.config.sampling.max_step, np.empty((1, kernel.N_OUT)))
+                       self.config.sampling.max_step, np.empty((1, kernel.N_OUT)),
+                       self._no_balls)
         return time.perf_counter() - start
 
     def advance(self, n_samples: int | None = None) -> Block:
@@ -364,14 +408,22 @@ class Session:
         w, acc = self.ramp.profile(self.sample * k, m)
         wc, accc = self._cage_speed(w, acc, m)
         out = np.empty((m, kernel.N_OUT))
+        balls = (np.empty((m, kernel.N_BALL_ROWS, self.model.ball_count)) if self._path
+                 else self._no_balls)
+        latitude = self._contact.latitude.copy() if self._contact else None
         before = (self.state.copy(), self.angles.copy(), self._phase.copy(), self._slip)
-        steps = kernel.advance(
-            self.state, self.angles, self._phase, float(self.sim_rate), w, acc, wc, accc,
-            self.model.params, self.model.ball_count, self.model.ball_cos,
-            self.model.ball_sin, *self._table.columns, self.config.sampling.max_step, out)
+        steps = 0
+        for a, b, drops in self._segments(m):
+            steps += kernel.advance(
+                self.state, self.angles, self._phase, float(self.sim_rate), w[a:b], acc[a:b],
+                wc[a:b], accc[a:b], self.model.params, self.model.ball_count,
+                self.model.ball_cos, self.model.ball_sin, *self._table.columns[:-1], drops,
+                self.config.sampling.max_step, out[a:b], balls[a:b] if self._path else balls)
         if not (np.all(np.isfinite(self.state))
                 and np.max(np.abs(self.state[:6])) < self.DISPLACEMENT_LIMIT):
             self.state, self.angles, self._phase, self._slip = before
+            if latitude is not None:
+                self._contact.latitude = latitude
             raise IntegratorError(
                 f"integration diverged in the block starting at t = {self.time:.6f} s "
                 f"(|x| > {self.DISPLACEMENT_LIMIT} m or non-finite); state restored")
@@ -379,7 +431,7 @@ class Session:
         sampled = out[::k] if k > 1 else out
         channels = {name: sampled[:, cols[0]] if len(cols) == 1 else sampled[:, list(cols)]
                     for name, (cols, _) in CHANNELS.items()}
-        true_acc = out[:, [16, 17, 12, 13]]        # left x, y; right x, y at the simulated rate
+        true_acc = self._at_sensors(out, balls, k)
         measured = self._accel.measure(true_acc)
         channels["left/accel"] = measured[:, 0:2]
         channels["right/accel"] = measured[:, 2:4]
@@ -387,6 +439,44 @@ class Session:
         self.sample += n
         self.seq += 1
         return block
+
+    def _segments(self, m: int):
+        """(start, end, drops) of the kernel calls of a block: one, unless a ball spall's
+        overlap with the rolling track changes within it (intermittency.py)."""
+        drops = self._table.drop
+        if self._contact is None:
+            yield 0, m, drops
+            return
+        depths = self._contact.depths(m)
+        flips = np.flatnonzero(np.any(depths[1:] != depths[:-1], axis=1)) + 1
+        edges = [0, *flips.tolist(), m]
+        for a, b in zip(edges, edges[1:]):
+            part = drops.copy()
+            part[self._contact_rows] *= depths[a]
+            yield a, b, part
+
+    def _at_sensors(self, out: np.ndarray, balls: np.ndarray, k: int) -> np.ndarray:
+        """What the accelerometers feel (m, 4) in m/s^2: left x, y; right x, y.
+
+        The journals' own acceleration, or with the transmission path the housing's
+        (path.py); the machine's background (background.py) comes on top.
+        """
+        if self._path is None:
+            true_acc = out[:, [16, 17, 12, 13]]
+        else:
+            m = out.shape[0]
+            parts = []
+            for name in BEARING_NAMES:
+                extra = (self._background[name].forces(m) if self._background is not None
+                         else np.zeros((m, 2)))
+                parts.append(self._path.transmit(name, out, balls, extra))
+            true_acc = np.hstack(parts)
+        if self._background is not None and self.config.background.has_lines:
+            start = self.sample * k
+            for i, name in enumerate(BEARING_NAMES):
+                true_acc[:, 2 * i:2 * i + 2] += self._background[name].lines(
+                    start, out[:, 22], out[:, 23])
+        return true_acc
 
     def _cage_speed(self, w: np.ndarray, acc: np.ndarray, m: int):
         """Cage speed and its acceleration per simulated sample, with slip jitter if any."""

@@ -224,7 +224,16 @@ def test_runtime_fault_detected_within_bounded_delay(listener):
 
     from rig_harness import start_node, stop
 
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    from bearing_sim_ros.ros.convert import diagnostic_values
+
     node, got, spin = listener
+    onsets = []
+    # The rig's own ground truth says when the fault appeared, in simulation time: on a
+    # busy machine the parameter set lands later in the stream than the test can tell.
+    node.create_subscription(DiagnosticArray, "/bearing_sim/ground_truth", lambda m: onsets.extend(
+        float(diagnostic_values(st)["onset_s"]) for st in m.status if " fault " in st.name), 50)
     rig = start_node("--params-file", str(ROOT / "config" / "healthy_jis6306.yaml"))
     det = start_node(executable="envelope_detector")
     try:
@@ -234,14 +243,15 @@ def test_runtime_fault_detected_within_bounded_delay(listener):
         future = client.set_parameters([Parameter("fault.type", value="inner"),
                                          Parameter("fault.start_angle", value=0.0)])
         spin(future.done)
-        onset_guess = max(float(v["window_end_s"]) for v in right(got))
-        spin(lambda: any(v["verdict"] == "inner" for v in right(got)), timeout=bound(30))
+        spin(lambda: onsets and any(v["verdict"] == "inner" for v in right(got)),
+             timeout=bound(30))
     finally:
         codes = [stop(rig), stop(det)]
     assert all(code == 0 for code, _ in codes), codes
     first = next(v for v in right(got) if v["verdict"] == "inner")
-    # Window 1 s, hop 0.5 s: found within window + hop of the onset (plus set-up slack).
-    assert float(first["window_end_s"]) - onset_guess <= 2.0
+    assert len(set(onsets)) == 1                        # one fault, one onset
+    # Window 1 s, hop 0.5 s: found within window + hop of the onset (plus a hop of slack).
+    assert 0.0 < float(first["window_end_s"]) - onsets[0] <= 2.0
 
 
 @pytest.mark.ros

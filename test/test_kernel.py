@@ -250,7 +250,8 @@ def run_kernel(session, w0, a, n):
     kernel.advance(y, angles, phase, float(FS), w, np.full(n, a), wc,
                    np.full(n, a * session._cage_ratio), session.model.params,
                    session.model.ball_count, session.model.ball_cos, session.model.ball_sin,
-                   *t.columns, session.config.sampling.max_step, out)
+                   *t.columns, session.config.sampling.max_step, out,
+                   session._no_balls)
     return start, angles, phase, out
 
 
@@ -366,5 +367,6 @@ def test_a_phase_that_lands_a_rounding_below_zero_wraps_to_zero_not_to_the_perio
         kernel.advance(session.state.copy(), np.zeros(4), phase, float(FS), w, np.zeros(1), wc,
                        np.zeros(1), session.model.params, session.model.ball_count,
                        session.model.ball_cos, session.model.ball_sin, *t.columns,
-                       cfg.sampling.max_step, np.empty((1, kernel.N_OUT)))
+                       cfg.sampling.max_step, np.empty((1, kernel.N_OUT)),
+                       session._no_balls)
         assert 0.0 <= phase[0] < t.period[0]

@@ -14,7 +14,7 @@ from bearing_sim_ros.io.blocks import decode
 from bearing_sim_ros.ros.convert import diagnostic_values
 
 from rig_harness import in_process_rig
-from timing import SLOWNESS, bound
+from timing import bound, slowness
 
 pytestmark = pytest.mark.ros
 NS = "/bearing_sim"
@@ -279,7 +279,7 @@ def test_each_block_goes_out_once_due_never_before_even_while_the_executor_is_id
     # Never ahead of real time (51 blocks at most in the second), and streaming all the
     # while: 45 or more on the development VM; a slower or loaded machine may fall
     # behind by its slowness (how far is bench_node.py's to measure, not a test's).
-    assert 45 / SLOWNESS <= len(during) <= 51, len(during)
+    assert 45 / slowness() <= len(during) <= 51, len(during)
     late = np.array([t for t, _ in times]) - np.array(due)
     assert late.min() >= 0.0                     # never before it is due
     # Within a block period (20 ms) at the median: a wake-up per block, on time.

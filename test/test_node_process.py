@@ -8,7 +8,7 @@ import pytest
 from bearing_sim_ros.io.blocks import decode
 
 from rig_harness import PAPER, Recorder, probe_node, start_node, stop
-from timing import SLOWNESS, bound
+from timing import bound, slowness
 
 pytestmark = pytest.mark.ros
 
@@ -43,7 +43,7 @@ def test_executable_streams_in_namespace_and_exits_cleanly(probe, sig):
     assert seqs == list(range(seqs[0], seqs[0] + len(seqs)))
     # Paced in real time: never ahead of it. How far a busy machine falls behind is the
     # benchmarks' to measure (bench_node.py), so the lower bound only scales with it.
-    assert 0.5 / SLOWNESS < rate < 1.2
+    assert 0.5 / slowness() < rate < 1.2
     assert "Traceback" not in out
 
 

@@ -11,7 +11,9 @@ from a calibration run once per test session:
 - the median, not the best, so that a machine shared with other work counts as slow:
   with two CPU hogs on two cores the work gets about half a core and the slowness
   comes out near 2;
-- never below 1, so a fast machine keeps the written bounds.
+- never below 1, so a fast machine keeps the written bounds;
+- measured again every ``REFRESH_S`` while the suite runs, and the larger value
+  holds, since a machine's load changes (a CPU hog that starts after the suite).
 
 ``BEARING_SIM_TEST_SLOWNESS`` sets the factor instead (``make test-stress`` uses the
 measurement; set it by hand to rehearse a slower machine). Nothing here measures
@@ -27,7 +29,7 @@ import time
 
 import numpy as np
 
-__all__ = ["SLOWNESS", "bound", "calibrate"]
+__all__ = ["SLOWNESS", "bound", "calibrate", "slowness"]
 
 #: Median seconds of ``_work`` on the development VM (2-core AMD EPYC, idle).
 REFERENCE_S = 0.021
@@ -54,20 +56,33 @@ def calibrate(runs: int = 5) -> float:
     return max(1.0, statistics.median(times) / REFERENCE_S)
 
 
-def _slowness() -> float:
+def _override() -> float | None:
     text = os.environ.get("BEARING_SIM_TEST_SLOWNESS", "").strip()
-    if text:
-        value = float(text)
-        if not value >= 1.0:
-            raise ValueError(f"BEARING_SIM_TEST_SLOWNESS = {text!r}: must be a number >= 1")
-        return value
-    return calibrate()
+    if not text:
+        return None
+    value = float(text)
+    if not value >= 1.0:
+        raise ValueError(f"BEARING_SIM_TEST_SLOWNESS = {text!r}: must be a number >= 1")
+    return value
 
 
-#: How much longer than on the development VM a wait may take here (>= 1).
-SLOWNESS = _slowness()
+#: How much longer than on the development VM a wait may take here (>= 1), at start.
+SLOWNESS = _override() or calibrate()
+
+#: A machine's load changes while the suite runs (another job starts, a hog begins), so
+#: the slowness is measured again when it is REFRESH_S old, and the larger one holds.
+REFRESH_S = 30.0
+_latest = [SLOWNESS, time.monotonic()]
+
+
+def slowness() -> float:
+    """This machine's slowness now: the start's, or a later measurement if larger."""
+    if _override() is None and time.monotonic() - _latest[1] > REFRESH_S:
+        _latest[0] = calibrate(3)
+        _latest[1] = time.monotonic()
+    return max(SLOWNESS, _latest[0])
 
 
 def bound(seconds: float) -> float:
     """``seconds`` (a generous bound on the development VM) scaled to this machine (s)."""
-    return float(seconds) * SLOWNESS
+    return float(seconds) * slowness()

@@ -69,9 +69,17 @@ OUT = dict(
     vx_right=6, vy_right=7, vx_disk=8, vy_disk=9, vx_left=10, vy_left=11,
     ax_right=12, ay_right=13, ax_disk=14, ay_disk=15, ax_left=16, ay_left=17,
     fx_left=18, fy_left=19, fx_right=20, fy_right=21, shaft_angle=22, shaft_speed=23,
-    cage_angle=24,
+    cage_angle=24, shaft_cos=25, shaft_sin=26, cage_cos=27, cage_sin=28,
 )
 N_OUT = len(OUT)
+
+# Rows of the optional per-ball output (``advance``'s ``balls``), per sample and ball:
+# each bearing's ball compression before any defect (m), and the drop in effect from
+# defects on the fixed outer race and from those that reach it through a rolling element
+# (inner race, ball), m. The transmission path (``path.py``) reads them.
+BALL_ROWS = dict(compression_left=0, drop_outer_left=1, drop_rolling_left=2,
+                 compression_right=3, drop_outer_right=4, drop_rolling_right=5)
+N_BALL_ROWS = len(BALL_ROWS)
 
 
 @inline_jit
@@ -171,6 +179,35 @@ def _set_drops(tau, nb, ball_phase, phase, rate, curv, d_bearing, d_ball, d_g, d
                     u_right[i] = d_u[k]
 
 
+@jit
+def _ball_rows(y, c, s, gamma, nb, tau, ball_phase, phase, rate, curv, d_bearing, d_ball, d_a,
+               d_g, d_p, d_w, d_u, row):
+    """One sample's per-ball output (see ``BALL_ROWS``), the drops valid at ``tau``.
+
+    The drops are those ``_set_drops`` gives, split by where the defect sits: a row
+    with no shaft term (``d_a == 0``) is fixed to the outer race; the others turn with
+    the shaft or a ball and reach the outer race through a rolling element.
+    """
+    for i in range(nb):
+        row[0, i] = y[4] * c[i] + y[5] * s[i] - gamma
+        row[3, i] = y[0] * c[i] + y[1] * s[i] - gamma
+        row[1, i] = 0.0
+        row[2, i] = 0.0
+        row[4, i] = 0.0
+        row[5, i] = 0.0
+    for k in range(d_bearing.size):
+        base = phase[k] + tau * (rate[k] + 0.5 * curv[k] * tau)
+        period = d_p[k]
+        r = (1 if d_a[k] == 0.0 else 2) + (3 if d_bearing[k] == 1 else 0)
+        for i in range(nb):
+            if d_ball[k] >= 0 and d_ball[k] != i:
+                continue
+            rho = base + d_g[k] * ball_phase[i]
+            m = rho - period * math.floor(rho / period)
+            if m <= d_w[k] and d_u[k] > row[r, i]:
+                row[r, i] = d_u[k]
+
+
 @inline_jit
 def _root(r0, r1, rb, ra, level):
     """Time at which rho(tau) = r0 + rb tau + ra tau^2 / 2 reaches ``level`` (stable form)."""
@@ -234,7 +271,7 @@ def _breaks(h, nb, ball_phase, phase, rate, curv, d_bearing, d_ball, d_g, d_p, d
 
 @jit
 def advance(y, angles, phase, fs, w, acc, wc, accc, p, nb, co, so, d_bearing, d_ball, d_a, d_b,
-            d_g, d_p, d_w, d_u, h_max, out):
+            d_g, d_p, d_w, d_u, h_max, out, balls):
     """Advance ``len(w)`` output samples in place; write sample rows into ``out``.
 
     Args:
@@ -253,6 +290,8 @@ def advance(y, angles, phase, fs, w, acc, wc, accc, p, nb, co, so, d_bearing, d_
             lives in ``phase``.
         h_max: largest internal step (s).
         out: (n, N_OUT) rows, the state at each sample start.
+        balls: (n, N_BALL_ROWS, nb) per-ball rows at each sample start (see
+            ``BALL_ROWS``), or an array with no rows to skip them.
 
     Returns:
         Number of RK4 steps taken (a work counter).
@@ -321,6 +360,13 @@ def advance(y, angles, phase, fs, w, acc, wc, accc, p, nb, co, so, d_bearing, d_
                     row[22] = angles[2] * TWO_PI + phi0
                     row[23] = w0
                     row[24] = phic0
+                    row[25] = cph0
+                    row[26] = sph0
+                    row[27] = cc0
+                    row[28] = sc0
+                    if balls.shape[0] > 0:
+                        _ball_rows(y, c, s, p[8], nb, t_a + 0.5 * seg, ball_phase, phase, rate,
+                                   curv, d_bearing, d_ball, d_a, d_g, d_p, d_w, d_u, balls[j])
                     first = False
                 cph, sph, ww = _trig_at(t0 + 0.5 * dt, phi0, cph0, sph0, w0, a0, phic0, cc0, sc0,
                                          wc0, ac0, co, so, c, s, nb)

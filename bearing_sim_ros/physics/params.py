@@ -221,6 +221,15 @@ class FaultParams(Validated):
                            le=63)
     additional: tuple = spec((), "", "more defects, each 'KIND BEARING DIAMETER [depth=H] "
                              "[angle=RAD] [mode=paper|geometric] [ball=I]'", kind=tuple)
+    ball_axis_wander: float = spec(0.0, "rad", "spread of a ball spall's latitude from the "
+                                   "rolling track as the spin axis wanders (0 = always on "
+                                   "it; see physics/intermittency.py)", ge=0, le=math.pi / 2)
+    ball_axis_correlation_time: float = spec(0.05, "s", "correlation time of that wander",
+                                             gt=0, le=100)
+    ball_track_offset: float = spec(0.0, "rad", "mean latitude of a ball spall from the "
+                                    "track's centre line", ge=-math.pi / 2, le=math.pi / 2)
+    ball_track_width: float = spec(5.0e-4, "m", "width of the band on a ball that rolls on "
+                                   "the races (the contact's minor axis)", gt=0, le=0.1)
 
     def _check_relations(self) -> None:
         for entry in self.additional:

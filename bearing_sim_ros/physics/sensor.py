@@ -17,7 +17,7 @@ from .params import SensorParams
 
 __all__ = ["Accelerometer", "MountResonance", "Daq", "SensorChain", "streams"]
 
-STREAMS = ("noise", "bias", "drift", "slip")
+STREAMS = ("noise", "bias", "drift", "slip", "contact")
 
 
 def streams(seed: int) -> dict[str, np.random.Generator]:
