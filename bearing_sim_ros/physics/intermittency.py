@@ -57,7 +57,7 @@ def track_half_angle(track_width: float, defect_diameter: float, ball_diameter: 
     """lambda_w (rad): how far from the track's centre line the spall still touches.
 
     >>> round(track_half_angle(5e-4, 5.334e-4, 7.94e-3), 4)
-    0.1304
+    0.1305
     """
     return math.asin(min(1.0, (0.5 * track_width + 0.5 * defect_diameter)
                          / (0.5 * ball_diameter)))
