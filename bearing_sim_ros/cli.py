@@ -509,9 +509,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seconds", type=float, default=4.0, help="length of each run (s)")
     p.add_argument("--onset", type=float, default=1.5, help="fault onset in each run (s)")
     p.add_argument("--quick", action="store_true", help="one speed and noise level only")
-    p.add_argument("--grid", choices=("paper", "cwru"), default="paper",
-                   help="sizes and speeds: paper (0.2, 0.5 mm; 200-400 rad/s) or cwru "
-                        "(0.007-0.021 in; 1797-1730 rpm)")
+    p.add_argument("--grid", choices=("paper", "cwru", "realistic"), default="paper",
+                   help="sizes and speeds: paper (0.2, 0.5 mm; 200-400 rad/s), cwru "
+                        "(0.007-0.021 in; 1797-1730 rpm), or realistic (cwru's, one "
+                        "installation per fault and size, the config's own noise: give "
+                        "--config config/cwru_realistic_12k.yaml)")
     g = p.add_mutually_exclusive_group()
     g.add_argument("--workers", "-j", type=int, metavar="N",
                    help="Dask worker processes (default: one per core; 0 = in this process)")

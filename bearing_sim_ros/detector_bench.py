@@ -43,7 +43,8 @@ class Case:
     kind: str            # none, outer, inner, ball
     diameter: float      # m
     speed: float         # rad/s
-    noise: float         # m/s^2
+    noise: float | None  # m/s^2 (None: the base config's)
+    installation: int | None = None   # installation.seed (None: the base config's)
 
 
 @dataclass
@@ -76,9 +77,12 @@ def run_case(base: Config, case: Case, factory, *, seconds: float, onset: float,
     events = [{"at": 0.0, "speed": case.speed}]
     if case.kind != "none":
         events.append({"at": onset, "fault": fault})
-    cfg = base.with_overrides({"fault.type": "none", "fault.additional": (),
-                               "speed.initial": case.speed,
-                               "sensor.noise_stddev": case.noise})
+    overrides = {"fault.type": "none", "fault.additional": (), "speed.initial": case.speed}
+    if case.noise is not None:
+        overrides["sensor.noise_stddev"] = case.noise
+    if case.installation is not None:
+        overrides["installation.seed"] = case.installation
+    cfg = base.with_overrides(overrides)
     import yaml
     rig = Rig(cfg, scenario=loads_scenario(yaml.safe_dump({"events": events})))
     b = cfg.bearing
@@ -115,9 +119,26 @@ GRIDS = {
 }
 
 
+#: The realistic grid: CWRU's sizes and loads on a realistic preset, its own noise, one
+#: installation per fault and size (as ``benchmark-diagnosability`` runs it).
+REALISTIC = "realistic"
+
+
+def realistic_cases(quick: bool = False) -> list[Case]:
+    from .diagnosability.benchmark import INSTALLATIONS, SIZES, SPEEDS
+
+    speeds = SPEEDS[:1] if quick else SPEEDS
+    cases = [Case("none", 0.0, w, None, INSTALLATIONS[("none", 0.0)]) for w in speeds]
+    cases += [Case(k, d, w, None, INSTALLATIONS[(k, d)]) for k, d, w in
+              itertools.product(("outer", "inner", "ball"), SIZES, speeds)]
+    return cases
+
+
 def default_cases(quick: bool = False, grid: str = "paper") -> list[Case]:
+    if grid == REALISTIC:
+        return realistic_cases(quick)
     if grid not in GRIDS:
-        raise ValueError(f"--grid {grid!r}: one of {', '.join(GRIDS)}")
+        raise ValueError(f"--grid {grid!r}: one of {', '.join([*GRIDS, REALISTIC])}")
     sizes, speeds, noises = GRIDS[grid]
     if quick:
         speeds, noises = speeds[1:2], noises[:1]
@@ -182,12 +203,29 @@ def format_report(results, seconds: float, onset: float, wall: float) -> str:
     if delays:
         lines.append(f"detection delay after onset: median {statistics.median(delays):.2f} s, "
                      f"max {max(delays):.2f} s ({missed} never found)")
+    lines += ["", "accuracy by fault and size"]
+    for kind in kinds:
+        for size in sorted({r.case.diameter for r in results if r.case.kind == kind}):
+            group = [r for r in results if r.case.kind == kind and r.case.diameter == size]
+            ok = sum(r.verdict == kind for r in group)
+            label = f"{size * 1e3:.3f} mm ({size / 0.0254:.3f} in)" if size else "-"
+            lines.append(f"  {kind:5} {label:22} {100.0 * ok / len(group):5.1f} % "
+                         f"({ok}/{len(group)})")
     wrong = [r for r in results if r.verdict != r.case.kind]
     if wrong:
         lines += ["", "misclassified:"]
-        lines += [f"  {r.case.kind:5} {r.case.diameter * 1e3:.1f} mm at {r.case.speed:g} rad/s, "
-                  f"noise {r.case.noise:g} m/s^2 -> {r.verdict}" for r in wrong]
+        for r in wrong:
+            noise = "" if r.case.noise is None else f", noise {r.case.noise:g} m/s^2"
+            inst = "" if r.case.installation is None else f", installation {r.case.installation}"
+            lines.append(f"  {r.case.kind:5} {r.case.diameter * 1e3:.3f} mm at "
+                         f"{r.case.speed:g} rad/s{noise}{inst} -> {r.verdict}")
     return "\n".join(lines)
+
+
+def accuracy(results, kind: str | None = None) -> float:
+    """Share (%) of runs whose final verdict is right, of one fault kind or of all."""
+    group = [r for r in results if kind is None or r.case.kind == kind]
+    return 100.0 * sum(r.verdict == r.case.kind for r in group) / len(group)
 
 
 def main_benchmark(base: Config, detector: str | None, seconds: float, onset: float,

@@ -60,7 +60,8 @@ from scipy import signal, stats
 from . import analysis
 from .physics.kinematics import Frequencies, frequency_ratios
 
-__all__ = ["EnvelopeDetector", "Verdict", "Band", "KINDS", "kurtogram", "spectral_kurtosis"]
+__all__ = ["EnvelopeDetector", "Verdict", "Band", "KINDS", "kurtogram", "kurtogram_bands",
+           "spectral_kurtosis"]
 
 KINDS = ("none", "outer", "inner", "ball")
 
@@ -125,6 +126,19 @@ def kurtogram(x: np.ndarray, fs: float, *, min_bandwidth: float = 0.0, fmin: flo
               fmax: float | None = None, levels=LEVELS, min_rms: float = 0.0) -> Band:
     """The band ``f +- fs/N`` where the spectral kurtosis of ``x`` is largest.
 
+    The first of :func:`kurtogram_bands`, or the fallback ``Band(fmin, fmax, 0.0, 0)``.
+    """
+    bands = kurtogram_bands(x, fs, min_bandwidth=min_bandwidth, fmin=fmin, fmax=fmax,
+                            levels=levels, min_rms=min_rms, count=1)
+    fmax = 0.45 * fs if fmax is None else fmax
+    return bands[0] if bands else Band(fmin, fmax, 0.0, 0)
+
+
+def kurtogram_bands(x: np.ndarray, fs: float, *, min_bandwidth: float = 0.0,
+                    fmin: float = 500.0, fmax: float | None = None, levels=LEVELS,
+                    min_rms: float = 0.0, count: int = 1) -> list[Band]:
+    """Up to ``count`` distinct bands, the most impulsive first (largest spectral kurtosis).
+
     Args:
         x: the signal (1-D).
         fs: its sample rate (Hz).
@@ -136,7 +150,8 @@ def kurtogram(x: np.ndarray, fs: float, *, min_bandwidth: float = 0.0, fmin: flo
             is passed over: spectral kurtosis is blind to level, and a band of
             numerical dust can be "impulsive".
 
-    Returns the fallback ``Band(fmin, fmax, 0.0, 0)`` when no band qualifies.
+    Bands that overlap one already taken are passed over. Returns [] when no band
+    qualifies.
     """
     fmax = 0.45 * fs if fmax is None else fmax
     candidates = []
@@ -151,10 +166,17 @@ def kurtogram(x: np.ndarray, fs: float, *, min_bandwidth: float = 0.0, fmin: flo
         candidates += [Band(float(f[i] - half), float(f[i] + half), float(sk[i]), n)
                        for i in np.flatnonzero(ok)]
     candidates.sort(key=lambda b: -b.kurtosis)
-    for band in candidates[:MAX_CHECKS]:
+    out: list[Band] = []
+    checked = 0
+    for band in candidates:
+        if len(out) >= count or checked >= MAX_CHECKS * count:
+            break
+        if any(band.lo < b.hi and b.lo < band.hi for b in out):
+            continue
+        checked += 1
         if min_rms <= 0.0 or np.std(signal.sosfilt(_sos(band.lo, band.hi, fs), x)) >= min_rms:
-            return band
-    return Band(fmin, fmax, 0.0, 0)
+            out.append(band)
+    return out
 
 
 #: The lines of each fault family, as (name, order of f_R) from the ratios.
@@ -182,6 +204,8 @@ class EnvelopeDetector:
             (spectral kurtosis): compliance makes lines, not impacts.
         band: a fixed demodulation band (Hz) instead of the kurtogram's.
         min_speed: below this (rad/s) nothing is judged.
+        bands: the kurtogram's most impulsive distinct bands to judge; the
+            one whose lines make the strongest case decides.
         min_band_rms: the kurtogram passes over quieter bands (m/s^2): about
             a good accelerometer's noise in a band a kilohertz or two wide. A
             noise-free simulation's healthy contact transients (0.001-0.008
@@ -191,7 +215,7 @@ class EnvelopeDetector:
     def __init__(self, ratios: Frequencies, sample_rate: float, *, window: float = 1.0,
                  line_threshold: float = 12.0, outer_threshold: float = 20.0,
                  outer_min_sk: float = 2.0, band=None,
-                 min_speed: float = 20.0, min_band_rms: float = 0.02):
+                 min_speed: float = 20.0, min_band_rms: float = 0.02, bands: int = 3):
         self.ratios = ratios
         self.fs = float(sample_rate)
         self.window = float(window)
@@ -201,6 +225,7 @@ class EnvelopeDetector:
         self.band = band
         self.min_speed = min_speed
         self.min_band_rms = float(min_band_rms)
+        self.bands = int(bands)
         self._blocks: deque = deque()
         self._samples = 0
 
@@ -268,15 +293,38 @@ class EnvelopeDetector:
         families = _families(self.ratios)
         top_line = max(order for lines in families.values() for _, order in lines[:3]) * f_r
         if self.band is not None:
-            band = Band(float(self.band[0]), float(self.band[1]), math.nan, 0)
+            bands = [Band(float(self.band[0]), float(self.band[1]), math.nan, 0)]
         else:
             # Wide enough for the sidebands of the first lines, on both sides of the carrier.
-            band = kurtogram(x, self.fs, min_bandwidth=2.0 * top_line,
-                             min_rms=self.min_band_rms)
-            if band.nperseg == 0:
+            bands = kurtogram_bands(x, self.fs, min_bandwidth=2.0 * top_line,
+                                    min_rms=self.min_band_rms, count=self.bands)
+            if not bands:
                 return Verdict("none", 1.0, math.nan, {}, {}, speed, t_start, t_end,
                                notes=(f"no band above {self.min_band_rms:g} m/s^2: nothing "
                                       "a sensor could resolve",))
+        # The band whose lines make the strongest case (Smith et al., "Optimal demodulation-
+        # band selection for envelope-based diagnostics", MSSP 2016: the most impulsive
+        # band can hold impacts that are not the bearing's).
+        band, over, scores, snr, kurt = max(
+            (self._judge(x, theta, b, f_r, families) for b in bands),
+            key=lambda j: max(j[1].values()))
+        ranked = sorted(over, key=over.get, reverse=True)
+        best, second = over[ranked[0]], over[ranked[1]]
+        notes = (f"band {band.lo:.0f}-{band.hi:.0f} Hz (spectral kurtosis {band.kurtosis:.1f})",)
+        clear = 1.0 / (1.0 + math.exp(-best / 3.0))
+        if best < 0.0:
+            return Verdict("none", 1.0 - clear, kurt, scores, snr, speed, t_start, t_end,
+                           notes=notes, band=(band.lo, band.hi),
+                           spectral_kurtosis=band.kurtosis)
+        margin = min(max((best - second) / 10.0, 0.0), 1.0)
+        impulsive = 1.0 if not math.isfinite(band.kurtosis) else min(band.kurtosis / 3.0, 1.0)
+        conf = clear * (0.5 + 0.5 * margin) * (0.5 + 0.5 * impulsive)
+        return Verdict(ranked[0], conf, kurt, scores, snr, speed, t_start, t_end, notes=notes,
+                       band=(band.lo, band.hi), spectral_kurtosis=band.kurtosis)
+
+
+    def _judge(self, x, theta, band: Band, f_r: float, families):
+        """(band, evidence over threshold, scores, line SNRs, kurtosis) of one band."""
         bp = _bandpass(x, self.fs, band.lo, band.hi)
         kurt = float(stats.kurtosis(bp, fisher=False))
         env = np.abs(signal.hilbert(bp))
@@ -294,19 +342,7 @@ class EnvelopeDetector:
         if band.kurtosis < self.outer_min_sk:
             # BPFO lines in a band without impulses are the healthy compliance, not a spall.
             over["outer"] = min(over["outer"], -1.0)
-        ranked = sorted(over, key=over.get, reverse=True)
-        best, second = over[ranked[0]], over[ranked[1]]
-        notes = (f"band {band.lo:.0f}-{band.hi:.0f} Hz (spectral kurtosis {band.kurtosis:.1f})",)
-        clear = 1.0 / (1.0 + math.exp(-best / 3.0))
-        if best < 0.0:
-            return Verdict("none", 1.0 - clear, kurt, scores, snr, speed, t_start, t_end,
-                           notes=notes, band=(band.lo, band.hi),
-                           spectral_kurtosis=band.kurtosis)
-        margin = min(max((best - second) / 10.0, 0.0), 1.0)
-        impulsive = 1.0 if not math.isfinite(band.kurtosis) else min(band.kurtosis / 3.0, 1.0)
-        conf = clear * (0.5 + 0.5 * margin) * (0.5 + 0.5 * impulsive)
-        return Verdict(ranked[0], conf, kurt, scores, snr, speed, t_start, t_end, notes=notes,
-                       band=(band.lo, band.hi), spectral_kurtosis=band.kurtosis)
+        return band, over, scores, snr, kurt
 
 
 @functools.lru_cache(maxsize=256)

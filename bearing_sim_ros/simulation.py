@@ -201,11 +201,11 @@ class Session:
                                   self._rngs)
         nb = config.bearing.ball_count
         self._no_balls = np.empty((0, kernel.N_BALL_ROWS, nb))
+        self._no_depths = np.empty((0, 0))
         self._path = (TransmissionPath(config.path, config.bearing, self.sim_rate)
                       if config.path.enabled else None)
         bg = config.background
-        self._background = ({name: Background(bg, self.sim_rate, i)
-                             for i, name in enumerate(BEARING_NAMES)}
+        self._background = (Background(bg, self.sim_rate, len(BEARING_NAMES))
                             if bg.has_lines or bg.has_forces else None)
         self._contact = self._ball_contact(None)
         b = config.bearing
@@ -395,7 +395,7 @@ class Session:
                        np.zeros(1), self.model.params, self.model.ball_count,
                        self.model.ball_cos, self.model.ball_sin, *self._table.columns,
                        self.config.sampling.max_step, np.empty((1, kernel.N_OUT)),
-                       self._no_balls)
+                       self._no_balls, self._no_depths)
         return time.perf_counter() - start
 
     def advance(self, n_samples: int | None = None) -> Block:
@@ -412,13 +412,11 @@ class Session:
                  else self._no_balls)
         latitude = self._contact.latitude.copy() if self._contact else None
         before = (self.state.copy(), self.angles.copy(), self._phase.copy(), self._slip)
-        steps = 0
-        for a, b, drops in self._segments(m):
-            steps += kernel.advance(
-                self.state, self.angles, self._phase, float(self.sim_rate), w[a:b], acc[a:b],
-                wc[a:b], accc[a:b], self.model.params, self.model.ball_count,
-                self.model.ball_cos, self.model.ball_sin, *self._table.columns[:-1], drops,
-                self.config.sampling.max_step, out[a:b], balls[a:b] if self._path else balls)
+        steps = kernel.advance(
+            self.state, self.angles, self._phase, float(self.sim_rate), w, acc, wc, accc,
+            self.model.params, self.model.ball_count, self.model.ball_cos,
+            self.model.ball_sin, *self._table.columns, self.config.sampling.max_step, out,
+            balls, self._depths(m))
         if not (np.all(np.isfinite(self.state))
                 and np.max(np.abs(self.state[:6])) < self.DISPLACEMENT_LIMIT):
             self.state, self.angles, self._phase, self._slip = before
@@ -440,20 +438,15 @@ class Session:
         self.seq += 1
         return block
 
-    def _segments(self, m: int):
-        """(start, end, drops) of the kernel calls of a block: one, unless a ball spall's
-        overlap with the rolling track changes within it (intermittency.py)."""
-        drops = self._table.drop
+    def _depths(self, m: int) -> np.ndarray:
+        """(m, rows) share of each defect row's drop over the block's samples: a ball
+        spall's overlap with the rolling track (intermittency.py); none when no spall
+        wanders (the full drops throughout)."""
         if self._contact is None:
-            yield 0, m, drops
-            return
-        depths = self._contact.depths(m)
-        flips = np.flatnonzero(np.any(depths[1:] != depths[:-1], axis=1)) + 1
-        edges = [0, *flips.tolist(), m]
-        for a, b in zip(edges, edges[1:]):
-            part = drops.copy()
-            part[self._contact_rows] *= depths[a]
-            yield a, b, part
+            return self._no_depths
+        depths = np.ones((m, len(self._table)))
+        depths[:, self._contact_rows] = self._contact.depths(m)
+        return depths
 
     def _at_sensors(self, out: np.ndarray, balls: np.ndarray, k: int) -> np.ndarray:
         """What the accelerometers feel (m, 4) in m/s^2: left x, y; right x, y.
@@ -461,21 +454,16 @@ class Session:
         The journals' own acceleration, or with the transmission path the housing's
         (path.py); the machine's background (background.py) comes on top.
         """
+        start = self.sample * k
         if self._path is None:
             true_acc = out[:, [16, 17, 12, 13]]
         else:
             m = out.shape[0]
-            parts = []
-            for name in BEARING_NAMES:
-                extra = (self._background[name].forces(m) if self._background is not None
-                         else np.zeros((m, 2)))
-                parts.append(self._path.transmit(name, out, balls, extra))
-            true_acc = np.hstack(parts)
+            extra = (self._background.forces(start, m) if self._background is not None
+                     else np.zeros((m, 2 * len(BEARING_NAMES))))
+            true_acc = self._path.transmit_all(out, balls, extra)
         if self._background is not None and self.config.background.has_lines:
-            start = self.sample * k
-            for i, name in enumerate(BEARING_NAMES):
-                true_acc[:, 2 * i:2 * i + 2] += self._background[name].lines(
-                    start, out[:, 22], out[:, 23])
+            true_acc += self._background.lines(start, out)
         return true_acc
 
     def _cage_speed(self, w: np.ndarray, acc: np.ndarray, m: int):

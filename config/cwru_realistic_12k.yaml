@@ -48,7 +48,7 @@
       sensor_radius: 0.06           # m [assumed: motor end-bell]
       wave_speed: 3000.0            # m/s [assumed: shear waves in cast iron]
       far_side_gain: 0.3            # [assumed]
-      interface_gain: 0.7           # [assumed]
+      interface_gain: 0.8           # [assumed]
       mode1_frequency: 1500.0       # Hz [assumed housing modes; CWRU's kurtogram bands
       mode1_damping: 0.05           #     lie around 2.5-4 kHz in Smith & Randall]
       mode1_gain: 0.03
@@ -70,9 +70,11 @@
       slot_count: 28                # [assumed]
       slot_level: 0.08
       slot_sideband_level: 0.04
-      random_force_stddev: 1.0      # N [assumed]
+      running_noise_level: 2.0      # m/s^2 RMS [assumed: the motor and its base]
+      running_noise_corner: 200.0   # Hz [assumed]
+      random_force_stddev: 0.3      # N [assumed]
       impact_rate: 1.0              # 1/s [assumed]
-      impact_force: 20.0            # N [assumed]
+      impact_force: 10.0            # N [assumed]
       seed: 0
     installation:
       seed: 0

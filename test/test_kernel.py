@@ -251,7 +251,7 @@ def run_kernel(session, w0, a, n):
                    np.full(n, a * session._cage_ratio), session.model.params,
                    session.model.ball_count, session.model.ball_cos, session.model.ball_sin,
                    *t.columns, session.config.sampling.max_step, out,
-                   session._no_balls)
+                   session._no_balls, session._no_depths)
     return start, angles, phase, out
 
 
@@ -368,5 +368,5 @@ def test_a_phase_that_lands_a_rounding_below_zero_wraps_to_zero_not_to_the_perio
                        np.zeros(1), session.model.params, session.model.ball_count,
                        session.model.ball_cos, session.model.ball_sin, *t.columns,
                        cfg.sampling.max_step, np.empty((1, kernel.N_OUT)),
-                       session._no_balls)
+                       session._no_balls, session._no_depths)
         assert 0.0 <= phase[0] < t.period[0]

@@ -30,7 +30,8 @@ def run_kernel(session, h_max, samples=2400):
     kernel.advance(y, np.zeros(4), session._phase.copy(), float(session.sim_rate), w,
                    np.zeros(n), w, np.zeros(n), session.model.params, session.model.ball_count,
                    session.model.ball_cos, session.model.ball_sin, *t.columns, h_max,
-                   np.empty((n, kernel.N_OUT)), session._no_balls)
+                   np.empty((n, kernel.N_OUT)), session._no_balls,
+                   session._no_depths)
     return float(np.max(np.abs(y[:6]))) if np.all(np.isfinite(y)) else np.inf
 
 

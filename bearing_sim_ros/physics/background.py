@@ -19,13 +19,20 @@ from them). All of it is off (every level 0) in the paper and clean presets.
   from the magnetic pull that pulses with the supply, and rotor-slot passing
   at ``slot_count`` f_R with sidebands at +-2 f_line (Randall 2011, section
   2.2.3; a CWRU-type induction motor).
-- **Broadband noise that is not white**: a random force (N) on the housing,
+- **Broadband noise that is not white**, of two kinds. The machine's running
+  (flow, fan, torque ripple, the foundation) shakes the housing mostly at low
+  frequency: ``running_noise_level`` (m/s^2 RMS) of Gauss-Markov noise whose
+  spectrum is flat to ``running_noise_corner`` and falls at 20 dB a decade
+  above it, added at the sensor; it fills the raw signal's envelope where the
+  fault lines are, and a demodulation band above the corner leaves it behind
+  (Randall & Antoni 2011, section 3.2). And a random force (N) on the housing,
   white in force, so what the sensor reads is shaped by the housing's modes
   (the transmission path) exactly where bearing impacts ring.
 - **Occasional non-bearing impacts**: a Poisson stream of force impulses (N)
-  at ``impact_rate`` per second, amplitudes exponential with mean
-  ``impact_force``, through the same modes; they are impulsive but not
-  periodic, so they raise the kurtosis without a bearing line.
+  at ``impact_rate`` per second (each at one sensor, in a random direction),
+  amplitudes exponential with mean ``impact_force``, through the same modes;
+  they are impulsive but not periodic, so they raise the kurtosis without a
+  bearing line.
 
 The forces need the transmission path (``path.enabled``); the lines are added
 at the sensor. Each random part draws from its own stream, sample by sample,
@@ -39,9 +46,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .kernel import jit
 from .params import Validated, spec
 
-__all__ = ["BackgroundParams", "Background"]
+__all__ = ["BackgroundParams", "Background", "ANCHOR"]
+
+#: A line that keeps time (not the shaft) is computed exactly every ANCHOR simulated
+#: samples of the run and rotated sample by sample in between, so its value at a sample
+#: is the same whatever block that sample falls in.
+ANCHOR = 4096
 
 
 @dataclass(frozen=True)
@@ -69,6 +82,11 @@ class BackgroundParams(Validated):
     slot_level: float = spec(0.0, "m/s^2", "slot-passing line amplitude", ge=0, le=1e4)
     slot_sideband_level: float = spec(0.0, "m/s^2", "each sideband at +-2 f_line of slot "
                                       "passing", ge=0, le=1e4)
+    running_noise_level: float = spec(0.0, "m/s^2", "RMS of the machine's running noise "
+                                      "(flat to running_noise_corner, then -20 dB/decade)",
+                                      ge=0, le=1e4)
+    running_noise_corner: float = spec(300.0, "Hz", "corner of the running noise", gt=0,
+                                       le=1e5)
     random_force_stddev: float = spec(0.0, "N", "white random force on the housing (its "
                                       "modes colour it; needs path.enabled)", ge=0, le=1e5)
     impact_rate: float = spec(0.0, "1/s", "mean rate of non-bearing impacts (Poisson; needs "
@@ -83,7 +101,7 @@ class BackgroundParams(Validated):
         return any(v > 0 for v in (self.unbalance_level, self.misalignment_level,
                                    self.looseness_level, self.looseness_subharmonic,
                                    self.electrical_level, self.slot_level,
-                                   self.slot_sideband_level))
+                                   self.slot_sideband_level, self.running_noise_level))
 
     @property
     def has_forces(self) -> bool:
@@ -98,72 +116,227 @@ class BackgroundParams(Validated):
         return [(order, level) for order, level in lines if level > 0]
 
 
+@jit
+def _time_phasor(n, freq, rate):
+    """(cos, sin) of 2 pi freq n / rate: exact at the last anchor, rotated from there."""
+    anchor = n - n % ANCHOR
+    x = anchor * (freq / rate)
+    cycles = x - math.floor(x)
+    c = math.cos(2.0 * math.pi * cycles)
+    s = math.sin(2.0 * math.pi * cycles)
+    step_c = math.cos(2.0 * math.pi * freq / rate)
+    step_s = math.sin(2.0 * math.pi * freq / rate)
+    for _ in range(n - anchor):
+        c, s = c * step_c - s * step_s, s * step_c + c * step_s
+    return c, s, step_c, step_s
+
+
+@jit
+def _lines(start, out, ref_speed, harmonics, half, slot_count, slot, freqs, timed, rate,
+           phasors, running, phi, result):
+    """Shaft-locked, slot and electrical lines, and the running noise, into ``result``.
+
+    Each amplitude array ends in (sensors, 4): x re, x im, y re, y im; ``result``
+    is (n, 2 sensors) in m/s^2. ``phasors`` (4, 5): each time phasor's cos, sin,
+    the sample it belongs to and its step's cos, sin; taken as they are when they
+    belong to ``start`` (the previous block ended there), else set up from the
+    last anchor; left at the sample after the block. ``running`` (n + 1, 2 sensors):
+    the running noise's state in row 0 and its driving noise below (None-like: no
+    rows), replaced by the state after the block.
+    """
+    n = out.shape[0]
+    sensors = harmonics.shape[1]
+    top = harmonics.shape[0] - 1
+    has_half = np.any(half != 0.0)
+    has_slot = np.any(slot != 0.0)
+    has_timed = np.any(timed != 0.0)
+    tc = np.empty(4)
+    ts = np.empty(4)
+    sc = np.empty(4)
+    ss = np.empty(4)
+    for q in range(4):
+        if phasors[q, 2] == start:
+            tc[q], ts[q], sc[q], ss[q] = (phasors[q, 0], phasors[q, 1], phasors[q, 3],
+                                          phasors[q, 4])
+        else:
+            tc[q], ts[q], sc[q], ss[q] = _time_phasor(start, freqs[q], rate)
+    acc = np.empty(2 * sensors)
+    to_anchor = ANCHOR - start % ANCHOR     # samples until the next anchor
+    for j in range(n):
+        zc = out[j, 25]                     # cos, sin of the shaft angle
+        zs = out[j, 26]
+        scale = out[j, 23] / ref_speed
+        scale = scale * scale
+        for c in range(2 * sensors):
+            acc[c] = 0.0
+        pc = 1.0
+        ps = 0.0
+        for k in range(1, top + 1):
+            pc, ps = pc * zc - ps * zs, ps * zc + pc * zs      # e^{i k phi}
+            for b in range(sensors):
+                h = harmonics[k, b]
+                # Re((a + i b) (pc + i ps)) = a pc - b ps
+                acc[2 * b] += h[0] * pc - h[1] * ps
+                acc[2 * b + 1] += h[2] * pc - h[3] * ps
+        if has_half:
+            # e^{i phi/2} from e^{i phi}: the square roots of the half-angle formulas,
+            # their signs from where the unwrapped angle is in its 4 pi period.
+            hh = out[j, 22] * 0.5
+            hh = hh - 2.0 * math.pi * math.floor(hh / (2.0 * math.pi))
+            hc = math.sqrt(max(0.5 * (1.0 + zc), 0.0))
+            hs = math.sqrt(max(0.5 * (1.0 - zc), 0.0))
+            if 0.5 * math.pi < hh < 1.5 * math.pi:
+                hc = -hc
+            if hh > math.pi:
+                hs = -hs
+            for b in range(sensors):
+                acc[2 * b] += half[b, 0] * hc - half[b, 1] * hs
+                acc[2 * b + 1] += half[b, 2] * hc - half[b, 3] * hs
+        for c in range(2 * sensors):
+            acc[c] *= scale
+        if has_slot:
+            # e^{i N phi} by squaring, then times each sideband's time phasor.
+            nc = 1.0
+            ns = 0.0
+            bc = zc
+            bs = zs
+            e = slot_count
+            while e > 0:
+                if e & 1:
+                    nc, ns = nc * bc - ns * bs, ns * bc + nc * bs
+                bc, bs = bc * bc - bs * bs, 2.0 * bc * bs
+                e >>= 1
+            for q in range(3):
+                cq = nc * tc[q + 1] - ns * ts[q + 1]
+                sq = ns * tc[q + 1] + nc * ts[q + 1]
+                for b in range(sensors):
+                    acc[2 * b] += slot[q, b, 0] * cq - slot[q, b, 1] * sq
+                    acc[2 * b + 1] += slot[q, b, 2] * cq - slot[q, b, 3] * sq
+        if has_timed:
+            for b in range(sensors):
+                acc[2 * b] += timed[b, 0] * tc[0] - timed[b, 1] * ts[0]
+                acc[2 * b + 1] += timed[b, 2] * tc[0] - timed[b, 3] * ts[0]
+        for c in range(2 * sensors):
+            result[j, c] += acc[c]
+        if running.shape[0] > 0:
+            for c in range(2 * sensors):
+                result[j, c] += running[0, c]
+                running[0, c] = phi * running[0, c] + running[j + 1, c]
+        # The next sample's time phasors: rotate, or exactly at an anchor.
+        if has_slot or has_timed:
+            to_anchor -= 1
+            if to_anchor == 0:
+                to_anchor = ANCHOR
+                for q in range(4):
+                    tc[q], ts[q], sc[q], ss[q] = _time_phasor(start + j + 1, freqs[q], rate)
+            else:
+                for q in range(4):
+                    cq = tc[q]
+                    tc[q] = cq * sc[q] - ts[q] * ss[q]
+                    ts[q] = ts[q] * sc[q] + cq * ss[q]
+    for q in range(4):
+        phasors[q, 0] = tc[q]
+        phasors[q, 1] = ts[q]
+        phasors[q, 2] = start + n
+        phasors[q, 3] = sc[q]
+        phasors[q, 4] = ss[q]
+
+
 class Background:
-    """Background lines (m/s^2) and housing forces (N) for one bearing's sensor, block by block.
+    """Background lines (m/s^2) and housing forces (N) at every sensor, block by block.
 
     Args:
         params: the background parameters.
         rate: the simulated sample rate (Hz).
-        channels: 2 (x, y); each line has its own phase on each axis.
-        seed_key: distinguishes the bearings (0 left, 1 right), so their
-            backgrounds are independent.
+        sensors: how many accelerometers (x, y each): the left and right bearing's.
+            Each has its own phases and its own random parts.
     """
 
-    def __init__(self, params: BackgroundParams, rate: float, seed_key: int):
+    def __init__(self, params: BackgroundParams, rate: float, sensors: int = 2):
         self.params = params
         self.rate = float(rate)
-        phases, force, impacts = (np.random.default_rng(s) for s in np.random.SeedSequence(
-            params.seed, spawn_key=(seed_key,)).spawn(3))
-        self._shaft = [(order, level, phases.uniform(0, 2 * math.pi, 2))
-                       for order, level in params.shaft_lines()]
+        self.sensors = int(sensors)
+        phases, force, impacts, running = (np.random.default_rng(s) for s in
+                                           np.random.SeedSequence(params.seed).spawn(4))
         f = params.line_frequency
-        self._timed = [(2.0 * f, params.electrical_level, phases.uniform(0, 2 * math.pi, 2))]
-        self._slots = [(side, level, phases.uniform(0, 2 * math.pi, 2)) for side, level in
-                       ((0.0, params.slot_level), (-2.0 * f, params.slot_sideband_level),
-                        (2.0 * f, params.slot_sideband_level))]
+        shaft = params.shaft_lines()
+        # Each line as complex amplitudes per sensor and axis: level e^{i psi}, so a line
+        # is Re(amplitude * phasor) with the phasor of its order or frequency.
+
+        def amplitude(level):
+            psi = phases.uniform(0, 2 * math.pi, (self.sensors, 2))
+            return np.stack([level * np.cos(psi[:, 0]), level * np.sin(psi[:, 0]),
+                             level * np.cos(psi[:, 1]), level * np.sin(psi[:, 1])], axis=1)
+
+        top = max([int(o) for o, _ in shaft if o >= 1] + [0])
+        self._harmonics = np.zeros((top + 1, self.sensors, 4))
+        self._half = np.zeros((self.sensors, 4))
+        for order, level in shaft:
+            if order == 0.5:
+                self._half += amplitude(level)
+            else:
+                self._harmonics[int(order)] += amplitude(level)
+        self._timed = amplitude(params.electrical_level)
+        self._slot = np.array([amplitude(level) for level in
+                               (params.slot_level, params.slot_sideband_level,
+                                params.slot_sideband_level)])
+        self._timed_freqs = np.array([2.0 * f, 0.0, -2.0 * f, 2.0 * f])
+        self._phasors = np.full((4, 5), -1.0)      # set up at the first block
         self._force_rng = force
         self._impact_rng = impacts
+        self._running_rng = running
+        # x[k+1] = phi x[k] + sigma sqrt(1 - phi^2) w[k]: stationary with RMS sigma.
+        self._phi = math.exp(-2 * math.pi * params.running_noise_corner / self.rate)
+        self._running_gain = params.running_noise_level * math.sqrt(1.0 - self._phi ** 2)
+        self._running = params.running_noise_level * running.standard_normal(2 * self.sensors)
+        self._no_running = np.empty((0, 2 * self.sensors))
+        # The next non-bearing impact, in simulated samples from the start (Poisson: the
+        # gaps are exponential), drawn one impact at a time.
+        self._next_impact = self._impact_gap() if params.impact_rate > 0 else math.inf
 
-    def lines(self, start: int, shaft_angle: np.ndarray, speed: np.ndarray) -> np.ndarray:
-        """The lines (n, 2) in m/s^2 over samples ``start ...`` of the simulated rate.
+    def _impact_gap(self) -> float:
+        return self._impact_rng.exponential(self.rate / self.params.impact_rate)
 
-        ``shaft_angle`` is unwrapped (rad) and ``speed`` in rad/s, per sample.
+    def lines(self, start: int, out: np.ndarray) -> np.ndarray:
+        """The lines and running noise (n, 2 sensors) in m/s^2 over samples ``start ...``
+        of the simulated rate: x, y of each sensor in turn.
+
+        ``out`` holds the kernel's rows of those samples (shaft angle, speed and
+        the angle's cosine and sine).
         """
         p = self.params
-        n = shaft_angle.size
-        out = np.zeros((n, 2))
-        scale = (speed / p.reference_speed) ** 2
-        for order, level, phase in self._shaft:
-            out += (level * scale)[:, None] * np.cos(order * shaft_angle[:, None] + phase)
-        if p.electrical_level > 0 or p.slot_level > 0 or p.slot_sideband_level > 0:
-            # Time from the whole sample index, reduced per line, so a long run keeps its
-            # phase to the last bit whatever its blocks.
-            k = np.arange(start, start + n, dtype=np.float64)
-            for freq, level, phase in self._timed:
-                if level > 0:
-                    cycles = np.fmod(k * (freq / self.rate), 1.0)
-                    out += level * np.cos(2 * math.pi * cycles[:, None] + phase)
-            for side, level, phase in self._slots:
-                if level > 0:
-                    cycles = np.fmod(k * (side / self.rate), 1.0)
-                    arg = p.slot_count * shaft_angle + 2 * math.pi * cycles
-                    out += level * np.cos(arg[:, None] + phase)
-        return out
+        n = out.shape[0]
+        result = np.zeros((n, 2 * self.sensors))
+        if p.running_noise_level > 0:
+            running = np.empty((n + 1, 2 * self.sensors))
+            running[0] = self._running
+            running[1:] = self._running_rng.standard_normal((n, 2 * self.sensors))
+            running[1:] *= self._running_gain
+        else:
+            running = self._no_running
+        _lines(start, out, p.reference_speed, self._harmonics, self._half, p.slot_count,
+               self._slot, self._timed_freqs, self._timed, self.rate, self._phasors, running,
+               self._phi, result)
+        if p.running_noise_level > 0:
+            self._running = running[0].copy()
+        return result
 
-    def forces(self, n: int) -> np.ndarray:
-        """Housing force (n, 2) in N: the random force plus the impacts, for ``n`` samples."""
+    def forces(self, start: int, n: int) -> np.ndarray:
+        """Housing force (n, 2 sensors) in N over samples ``start ...``: the random force
+        plus the impacts."""
         p = self.params
-        out = np.zeros((n, 2))
+        out = np.zeros((n, 2 * self.sensors))
         if p.random_force_stddev > 0:
-            out += p.random_force_stddev * self._force_rng.standard_normal((n, 2))
-        if p.impact_rate > 0 and p.impact_force > 0:
-            # One Bernoulli draw, one amplitude and one direction per sample: the stream
-            # is consumed sample by sample, whatever the blocks.
-            u = self._impact_rng.random((n, 3))
-            hit = u[:, 0] < p.impact_rate / self.rate
-            if hit.any():
-                size = -p.impact_force * np.log1p(-u[hit, 1])
-                angle = 2 * math.pi * u[hit, 2]
-                out[hit, 0] += size * np.cos(angle)
-                out[hit, 1] += size * np.sin(angle)
+            out += p.random_force_stddev * self._force_rng.standard_normal(out.shape)
+        if p.impact_force > 0:
+            while self._next_impact < start + n:
+                k = int(self._next_impact) - start
+                # Its size (exponential), the sensor it strikes nearest and its direction.
+                size, where, angle = self._impact_rng.exponential(p.impact_force), \
+                    self._impact_rng.integers(self.sensors), \
+                    self._impact_rng.uniform(0, 2 * math.pi)
+                if k >= 0:
+                    out[k, 2 * where] += size * math.cos(angle)
+                    out[k, 2 * where + 1] += size * math.sin(angle)
+                self._next_impact += self._impact_gap()
         return out

@@ -19,12 +19,12 @@ keeps the seed, and regenerating draws the same installation again.
 |---------------------------|------------------------------------------------|--------------------------|---------------|
 | looseness                 | background.looseness_level                     | 3 s^2, s ~ U(0, 1)       | bolt preload and fits at each refitting |
 | severe looseness          | background.looseness_subharmonic               | max(0, (s - 0.7) / 0.3)  | only the loosest rattle at 1/2x |
-| path across the ring      | path.far_side_gain (at most 1)                 | log-uniform 1/2 ... 2    | how the outer ring sits in the housing |
-| path across the balls     | path.interface_gain (at most 1)                | log-uniform 1/2 ... 2    | fits and film at the ball contacts |
+| path across the ring      | path.far_side_gain (at most 1)                 | log-uniform 0.7 ... 1.4  | how the outer ring sits in the housing |
+| path across the balls     | path.interface_gain (at most 1)                | log-uniform 0.7 ... 1.4  | fits and film at the ball contacts |
 | housing modes             | path.mode{1,2,3}_frequency                     | U(0.85, 1.15)            | the housing, its bolts and its base |
-| housing mode gains        | path.mode{1,2,3}_gain                          | log-uniform 1/2 ... 2    | the same |
+| housing mode gains        | path.mode{1,2,3}_gain                          | log-uniform 0.7 ... 1.4  | the same |
 | background lines          | background.unbalance/misalignment/electrical/slot/slot_sideband levels | log-uniform 1/2 ... 2 | the motor and coupling as refitted |
-| background forces         | background.random_force_stddev                 | log-uniform 1/2 ... 2    | the machine's running around the rig |
+| background noise          | background.random_force_stddev, running_noise_level | log-uniform 1/2 ... 2 | the machine's running around the rig |
 | non-bearing impacts       | background.impact_rate                         | log-uniform 1/4 ... 4    | loose parts come and go |
 | sensor mounting           | sensor.mount_frequency (if > 0)                | U(0.75, 1.25)            | stud, adhesive or magnet, and its surface |
 | ball spall off the track  | fault.ball_track_offset (added, rad)           | U(0, 0.3)                | where on the ball the spall was seeded |
@@ -94,10 +94,10 @@ class Installation:
         self.factors["looseness_severity"] = severity
         self.factors["looseness"] = (1.0 - v) + v * 3.0 * severity ** 2
         self.factors["subharmonic"] = (1.0 - v) + v * max(0.0, (severity - 0.7) / 0.3)
-        self.factors["far_side_gain"] = float(log_factor(r["far_side_gain"], 2.0))
-        self.factors["interface_gain"] = float(log_factor(r["interface_gain"], 2.0))
+        self.factors["far_side_gain"] = float(log_factor(r["far_side_gain"], math.sqrt(2.0)))
+        self.factors["interface_gain"] = float(log_factor(r["interface_gain"], math.sqrt(2.0)))
         self.factors["mode_frequencies"] = 1.0 + v * r["mode_frequencies"].uniform(-0.15, 0.15, 3)
-        self.factors["mode_gains"] = log_factor(r["mode_gains"], 2.0, 3)
+        self.factors["mode_gains"] = log_factor(r["mode_gains"], math.sqrt(2.0), 3)
         self.factors["background_lines"] = log_factor(r["background_lines"], 2.0,
                                                       len(_LINE_LEVELS))
         self.factors["random_force"] = float(log_factor(r["random_force"], 2.0))
@@ -132,6 +132,7 @@ class Installation:
             bg, looseness_level=bg.looseness_level * f["looseness"],
             looseness_subharmonic=bg.looseness_subharmonic * f["subharmonic"],
             random_force_stddev=bg.random_force_stddev * f["random_force"],
+            running_noise_level=bg.running_noise_level * f["random_force"],
             impact_rate=min(bg.impact_rate * f["impact_rate"], 1e4), **lines)
         if sensor.mount_frequency > 0:
             sensor = dataclasses.replace(sensor, mount_frequency=min(

@@ -76,10 +76,10 @@ def drop_share(latitude, track_width: float, defect_diameter: float, depth: floa
     r = 0.5 * ball_diameter
     half = 0.5 * defect_diameter
     y = np.maximum(0.0, r * np.sin(np.abs(latitude)) - 0.5 * track_width)
-    chord = 2.0 * np.sqrt(np.maximum(half * half - y * y, 0.0))
-    full = compression_drop(defect_diameter, depth, ball_diameter)
-    share = np.array([compression_drop(c, depth, ball_diameter) if c > 0 else 0.0
-                      for c in np.ravel(chord)]).reshape(np.shape(chord)) / full
+    half_chord_sq = np.maximum(half * half - y * y, 0.0)
+    # compression_drop of the chord 2 sqrt(half_chord_sq), for every sample at once.
+    sag = np.minimum(r - np.sqrt(r * r - half_chord_sq), depth)
+    share = sag / compression_drop(defect_diameter, depth, ball_diameter)
     return np.maximum(np.ceil(share * LEVELS - 1e-9), 0.0) / LEVELS
 
 

@@ -74,11 +74,11 @@ OUT = dict(
 N_OUT = len(OUT)
 
 # Rows of the optional per-ball output (``advance``'s ``balls``), per sample and ball:
-# each bearing's ball compression before any defect (m), and the drop in effect from
-# defects on the fixed outer race and from those that reach it through a rolling element
-# (inner race, ball), m. The transmission path (``path.py``) reads them.
-BALL_ROWS = dict(compression_left=0, drop_outer_left=1, drop_rolling_left=2,
-                 compression_right=3, drop_outer_right=4, drop_rolling_right=5)
+# each bearing's drop in effect (m) from defects on the fixed outer race, and from those
+# that reach it through a rolling element (inner race, ball). The transmission path
+# (``path.py``) reads them.
+BALL_ROWS = dict(drop_outer_left=0, drop_rolling_left=1, drop_outer_right=2,
+                 drop_rolling_right=3)
 N_BALL_ROWS = len(BALL_ROWS)
 
 
@@ -179,26 +179,22 @@ def _set_drops(tau, nb, ball_phase, phase, rate, curv, d_bearing, d_ball, d_g, d
                     u_right[i] = d_u[k]
 
 
-@jit
-def _ball_rows(y, c, s, gamma, nb, tau, ball_phase, phase, rate, curv, d_bearing, d_ball, d_a,
-               d_g, d_p, d_w, d_u, row):
-    """One sample's per-ball output (see ``BALL_ROWS``), the drops valid at ``tau``.
+@inline_jit
+def _ball_rows(nb, tau, ball_phase, phase, rate, curv, d_bearing, d_ball, d_a, d_g, d_p, d_w,
+               d_u, row):
+    """One sample's per-ball drops (see ``BALL_ROWS``), valid at ``tau``.
 
     The drops are those ``_set_drops`` gives, split by where the defect sits: a row
     with no shaft term (``d_a == 0``) is fixed to the outer race; the others turn with
     the shaft or a ball and reach the outer race through a rolling element.
     """
-    for i in range(nb):
-        row[0, i] = y[4] * c[i] + y[5] * s[i] - gamma
-        row[3, i] = y[0] * c[i] + y[1] * s[i] - gamma
-        row[1, i] = 0.0
-        row[2, i] = 0.0
-        row[4, i] = 0.0
-        row[5, i] = 0.0
+    for r in range(4):
+        for i in range(nb):
+            row[r, i] = 0.0
     for k in range(d_bearing.size):
         base = phase[k] + tau * (rate[k] + 0.5 * curv[k] * tau)
         period = d_p[k]
-        r = (1 if d_a[k] == 0.0 else 2) + (3 if d_bearing[k] == 1 else 0)
+        r = (0 if d_a[k] == 0.0 else 1) + (2 if d_bearing[k] == 1 else 0)
         for i in range(nb):
             if d_ball[k] >= 0 and d_ball[k] != i:
                 continue
@@ -271,7 +267,7 @@ def _breaks(h, nb, ball_phase, phase, rate, curv, d_bearing, d_ball, d_g, d_p, d
 
 @jit
 def advance(y, angles, phase, fs, w, acc, wc, accc, p, nb, co, so, d_bearing, d_ball, d_a, d_b,
-            d_g, d_p, d_w, d_u, h_max, out, balls):
+            d_g, d_p, d_w, d_u, h_max, out, balls, depth):
     """Advance ``len(w)`` output samples in place; write sample rows into ``out``.
 
     Args:
@@ -292,6 +288,9 @@ def advance(y, angles, phase, fs, w, acc, wc, accc, p, nb, co, so, d_bearing, d_
         out: (n, N_OUT) rows, the state at each sample start.
         balls: (n, N_BALL_ROWS, nb) per-ball rows at each sample start (see
             ``BALL_ROWS``), or an array with no rows to skip them.
+        depth: (n, rows) share of each row's drop in effect over each sample
+            (a ball spall partly off the rolling track, ``intermittency.py``),
+            or an array with no rows for the full drops throughout.
 
     Returns:
         Number of RK4 steps taken (a work counter).
@@ -313,6 +312,8 @@ def advance(y, angles, phase, fs, w, acc, wc, accc, p, nb, co, so, d_bearing, d_
     rows = d_bearing.size
     rate = np.empty(rows)
     curv = np.empty(rows)
+    drop = d_u.copy()
+    gated = depth.shape[0] > 0
     steps = 0
     for j in range(n):
         phi0 = angles[0]
@@ -328,6 +329,8 @@ def advance(y, angles, phase, fs, w, acc, wc, accc, p, nb, co, so, d_bearing, d_
         for k in range(rows):
             rate[k] = d_a[k] * w0 + d_b[k] * wc0
             curv[k] = d_a[k] * a0 + d_b[k] * ac0
+            if gated:
+                drop[k] = d_u[k] * depth[j, k]
         nbrk = _breaks(h, nb, ball_phase, phase, rate, curv, d_bearing, d_ball, d_g, d_p, d_w,
                        brk)
         t_a = 0.0
@@ -338,7 +341,7 @@ def advance(y, angles, phase, fs, w, acc, wc, accc, p, nb, co, so, d_bearing, d_
             if seg <= 0.0:
                 continue
             _set_drops(t_a + 0.5 * seg, nb, ball_phase, phase, rate, curv, d_bearing, d_ball, d_g,
-                       d_p, d_w, d_u, u_l, u_r)
+                       d_p, d_w, drop, u_l, u_r)
             m = int(math.ceil(seg / h_max - 1e-9))
             if m < 1:
                 m = 1
@@ -365,8 +368,8 @@ def advance(y, angles, phase, fs, w, acc, wc, accc, p, nb, co, so, d_bearing, d_
                     row[27] = cc0
                     row[28] = sc0
                     if balls.shape[0] > 0:
-                        _ball_rows(y, c, s, p[8], nb, t_a + 0.5 * seg, ball_phase, phase, rate,
-                                   curv, d_bearing, d_ball, d_a, d_g, d_p, d_w, d_u, balls[j])
+                        _ball_rows(nb, t_a + 0.5 * seg, ball_phase, phase, rate, curv,
+                                   d_bearing, d_ball, d_a, d_g, d_p, d_w, drop, balls[j])
                     first = False
                 cph, sph, ww = _trig_at(t0 + 0.5 * dt, phi0, cph0, sph0, w0, a0, phic0, cc0, sc0,
                                          wc0, ac0, co, so, c, s, nb)

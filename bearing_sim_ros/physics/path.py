@@ -9,8 +9,8 @@ element bearing diagnostics - a tutorial", MSSP 25, 2011, sections 2-3: the
 signal is the impact train convolved with the path's impulse response, and
 the path differs with where the impact happens).
 
-The model, per bearing and per simulated sample, from the kernel's per-ball
-rows (``kernel.BALL_ROWS``):
+The model, per bearing and per simulated sample, from the kernel's rows and
+its per-ball drops (``kernel.BALL_ROWS``):
 
 1. **Where the force enters.** Each ball pushes the outer ring outward along
    its own direction ``theta_i`` with its Hertz force ``f_i``. A force entering
@@ -140,11 +140,12 @@ def mode_sections(modes, rate: float) -> np.ndarray:
 
 
 @jit
-def _transmit(out, balls, sc, co, so, sensor_cos, sensor_sin, far, iface, kb, levels,
+def _transmit(out, balls, sc, co, so, sensor_cos, sensor_sin, far, iface, kb, gamma, levels,
               extra, sos, zi, pending, result):
     """One bearing's housing acceleration (m/s^2) for a block, into ``result`` (m, 2).
 
-    ``sc``: its columns in ``out`` (force x, force y) and its first row in ``balls``;
+    ``sc``: its columns in ``out`` (force x, then its journal's x) and its first row in
+    ``balls``; ``gamma``: the radial clearance (m);
     ``levels[L]``: the cosine below which the delay exceeds L samples (descending);
     ``pending``: delayed force still to arrive (D, 2), carried; ``zi``: (modes, 2, 2).
     """
@@ -156,7 +157,8 @@ def _transmit(out, balls, sc, co, so, sensor_cos, sensor_sin, far, iface, kb, le
         buf[k, 0] += pending[k, 0]
         buf[k, 1] += pending[k, 1]
     fcol = sc[0]
-    row = sc[1]
+    xcol = sc[1]
+    row = sc[2]
     for j in range(m):
         # The load zone: the balls' resultant on the ring is minus the journal's force.
         fx = -out[j, fcol]
@@ -173,11 +175,14 @@ def _transmit(out, balls, sc, co, so, sensor_cos, sensor_sin, far, iface, kb, le
         cc = out[j, 27]
         cs = out[j, 28]
         for i in range(nb):
-            uo = balls[j, row + 1, i]
-            ur = balls[j, row + 2, i]
+            uo = balls[j, row, i]
+            ur = balls[j, row + 1, i]
             if uo <= 0.0 and ur <= 0.0:
                 continue
-            delta = balls[j, row, i]
+            ci = cc * co[i] - cs * so[i]
+            si = cs * co[i] + cc * so[i]
+            # The ball's compression before any defect, as the kernel's contact law has it.
+            delta = out[j, xcol] * ci + out[j, xcol + 1] * si - gamma
             if delta <= 0.0:
                 continue
             u = uo if uo > ur else ur
@@ -193,8 +198,6 @@ def _transmit(out, balls, sc, co, so, sensor_cos, sensor_sin, far, iface, kb, le
             # The defect's change, from this ball: the outer race's part directly, the
             # rest across the rolling element. The load zone term above counted it at the
             # resultant's gain and delay: take that out, put it in at the ball's own.
-            ci = cc * co[i] - cs * so[i]
-            si = cs * co[i] + cc * so[i]
             cosd = ci * sensor_cos + si * sensor_sin
             a = far + (1.0 - far) * 0.5 * (1.0 + cosd)
             d = 0
@@ -235,8 +238,8 @@ class TransmissionPath:
         rate: the simulated sample rate (Hz).
     """
 
-    #: bearing -> (force x column in the kernel's output, first row in its ball rows)
-    COLUMNS = {"left": (18, 0), "right": (20, 3)}
+    #: bearing -> (force x and journal x columns in the kernel's output, first ball row)
+    COLUMNS = {"left": (18, 4, 0), "right": (20, 0, 2)}
 
     def __init__(self, params: PathParams, bearing, rate: float):
         self.params = params
@@ -245,6 +248,7 @@ class TransmissionPath:
         offsets = 2.0 * math.pi * np.arange(nb) / nb
         self.co, self.so = np.cos(offsets), np.sin(offsets)
         self.kb = float(bearing.contact_stiffness)
+        self.gamma = float(bearing.clearance)
         self.race_radius = 0.5 * (bearing.pitch_diameter
                                   + bearing.ball_diameter * math.cos(bearing.contact_angle))
         self.sensor_cos = math.cos(params.sensor_angle)
@@ -269,6 +273,14 @@ class TransmissionPath:
         return np.array([(r * r + s * s - ((level + 0.5) * a) ** 2) / (2.0 * r * s)
                          for level in range(far)], dtype=np.float64)
 
+    def transmit_all(self, out: np.ndarray, balls: np.ndarray, extra: np.ndarray) -> np.ndarray:
+        """Housing acceleration (m, 4) at the left and then the right sensor (x, y each)."""
+        m = out.shape[0]
+        result = np.empty((m, 4))
+        for i, name in enumerate(("left", "right")):
+            result[:, 2 * i:2 * i + 2] = self.transmit(name, out, balls, extra[:, 2 * i:2 * i + 2])
+        return result
+
     def transmit(self, bearing: str, out: np.ndarray, balls: np.ndarray,
                  extra: np.ndarray) -> np.ndarray:
         """Housing acceleration (m, 2) in m/s^2 at ``bearing``'s sensor for one block.
@@ -281,6 +293,6 @@ class TransmissionPath:
         p = self.params
         _transmit(out, balls, np.array(self.COLUMNS[bearing], dtype=np.int64), self.co,
                   self.so, self.sensor_cos, self.sensor_sin, p.far_side_gain, p.interface_gain,
-                  self.kb, self.levels, np.ascontiguousarray(extra, dtype=np.float64),
+                  self.kb, self.gamma, self.levels, np.ascontiguousarray(extra, dtype=np.float64),
                   self.sos, zi, pending, result)
         return result
