@@ -415,6 +415,31 @@ def cmd_benchmark_detector(args) -> int:
     return 0
 
 
+def cmd_benchmark_diagnosability(args) -> int:
+    """Grade the CWRU grid on a (realistic) preset as Smith & Randall graded CWRU's records."""
+    from .diagnosability.benchmark import main as diagnosability
+
+    if args.workers is not None and args.workers < 0:
+        raise CliError(f"--workers {args.workers}: must be >= 0 (0 = in this process)")
+    if not args.config:
+        # The preset beside the source (a checkout or pip install -e .), or in a ROS
+        # install's share directory.
+        import os
+        here = Path(__file__).resolve().parent.parent / "config"
+        shares = [Path(p) / "share" / "bearing_sim_ros" / "config"
+                  for p in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p]
+        found = [d / "cwru_realistic_12k.yaml" for d in (here, *shares)
+                 if (d / "cwru_realistic_12k.yaml").is_file()]
+        if not found:
+            raise CliError("no --config given and config/cwru_realistic_12k.yaml not found: "
+                           "give --config F")
+        args.config = str(found[0])
+    cfg = _config(args)
+    diagnosability(cfg, sys.stdout, workers=args.workers, scheduler=args.scheduler,
+                   cases=args.cases)
+    return 0
+
+
 def cmd_dataset(args) -> int:
     """Run a dataset design on Dask; exit 1 if any run failed (the manifest says which)."""
     from .datasets.design import load_design
@@ -519,6 +544,17 @@ def build_parser() -> argparse.ArgumentParser:
                    help="Dask worker processes (default: one per core; 0 = in this process)")
     g.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler")
     p.set_defaults(func=cmd_benchmark_detector)
+
+    p = sub.add_parser("benchmark-diagnosability",
+                       help="grade the CWRU grid Y/P/N by three methods, beside the published "
+                            "grades (Smith & Randall 2015)")
+    common(p)
+    p.add_argument("--cases", action="store_true", help="also list every case's grades")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--workers", "-j", type=int, metavar="N",
+                   help="Dask worker processes (default: one per core; 0 = in this process)")
+    g.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler")
+    p.set_defaults(func=cmd_benchmark_diagnosability)
 
     p = sub.add_parser("dataset", help="generate a labelled dataset from a design, on Dask")
     p.add_argument("design", metavar="DESIGN.yaml", help="the design file")

@@ -21,6 +21,11 @@ in one split: ``{by: KEY, test: [...], val: [...]}`` assigns by the value of a
 grid key, and ``{fractions: {train: .., val: .., test: ..}}`` shuffles the
 conditions with the design seed and cuts them by the shares (largest
 remainder), so even eight conditions give 6 / 1 / 1 for 0.7 / 0.15 / 0.15.
+An installation (``installation.seed``, physics/installation.py) never spans
+two splits either: as a grid key, fractions cut whole installations (every
+condition of one goes together); drawn at random (``{integers: [lo, hi]}``
+gives each run its own), a design in which one installation would land in two
+splits is refused.
 """
 
 from __future__ import annotations
@@ -50,7 +55,10 @@ FORMATS = ("npz", "mat")
 CHANNEL_NAMES = tuple(sorted(OUTPUT_CHANNELS))
 KEYS = ("base", "duration", "format", "channels", "seed", "repeats", "grid", "random", "split",
         "scenario", "name")
-DISTRIBUTIONS = ("uniform", "loguniform", "choice")
+DISTRIBUTIONS = ("uniform", "loguniform", "choice", "integers")
+#: The key whose value is one installation (physics/installation.py): no installation may
+#: be in two splits, or a model learns it in training and meets it again in the test.
+INSTALLATION = "installation.seed"
 SPLITS = ("train", "val", "test")
 MAX_RUNS = 1_000_000
 
@@ -140,7 +148,8 @@ def _read(path: Path, what: str) -> str:
 
 def _parse_random(spec: Any) -> dict:
     if not isinstance(spec, dict):
-        _fail("random", "expected a mapping of dotted keys to {uniform|loguniform|choice: ...}")
+        _fail("random", "expected a mapping of dotted keys to {uniform|loguniform|choice|"
+                        "integers: ...}")
     out = {}
     for key, dist in spec.items():
         where = f"random.{key}"
@@ -148,14 +157,14 @@ def _parse_random(spec: Any) -> dict:
             _fail(where, "not a config key")
         if not isinstance(dist, dict) or len(dist) != 1 or next(iter(dist)) not in DISTRIBUTIONS:
             _fail(where, "expected exactly one of {uniform: [lo, hi]}, {loguniform: [lo, hi]}, "
-                         "{choice: [a, b, ...]}")
+                         "{choice: [a, b, ...]}, {integers: [lo, hi]}")
         (kind, args), = dist.items()
         if not isinstance(args, list) or not args:
             _fail(f"{where}.{kind}", "expected a non-empty list")
-        if kind in ("uniform", "loguniform"):
+        if kind in ("uniform", "loguniform", "integers"):
             if len(args) != 2:
                 _fail(f"{where}.{kind}", f"{args!r}: expected [lo, hi]")
-            lo, hi = (_number(f"{where}.{kind}", a) for a in args)
+            lo, hi = (_number(f"{where}.{kind}", a, integer=kind == "integers") for a in args)
             if not lo < hi:
                 _fail(f"{where}.{kind}", f"{args!r}: needs lo < hi")
             if kind == "loguniform" and lo <= 0:
@@ -169,6 +178,8 @@ def _draw(rng: np.random.Generator, kind: str, args: list):
         return float(rng.uniform(args[0], args[1]))
     if kind == "loguniform":
         return float(math.exp(rng.uniform(math.log(args[0]), math.log(args[1]))))
+    if kind == "integers":                      # lo <= value < hi
+        return int(rng.integers(int(args[0]), int(args[1])))
     return args[int(rng.integers(len(args)))]
 
 
@@ -219,7 +230,16 @@ def _split_rule(spec: Any, grid: dict):
         def by_rank(conditions, seed):
             # Conditions in a seeded pseudo-random order, cut by the shares
             # (largest remainder), so even a small design gets every split it asks for.
-            order = sorted(conditions, key=lambda c: _stable_hash(["split", seed, c]))
+            # With installation.seed in the grid the units cut are installations, each
+            # with every condition it holds.
+            if INSTALLATION in grid:
+                units = [[c for c in conditions if c[INSTALLATION] == v]
+                         for v in grid[INSTALLATION]]
+            else:
+                units = [[c] for c in conditions]
+            order = sorted(units, key=lambda u: _stable_hash(["split", seed, u[0]]
+                                                             if len(u) == 1 else
+                                                             ["split", seed, u[0][INSTALLATION]]))
             n = len(order)
             counts = [math.floor(share * n) for _, share in shares]
             rest = sorted(range(len(shares)), key=lambda i: -(shares[i][1] * n - counts[i]))
@@ -227,8 +247,9 @@ def _split_rule(spec: Any, grid: dict):
                 counts[i] += 1
             out, k = {}, 0
             for (name, _), count in zip(shares, counts):
-                for c in order[k:k + count]:
-                    out[_key(c)] = name
+                for unit in order[k:k + count]:
+                    for c in unit:
+                        out[_key(c)] = name
                 k += count
             return out
         return by_rank
@@ -354,8 +375,25 @@ def _expand(doc: dict, text: str, path: Path) -> Design:
             _check_run(base_config, run)
             runs.append(run)
             index += 1
+    _check_installations(runs)
     return Design(path=path, text=text, runs=tuple(runs), grid_keys=tuple(keys),
                   random_keys=tuple(sorted(random)))
+
+
+def _check_installations(runs) -> None:
+    """Refuse a design that puts one installation in two splits (a leak)."""
+    splits: dict = {}
+    for run in runs:
+        seed = run.overrides.get(INSTALLATION)
+        if seed is None or int(seed) < 0:
+            continue
+        first = splits.setdefault(int(seed), (run.split, run.run_id))
+        if first[0] != run.split:
+            _fail(INSTALLATION, f"installation {int(seed)} is in split {first[0]} (run "
+                                f"{first[1]}) and in split {run.split} (run {run.run_id}): a "
+                                "model would meet in the test an installation it trained on; "
+                                "split by installation.seed, or draw it with {integers: [lo, "
+                                "hi]} over a range wide enough for one per run")
 
 
 def _check_run(base_config, run: RunSpec) -> None:

@@ -1,0 +1,121 @@
+"""Machine background by its mechanism: lines at their orders through a ramp, noise, impacts."""
+
+import math
+
+import numpy as np
+import pytest
+
+from bearing_sim_ros.config import ConfigError
+from bearing_sim_ros.physics.background import Background, BackgroundParams
+from bearing_sim_ros.simulation import Session, concatenate
+
+from conftest import paper_config
+
+LINES = dict(unbalance_level=0.8, misalignment_level=0.5, looseness_level=0.3,
+             looseness_harmonics=6, looseness_subharmonic=0.2, electrical_level=0.3,
+             slot_level=0.1, slot_sideband_level=0.05, line_frequency=60.0, slot_count=28)
+
+
+def ramp_rows(fs, seconds, w0, w1):
+    """Kernel-like rows of a linear speed ramp: angle (unwrapped), speed, cos, sin."""
+    n = int(fs * seconds)
+    t = np.arange(n) / fs
+    a = (w1 - w0) / seconds
+    speed = w0 + a * t
+    angle = w0 * t + 0.5 * a * t * t
+    out = np.zeros((n, 29))
+    out[:, 22], out[:, 23], out[:, 25], out[:, 26] = angle, speed, np.cos(angle), np.sin(angle)
+    return t, angle, speed, out
+
+
+def test_every_line_is_where_its_order_and_level_put_it_through_a_speed_ramp():
+    """Each shaft line is level (w / w_ref)^2 cos(order phi + psi), each motor line keeps
+    time, exactly (to rounding) over a ramp from 150 to 250 rad/s, in blocks of any size."""
+    fs = 48000.0
+    t, phi, w, out = ramp_rows(fs, 2.0, 150.0, 250.0)
+    p = BackgroundParams(**LINES)
+    bg = Background(p, fs)
+    got = np.vstack([bg.lines(a, out[a:a + 777]) for a in range(0, t.size, 777)])
+    # The same phases the background drew, in its order (left x, y; right x, y).
+    phases = np.random.default_rng(np.random.SeedSequence(p.seed).spawn(4)[0])
+
+    def psi():
+        return phases.uniform(0, 2 * math.pi, (2, 2)).ravel()
+
+    want = np.zeros((t.size, 4))
+    scale = (w / p.reference_speed) ** 2
+    for order, level in p.shaft_lines():
+        want += level * scale[:, None] * np.cos(order * phi[:, None] + psi())
+    want += p.electrical_level * np.cos(2 * math.pi * 120.0 * t[:, None] + psi())
+    for level, side in ((p.slot_level, 0.0), (p.slot_sideband_level, -120.0),
+                        (p.slot_sideband_level, 120.0)):
+        want += level * np.cos(28 * phi[:, None] + 2 * math.pi * side * t[:, None] + psi())
+    assert np.max(np.abs(got - want)) < 1e-9
+
+
+def test_order_tracked_the_shaft_lines_stand_at_their_orders():
+    """Resampled on the shaft angle, the ramp's lines are sharp at orders 1/2, 1, 2, ..."""
+    fs = 48000.0
+    _, phi, _, out = ramp_rows(fs, 2.0, 150.0, 250.0)
+    p = BackgroundParams(unbalance_level=1.0, misalignment_level=0.5,
+                         looseness_subharmonic=0.3, reference_speed=200.0)
+    x = Background(p, fs).lines(0, out)[:, 0] / (out[:, 23] / 200.0) ** 2
+    grid = np.linspace(phi[0], phi[-1], phi.size)
+    xo = np.interp(grid, phi, x)
+    # Hann, zero-padded 8 times so a line between bins keeps its height.
+    spec = np.abs(np.fft.rfft(xo * np.hanning(xo.size), n=8 * xo.size)) * 4 / xo.size
+    orders = np.fft.rfftfreq(8 * xo.size, (grid[1] - grid[0]) / (2 * math.pi))
+    for order, level in ((0.5, 0.3), (1.0, 1.0), (2.0, 0.5)):
+        near = np.abs(orders - order) < 0.1
+        k = np.argmax(np.where(near, spec, 0))
+        assert orders[k] == pytest.approx(order, abs=0.01)
+        assert spec[k] == pytest.approx(level, rel=0.05)
+
+
+def test_running_noise_has_its_level_and_its_corner():
+    fs = 48000.0
+    p = BackgroundParams(running_noise_level=2.0, running_noise_corner=300.0)
+    bg = Background(p, fs)
+    n = 480000
+    out = np.zeros((n, 29))
+    x = np.vstack([bg.lines(a, out[a:a + 960]) for a in range(0, n, 960)])
+    assert np.std(x, axis=0) == pytest.approx([2.0] * 4, rel=0.05)
+    phi = math.exp(-2 * math.pi * 300.0 / fs)
+    lag1 = [np.corrcoef(x[:-1, c], x[1:, c])[0, 1] for c in range(4)]
+    assert lag1 == pytest.approx([phi] * 4, abs=2e-3)
+    assert abs(np.corrcoef(x[:, 0], x[:, 2])[0, 1]) < 0.05       # the sensors' own noise
+
+
+def test_non_bearing_impacts_come_at_their_rate_with_their_mean_size():
+    fs = 48000.0
+    p = BackgroundParams(impact_rate=20.0, impact_force=30.0, seed=3)
+    bg = Background(p, fs)
+    seconds = 60
+    f = np.vstack([bg.forces(a, 48000) for a in range(0, 48000 * seconds, 48000)])
+    size = np.hypot(f[:, 0::2], f[:, 1::2]).ravel()
+    hits = size[size > 0]
+    expected = 20.0 * seconds
+    assert abs(hits.size - expected) < 4 * math.sqrt(expected)        # Poisson
+    assert np.mean(hits) == pytest.approx(30.0, rel=4 / math.sqrt(hits.size))
+    # One stream, drawn impact by impact: the blocks do not change it.
+    again = Background(p, fs)
+    g = np.vstack([again.forces(a, 30000) for a in range(0, 48000 * seconds, 30000)])
+    assert np.array_equal(f, g)
+
+
+def test_a_force_on_the_housing_needs_the_path():
+    with pytest.raises(ConfigError, match="background.random_force_stddev = 1.0: a force on "
+                                          "the housing needs path.enabled"):
+        paper_config(**{"background.random_force_stddev": 1.0})
+    paper_config(**{"background.random_force_stddev": 1.0, "path.enabled": True})
+
+
+def test_lines_reach_the_accelerometer_and_the_clean_rig_is_unchanged():
+    clean = concatenate(Session(paper_config()).run(0.1))
+    again = concatenate(Session(paper_config(**{"background.unbalance_level": 0.0})).run(0.1))
+    assert all(np.array_equal(clean[k], again[k]) for k in clean)
+    loud = concatenate(Session(paper_config(**{"background.unbalance_level": 5.0})).run(0.1))
+    diff = loud["right/accel"] - clean["right/accel"]
+    assert np.std(diff[:, 0]) == pytest.approx(5.0 * (300 / 188.5) ** 2 / math.sqrt(2),
+                                               rel=0.05)
+    assert np.array_equal(loud["right/accel_true"], clean["right/accel_true"])

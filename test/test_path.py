@@ -1,0 +1,146 @@
+"""The transmission path by its mechanism: modal impulse response, where a force enters, delay."""
+
+import math
+
+import numpy as np
+import pytest
+
+from bearing_sim_ros.physics import kernel
+from bearing_sim_ros.physics.params import BearingParams
+from bearing_sim_ros.physics.path import (PathParams, TransmissionPath, delay_samples,
+                                          location_gain)
+from bearing_sim_ros.simulation import Session
+
+from conftest import paper_config
+
+FS = 192000.0
+ONE_MODE = dict(enabled=True, mode1_frequency=3000.0, mode1_damping=0.04, mode1_gain=0.2,
+                mode2_gain=0.0, mode3_gain=0.0)
+
+
+def path(**kw):
+    return TransmissionPath(PathParams(**{**ONE_MODE, **kw}), BearingParams(), FS)
+
+
+def blank(m, nb=8):
+    out = np.zeros((m, kernel.N_OUT))
+    out[:, kernel.OUT["cage_cos"]] = 1.0               # cage at angle 0
+    return out, np.zeros((m, kernel.N_BALL_ROWS, nb))
+
+
+def test_a_force_step_at_the_sensor_rings_the_mode_as_its_parameters_say():
+    """A step of force F0 at the sensor: a(t) = g F0 e^(-zeta w t) (cos w_d t - zeta /
+    sqrt(1 - zeta^2) sin w_d t), the step response of g s^2 / (s^2 + 2 zeta w s + w^2)."""
+    m = 4000
+    tp = path()
+    out, balls = blank(m)
+    force = np.zeros((m, 4))
+    force[100:, 2] = 50.0                              # right sensor, x: 50 N from sample 100
+    got = tp.transmit_all(out, balls, force)[100:, 2]
+    # The bilinear transform sees a step that comes at a sample half a sample earlier
+    # (the trapezoidal rule averages across it).
+    t = (np.arange(got.size) + 0.5) / FS
+    w, z, g = 2 * math.pi * 3000.0, 0.04, 0.2
+    wd = w * math.sqrt(1 - z * z)
+    theory = g * 50.0 * np.exp(-z * w * t) * (np.cos(wd * t) - z / math.sqrt(1 - z * z)
+                                              * np.sin(wd * t))
+    # Second-order accurate in w / fs, prewarped at the mode: 0.09 % here.
+    assert np.sqrt(np.mean((got - theory) ** 2)) < 0.003 * np.sqrt(np.mean(theory ** 2))
+    assert got[0] == pytest.approx(g * 50.0, rel=0.02)     # the accelerance far above the mode
+    # Resonance and damping from the ringing itself: zero crossings and the decay.
+    crossings = np.flatnonzero(np.diff(np.sign(got[:3000])) != 0)
+    period = 2 * np.mean(np.diff(crossings)) / FS
+    assert 1 / period == pytest.approx(wd / (2 * math.pi), rel=0.01)
+    peaks = [np.max(np.abs(got[int(k * FS / 3000):int((k + 1) * FS / 3000)])) for k in range(8)]
+    decay = math.log(peaks[1] / peaks[6]) / (5 * 2 * math.pi)        # log decrement / 2 pi
+    assert decay == pytest.approx(z, rel=0.1)
+    # The other axis and the other sensor feel nothing of it.
+    assert np.all(tp.transmit_all(*blank(10), np.zeros((10, 4)))[:, [0, 1, 3]] == 0)
+
+
+def defect_ball(tp, angle, sample, drop, row):
+    """Response (m, 4) to one ball at ``angle`` losing ``drop`` (m) at one sample."""
+    m = 400
+    nb = 8
+    out, balls = blank(m, nb)
+    c, s = math.cos(angle), math.sin(angle)
+    # The journal pressed 8 um into ball 0's direction, which the cage puts at ``angle``.
+    out[:, kernel.OUT["cage_cos"]], out[:, kernel.OUT["cage_sin"]] = c, s
+    out[:, kernel.OUT["x_right"]] = (5e-6 + 8e-6) * c
+    out[:, kernel.OUT["y_right"]] = (5e-6 + 8e-6) * s
+    balls[sample, kernel.BALL_ROWS[row], 0] = drop
+    return tp.transmit_all(out, balls, np.zeros((m, 4)))
+
+
+@pytest.mark.parametrize("angle", [math.pi / 2, 0.0, 1.2, 3 * math.pi / 2])
+def test_a_defect_force_arrives_with_the_gain_and_delay_of_where_it_happens(angle):
+    """One ball over an outer-race defect for one sample, at a known angle: what reaches
+    the sensor is the same force entered at the sensor itself, times the location gain
+    and later by the wave's delay, exactly."""
+    tp = path(sensor_radius=0.1, wave_speed=600.0)      # a slow wave: a delay of samples
+    got = defect_ball(tp, angle, 50, 2e-6, "drop_outer_right")
+    kb = BearingParams().contact_stiffness
+    change = kb * ((6e-6) ** 1.5 - (8e-6) ** 1.5)       # the ball's force, with the drop less without
+    gain = location_gain(angle, math.pi / 2, 0.3)
+    cos_offset = math.cos(angle - math.pi / 2)
+    delay = delay_samples(cos_offset, tp.race_radius, 0.1, 600.0, FS)
+    reference = path(sensor_radius=0.1, wave_speed=600.0)
+    force = np.zeros((400, 4))
+    force[50 + delay, 2:4] = gain * change * np.array([math.cos(angle), math.sin(angle)])
+    expected = reference.transmit_all(*blank(400), force)
+    assert np.allclose(got, expected, rtol=1e-12, atol=1e-12 * np.abs(expected).max())
+    first = np.flatnonzero(np.abs(got[:, 2:]).max(axis=1) > 0)[0]
+    assert first == 50 + delay
+    assert delay == round(math.dist((tp.race_radius * math.cos(angle),
+                                     tp.race_radius * math.sin(angle)), (0.0, 0.1)) / 600.0 * FS)
+
+
+def test_an_inner_race_or_ball_defect_crosses_the_rolling_element_at_the_interface_gain():
+    tp_outer, tp_rolling = path(interface_gain=0.35), path(interface_gain=0.35)
+    outer = defect_ball(tp_outer, 4.0, 60, 3e-6, "drop_outer_right")
+    rolling = defect_ball(tp_rolling, 4.0, 60, 3e-6, "drop_rolling_right")
+    assert np.abs(outer).max() > 0
+    assert np.allclose(rolling, 0.35 * outer, rtol=1e-12, atol=1e-15)
+
+
+def test_the_load_zone_enters_at_the_resultants_direction():
+    """The journal's force (minus the balls' resultant) enters where it points."""
+    m = 300
+    tp, ref = path(), path()
+    out, balls = blank(m)
+    angle = 4.4                                         # the resultant on the ring points here
+    out[:, kernel.OUT["fx_right"]] = -300.0 * math.cos(angle)
+    out[:, kernel.OUT["fy_right"]] = -300.0 * math.sin(angle)
+    got = tp.transmit_all(out, balls, np.zeros((m, 4)))
+    gain = location_gain(angle, math.pi / 2, 0.3)
+    delay = delay_samples(math.cos(angle - math.pi / 2), tp.race_radius, 0.06, 3000.0, FS)
+    force = np.zeros((m, 4))
+    force[delay:, 2:4] = gain * 300.0 * np.array([math.cos(angle), math.sin(angle)])
+    assert np.allclose(got, ref.transmit_all(*blank(m), force), rtol=1e-12, atol=1e-9)
+
+
+def test_the_path_carries_over_between_blocks():
+    tp_one, tp_split = path(sensor_radius=0.1, wave_speed=600.0), path(sensor_radius=0.1,
+                                                                       wave_speed=600.0)
+    rng = np.random.default_rng(4)
+    out, balls = blank(500)
+    out[:, kernel.OUT["fx_right"]] = rng.normal(-200, 20, 500)
+    out[:, kernel.OUT["fy_right"]] = rng.normal(-50, 20, 500)
+    force = rng.normal(size=(500, 4))
+    whole = tp_one.transmit_all(out, balls, force)
+    parts = np.vstack([tp_split.transmit_all(out[a:b], balls[a:b], force[a:b])
+                       for a, b in ((0, 1), (1, 7), (7, 260), (260, 500))])
+    assert np.array_equal(whole, parts)
+
+
+def test_with_the_path_the_accelerometer_reads_the_housing_not_the_journal():
+    cfg = paper_config(**{"path.enabled": True})
+    session = Session(cfg)
+    block = session.advance()
+    journal = block["right/accel_true"]
+    housing = block["right/accel"]
+    assert not np.allclose(housing, journal)
+    # The static load does not reach a housing accelerometer (s^2 at DC): it reads no g.
+    assert abs(np.mean(housing[:, 1])) < 0.05 * np.std(housing[:, 1]) + 1e-3
+    off = Session(paper_config()).advance()
+    assert np.array_equal(off["right/accel"], off["right/accel_true"])
