@@ -21,7 +21,12 @@ How it decides, over a sliding window (1 s by default):
    ``min_band_rms`` (0.02 m/s^2): spectral kurtosis is blind to level, and in a
    noise-free simulation a healthy bearing's faint clearance contacts make
    "impulsive" bands at 1/100 of a fault's level. With no such band the window
-   is healthy: there is nothing a sensor could resolve.
+   is healthy: there is nothing a sensor could resolve. The most impulsive
+   band may hold impacts that are not the bearing's (a machine's stray
+   knocks): when it is impulsive but its lines make no case, the next
+   distinct bands (up to ``bands``) are judged too, and the one whose lines
+   make the strongest case is kept (Smith, Fan, Peng & Randall, "Optimal
+   demodulation-band selection for envelope-based diagnostics", MSSP 2016).
 2. **Fault or not, and which: lines.** The band-passed signal's envelope is
    resampled onto a uniform shaft-angle grid (order tracking from the joint
    state), so lines sit at fixed orders through run-ups. For each fault family
@@ -204,8 +209,9 @@ class EnvelopeDetector:
             (spectral kurtosis): compliance makes lines, not impacts.
         band: a fixed demodulation band (Hz) instead of the kurtogram's.
         min_speed: below this (rad/s) nothing is judged.
-        bands: the kurtogram's most impulsive distinct bands to judge; the
-            one whose lines make the strongest case decides.
+        bands: the kurtogram's most impulsive distinct bands to judge, in
+            turn, while each is impulsive but makes no case; the strongest
+            case decides.
         min_band_rms: the kurtogram passes over quieter bands (m/s^2): about
             a good accelerometer's noise in a band a kilohertz or two wide. A
             noise-free simulation's healthy contact transients (0.001-0.008
@@ -302,12 +308,17 @@ class EnvelopeDetector:
                 return Verdict("none", 1.0, math.nan, {}, {}, speed, t_start, t_end,
                                notes=(f"no band above {self.min_band_rms:g} m/s^2: nothing "
                                       "a sensor could resolve",))
-        # The band whose lines make the strongest case (Smith et al., "Optimal demodulation-
-        # band selection for envelope-based diagnostics", MSSP 2016: the most impulsive
-        # band can hold impacts that are not the bearing's).
-        band, over, scores, snr, kurt = max(
-            (self._judge(x, theta, b, f_r, families) for b in bands),
-            key=lambda j: max(j[1].values()))
+        # The most impulsive band can hold impacts that are not the bearing's (Smith et al.,
+        # "Optimal demodulation-band selection for envelope-based diagnostics", MSSP 2016):
+        # when it is impulsive (spectral kurtosis outer_min_sk or more) yet its lines make
+        # no case, the next bands are judged too, and the strongest case decides. A band
+        # that is not impulsive holds no impacts to look past.
+        judged = []
+        for b in bands:
+            judged.append(self._judge(x, theta, b, f_r, families))
+            if max(judged[-1][1].values()) >= 0.0 or not b.kurtosis >= self.outer_min_sk:
+                break
+        band, over, scores, snr, kurt = max(judged, key=lambda j: max(j[1].values()))
         ranked = sorted(over, key=over.get, reverse=True)
         best, second = over[ranked[0]], over[ranked[1]]
         notes = (f"band {band.lo:.0f}-{band.hi:.0f} Hz (spectral kurtosis {band.kurtosis:.1f})",)
