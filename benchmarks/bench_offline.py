@@ -1,7 +1,7 @@
 """Offline speed of the paper case, against a naive transcription, in one run.
 
     .venv/bin/python benchmarks/bench_offline.py [--seconds 10]
-    .venv/bin/python benchmarks/bench_offline.py --against REV [--rounds 3]
+    .venv/bin/python benchmarks/bench_offline.py --against REV [--rounds 3] [--realism]
 
 Prints:
   * real-time factor of the paper case (48 kHz, all channels, one core);
@@ -9,6 +9,10 @@ Prints:
     over a shorter span, and the ratio of the two;
   * the accuracy at the default step (relative RMS against half the step);
   * process start-up to the first block, with a cold and a warm compile cache.
+With ``--realism`` this tree runs the paper case with every realism mechanism
+of ``config/cwru_realistic_12k.yaml`` on (the transmission path, the machine
+background, intermittent ball contact and an installation), and REV the plain
+paper case: what the mechanisms cost.
 Figures on a shared machine vary from run to run; compare the ratios.
 """
 
@@ -35,6 +39,15 @@ from bearing_sim_ros.simulation import Session, concatenate  # noqa: E402
 from revision import revision_tree  # noqa: E402 - benchmarks/revision.py
 
 PAPER = ROOT / "config" / "paper_jis6306.yaml"
+REALISTIC = ROOT / "config" / "cwru_realistic_12k.yaml"
+
+
+def realism_overrides() -> dict:
+    """Every realism key of the realistic preset, for the paper case."""
+    flat = load_config(REALISTIC).flat()
+    return {k: v for k, v in flat.items()
+            if k.split(".")[0] in ("path", "background", "installation")
+            or (k.startswith("fault.ball_") and k != "fault.ball_index")}
 
 
 def pin_one_core() -> None:
@@ -152,7 +165,7 @@ import os, sys, time
 os.sched_setaffinity(0, {{sorted(os.sched_getaffinity(0))[0]}})
 from bearing_sim_ros.config import load_config
 from bearing_sim_ros.simulation import Session
-s = Session(load_config({config!r})); s.advance()
+s = Session(load_config({config!r}, {overrides!r})); s.advance()
 t = time.perf_counter()
 for _ in s.run({seconds}):
     pass
@@ -163,7 +176,7 @@ FIRST_BLOCK = """
 import time; t = time.perf_counter()
 from bearing_sim_ros.config import load_config
 from bearing_sim_ros.simulation import Session
-Session(load_config({config!r})).advance(); print(time.perf_counter() - t)
+Session(load_config({config!r}, {overrides!r})).advance(); print(time.perf_counter() - t)
 """
 
 
@@ -174,31 +187,37 @@ def _in_tree(tree: Path, args: list[str], **kw) -> subprocess.CompletedProcess:
                           text=True, check=True, **kw)
 
 
-def measure_tree(tree: Path, seconds: float) -> dict:
-    """One round of the three figures for the code in ``tree``."""
+def measure_tree(tree: Path, seconds: float, overrides: dict | None = None) -> dict:
+    """One round of the three figures for the code in ``tree`` (with config ``overrides``)."""
     config = str(tree / "config" / "paper_jis6306.yaml")
-    rtf = float(_in_tree(tree, ["-c", SESSION_RTF.format(config=config, seconds=seconds)])
+    overrides = overrides or {}
+    rtf = float(_in_tree(tree, ["-c", SESSION_RTF.format(config=config, seconds=seconds,
+                                                         overrides=overrides)])
                 .stdout.split()[-1])
+    sets = ["--set", *(f"{k}={v}" for k, v in overrides.items())] if overrides else []
     with tempfile.TemporaryDirectory() as tmp:
         start = time.perf_counter()
         _in_tree(tree, ["-m", "bearing_sim_ros.cli", "simulate", "--config", config, "-d", "10",
-                        "--out", str(Path(tmp) / "run.npz"), "-q"],
+                        "--out", str(Path(tmp) / "run.npz"), "-q", *sets],
                  preexec_fn=lambda: os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]}))
         whole = time.perf_counter() - start
-    first = float(_in_tree(tree, ["-c", FIRST_BLOCK.format(config=config)]).stdout.split()[-1])
+    first = float(_in_tree(tree, ["-c", FIRST_BLOCK.format(config=config, overrides=overrides)])
+                  .stdout.split()[-1])
     return {"session": rtf, "simulate": whole, "first": first}
 
 
-def against(rev: str, rounds: int, seconds: float) -> None:
+def against(rev: str, rounds: int, seconds: float, realism: bool = False) -> None:
     """This tree and ``rev`` (a git worktree of it), measured in alternation."""
     with revision_tree(rev) as (other, label):
         trees = {"this tree": ROOT, label: other}
-        for tree in trees.values():        # compile each tree's kernel cache first
-            measure_tree(tree, 1.0)
+        ours = realism_overrides() if realism else {}
+        for name, tree in trees.items():   # compile each tree's kernel cache first
+            measure_tree(tree, 1.0, ours if tree is ROOT else None)
         results = {name: [] for name in trees}
         for r in range(rounds):
             for name, tree in trees.items():
-                results[name].append(measure_tree(tree, seconds))
+                results[name].append(measure_tree(tree, seconds,
+                                                  ours if tree is ROOT else None))
                 m = results[name][-1]
                 print(f"  round {r + 1} {name:>9}: session {m['session']:5.1f}x real time, "
                       f"simulate -d 10 --out {m['simulate']:.2f} s, first block "
@@ -232,14 +251,17 @@ def main() -> None:
                         "the ratios; nothing else")
     parser.add_argument("--rounds", type=int, default=3, help="alternating rounds for --against")
     parser.add_argument("--profile", action="store_true", help="only the kernel profile")
+    parser.add_argument("--realism", action="store_true", help="with --against: this tree "
+                        "with every realism mechanism on")
     args = parser.parse_args()
     if args.profile:
         pin_one_core()
         print_profile(load_config(PAPER), args.seconds)
         return
     if args.against:
-        print(f"this tree against {args.against}: paper case, 48 kHz")
-        against(args.against, args.rounds, args.seconds)
+        what = " (this tree with every realism mechanism on)" if args.realism else ""
+        print(f"this tree against {args.against}: paper case, 48 kHz{what}")
+        against(args.against, args.rounds, args.seconds, args.realism)
         return
     pin_one_core()
     cfg = load_config(PAPER)

@@ -17,7 +17,7 @@ from bearing_sim_ros.rig import Rig
 from bearing_sim_ros.scenario import loads_scenario
 
 from conftest import PAPER, ROOT, paper_config
-from timing import bound
+from timing import bound, slowness
 
 CONFIGS = {"none": "healthy_jis6306", "inner": "paper_jis6306", "outer": "outer_jis6306",
            "ball": "ball_jis6306"}
@@ -270,8 +270,11 @@ def test_detector_works_unchanged_on_a_replayed_bag(listener, tmp_path):
         # subscribers to find them.
         spin(lambda: node.count_subscribers("/bearing_sim/right/accel") >= 1
              and node.count_publishers("/envelope_detector/diagnosis") >= 1)
-        replay = subprocess.Popen([str(BIN / "bag_replay"), str(bag), "--rate", "2",
-                                   "--delay", f"{bound(3):.1f}"],
+        # The detector takes its blocks as sensor data (best effort, the latest win): one
+        # that falls behind drops blocks and restarts its window, as it should live. So
+        # the bag plays at half real time, slower still on a slower machine.
+        replay = subprocess.Popen([str(BIN / "bag_replay"), str(bag), "--rate",
+                                   f"{0.5 / slowness():.3f}", "--delay", f"{bound(3):.1f}"],
                                   stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         spin(lambda: replay.poll() is not None and len(right(got)) >= 2, timeout=bound(60))
     finally:
