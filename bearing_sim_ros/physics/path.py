@@ -51,7 +51,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .kernel import jit
+from .kernel import inline_jit, jit
 from .params import Validated, spec
 
 __all__ = ["PathParams", "TransmissionPath", "location_gain", "delay_samples",
@@ -139,6 +139,15 @@ def mode_sections(modes, rate: float) -> np.ndarray:
     return np.array(rows).reshape(-1, 6)
 
 
+@inline_jit
+def _enter(cos_offset, far, levels):
+    """(location gain, delay in samples) of a force entering at ``cos(theta - theta_s)``."""
+    d = 0
+    while d < levels.size and cos_offset < levels[d]:
+        d += 1
+    return far + (1.0 - far) * 0.5 * (1.0 + cos_offset), d
+
+
 @jit
 def _transmit(out, balls, sc, co, so, sensor_cos, sensor_sin, far, iface, kb, gamma, levels,
               extra, sos, zi, pending, result):
@@ -164,14 +173,12 @@ def _transmit(out, balls, sc, co, so, sensor_cos, sensor_sin, far, iface, kb, ga
         fx = -out[j, fcol]
         fy = -out[j, fcol + 1]
         mag = math.sqrt(fx * fx + fy * fy)
+        a_zone = 0.0
+        d_zone = 0
         if mag > 0.0:
-            cosd = (fx * sensor_cos + fy * sensor_sin) / mag
-            a = far + (1.0 - far) * 0.5 * (1.0 + cosd)
-            d = 0
-            while d < levels.size and cosd < levels[d]:
-                d += 1
-            buf[j + d, 0] += a * fx
-            buf[j + d, 1] += a * fy
+            a_zone, d_zone = _enter((fx * sensor_cos + fy * sensor_sin) / mag, far, levels)
+            buf[j + d_zone, 0] += a_zone * fx
+            buf[j + d_zone, 1] += a_zone * fy
         cc = out[j, 27]
         cs = out[j, 28]
         for i in range(nb):
@@ -198,22 +205,12 @@ def _transmit(out, balls, sc, co, so, sensor_cos, sensor_sin, far, iface, kb, ga
             # The defect's change, from this ball: the outer race's part directly, the
             # rest across the rolling element. The load zone term above counted it at the
             # resultant's gain and delay: take that out, put it in at the ball's own.
-            cosd = ci * sensor_cos + si * sensor_sin
-            a = far + (1.0 - far) * 0.5 * (1.0 + cosd)
-            d = 0
-            while d < levels.size and cosd < levels[d]:
-                d += 1
+            a, d = _enter(ci * sensor_cos + si * sensor_sin, far, levels)
             change = (fo - f0) + iface * (f - fo)
             buf[j + d, 0] += a * change * ci
             buf[j + d, 1] += a * change * si
-            if mag > 0.0:
-                cz = (fx * sensor_cos + fy * sensor_sin) / mag
-                az = far + (1.0 - far) * 0.5 * (1.0 + cz)
-                dz = 0
-                while dz < levels.size and cz < levels[dz]:
-                    dz += 1
-                buf[j + dz, 0] -= az * (f - f0) * ci
-                buf[j + dz, 1] -= az * (f - f0) * si
+            buf[j + d_zone, 0] -= a_zone * (f - f0) * ci
+            buf[j + d_zone, 1] -= a_zone * (f - f0) * si
     for k in range(d_max):
         pending[k, 0] = buf[m + k, 0]
         pending[k, 1] = buf[m + k, 1]
