@@ -282,8 +282,10 @@ def test_each_block_goes_out_once_due_never_before_even_while_the_executor_is_id
     assert 45 / slowness() <= len(during) <= 51, len(during)
     late = np.array([t for t, _ in times]) - np.array(due)
     assert late.min() >= 0.0                     # never before it is due
-    # Within a block period (20 ms) at the median: a wake-up per block, on time.
-    assert np.median(late) < min(bound(0.005), 0.02), np.median(late)
+    # Within a block period (20 ms) at the median: a wake-up per block, on time. How late a
+    # wake-up comes is the scheduler's (10.6 ms with two CPU hogs at a higher priority,
+    # make test-stress), not the machine's speed, so the bound is the block period itself.
+    assert np.median(late) < 0.02, np.median(late)
     time.sleep(0.1)
     assert rig.blocks_published == n_after       # closed: the pacing thread has stopped
 
