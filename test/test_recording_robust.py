@@ -22,7 +22,7 @@ from bearing_sim_ros.ros.convert import diagnostic_values
 from bag_helpers import wait_for_bag, block_arrays, mcap_messages, rosbags_messages
 from conftest import PAPER
 from rig_harness import BIN, Recorder, in_process_rig, start_node, stop
-from timing import bound
+from timing import bound, slowness
 
 pytestmark = pytest.mark.ros
 NS = "/bearing_sim"
@@ -258,15 +258,24 @@ def test_replay_round_trip_is_indistinguishable(tmp_path):
     ex = SingleThreadedExecutor(context=ctx)
     ex.add_node(node)
     got = Recorder(node)
-    proc = subprocess.Popen([str(BIN / "bag_replay"), str(bag), "--rate", "4", "--clock",
-                             "--delay", "5"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                            text=True)
+    # A reliable publisher keeps only its last few messages for a reader that lags: the
+    # in-process reader must keep up, so the bag plays at four times real time on a
+    # machine like the development VM, slower on a slower or busier one.
+    proc = subprocess.Popen([str(BIN / "bag_replay"), str(bag), "--rate",
+                             f"{4.0 / slowness():.3f}", "--clock", "--delay",
+                             f"{bound(5):.1f}"], stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)
     try:
         end = time.monotonic() + bound(60)
         while proc.poll() is None and time.monotonic() < end:
             ex.spin_once(timeout_sec=0.05)
-        for _ in range(40):
+        # Then until nothing more arrives for a second (what is still in flight).
+        quiet = time.monotonic() + 1.0
+        while time.monotonic() < min(quiet, end + bound(10)):
+            before = sum(len(v) for v in got.messages.values())
             ex.spin_once(timeout_sec=0.05)
+            if sum(len(v) for v in got.messages.values()) > before:
+                quiet = time.monotonic() + 1.0
         out = proc.communicate(timeout=bound(30))[0]
     finally:
         if proc.poll() is None:
