@@ -254,6 +254,8 @@ class TransmissionPath:
         d_max = delay_samples(-1.0, self.race_radius, params.sensor_radius, params.wave_speed,
                               self.rate)
         self.sos = mode_sections(params.modes(), self.rate)
+        self._columns = {name: np.array(cols, dtype=np.int64)
+                         for name, cols in self.COLUMNS.items()}
         self.state = {name: (np.zeros((d_max, 2)), np.zeros((self.sos.shape[0], 2, 2)))
                       for name in self.COLUMNS}
 
@@ -288,7 +290,7 @@ class TransmissionPath:
         pending, zi = self.state[bearing]
         result = np.empty((out.shape[0], 2))
         p = self.params
-        _transmit(out, balls, np.array(self.COLUMNS[bearing], dtype=np.int64), self.co,
+        _transmit(out, balls, self._columns[bearing], self.co,
                   self.so, self.sensor_cos, self.sensor_sin, p.far_side_gain, p.interface_gain,
                   self.kb, self.gamma, self.levels, np.ascontiguousarray(extra, dtype=np.float64),
                   self.sos, zi, pending, result)
