@@ -301,10 +301,21 @@ def test_real_time_factor_changes_apply_and_commands_get_through_at_full_speed()
     with in_process_rig(real_time_factor=1.0) as (rig, probe, rec, spin):
         spin(lambda: rig.blocks_published >= 3)
 
+        def edge():
+            """(simulated time, wall time) just after the next block is stepped."""
+            s = rig.session.time
+            spin(lambda: rig.session.time != s, timeout=bound(5))
+            return rig.session.time, time.monotonic()
+
         def rate(seconds):
-            s0, w0 = rig.session.time, time.monotonic()
-            spin(lambda: time.monotonic() > w0 + seconds, timeout=seconds + bound(5))
-            return (rig.session.time - s0) / (time.monotonic() - w0)
+            # From one block edge to another, over at least ``seconds`` and 10 blocks: the
+            # simulated time moves a block (20 ms) at a time, so a window that is not cut at
+            # edges is off by up to a block (10 % of 1 s at a factor 0.2, as CI once saw).
+            s0, w0 = edge()
+            while True:
+                s1, w1 = edge()
+                if w1 - w0 >= seconds and s1 - s0 >= 10 * 0.02 - 1e-9:
+                    return (s1 - s0) / (w1 - w0)
 
         def set_rtf(value):
             started = time.monotonic()
