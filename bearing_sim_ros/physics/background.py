@@ -143,103 +143,137 @@ def _lines(start, out, ref_speed, harmonics, half, slot_count, slot, freqs, time
     last anchor; left at the sample after the block. ``running`` (n + 1, 2 sensors):
     the running noise's state in row 0 and its driving noise below (None-like: no
     rows), replaced by the state after the block.
+
+    Each stage runs over the whole block, sample by sample in its inner loop, so
+    the compiler does many samples at once; a sample's own arithmetic, and the order
+    in which its terms are summed, are those of one sample at a time.
     """
     n = out.shape[0]
     sensors = harmonics.shape[1]
+    channels = 2 * sensors
     top = harmonics.shape[0] - 1
     has_half = np.any(half != 0.0)
     has_slot = np.any(slot != 0.0)
     has_timed = np.any(timed != 0.0)
-    tc = np.empty(4)
-    ts = np.empty(4)
-    sc = np.empty(4)
-    ss = np.empty(4)
-    for q in range(4):
-        if phasors[q, 2] == start:
-            tc[q], ts[q], sc[q], ss[q] = (phasors[q, 0], phasors[q, 1], phasors[q, 3],
-                                          phasors[q, 4])
-        else:
-            tc[q], ts[q], sc[q], ss[q] = _time_phasor(start, freqs[q], rate)
-    acc = np.empty(2 * sensors)
-    to_anchor = ANCHOR - start % ANCHOR     # samples until the next anchor
+    zc = np.empty(n)                        # cos, sin of the shaft angle
+    zs = np.empty(n)
+    scale = np.empty(n)                     # (speed / reference speed)^2
     for j in range(n):
-        zc = out[j, 25]                     # cos, sin of the shaft angle
-        zs = out[j, 26]
-        scale = out[j, 23] / ref_speed
-        scale = scale * scale
-        for c in range(2 * sensors):
-            acc[c] = 0.0
-        pc = 1.0
-        ps = 0.0
-        for k in range(1, top + 1):
-            pc, ps = pc * zc - ps * zs, ps * zc + pc * zs      # e^{i k phi}
-            for b in range(sensors):
-                h = harmonics[k, b]
-                # Re((a + i b) (pc + i ps)) = a pc - b ps
-                acc[2 * b] += h[0] * pc - h[1] * ps
-                acc[2 * b + 1] += h[2] * pc - h[3] * ps
-        if has_half:
-            # e^{i phi/2} from e^{i phi}: the square roots of the half-angle formulas,
-            # their signs from where the unwrapped angle is in its 4 pi period.
+        zc[j] = out[j, 25]
+        zs[j] = out[j, 26]
+        v = out[j, 23] / ref_speed
+        scale[j] = v * v
+    acc = np.zeros((channels, n))
+    pc = np.ones(n)
+    ps = np.zeros(n)
+    for k in range(1, top + 1):
+        for j in range(n):                  # e^{i k phi}
+            a = pc[j] * zc[j] - ps[j] * zs[j]
+            ps[j] = ps[j] * zc[j] + pc[j] * zs[j]
+            pc[j] = a
+        for b in range(sensors):
+            # Re((a + i b) (pc + i ps)) = a pc - b ps
+            h0 = harmonics[k, b, 0]
+            h1 = harmonics[k, b, 1]
+            h2 = harmonics[k, b, 2]
+            h3 = harmonics[k, b, 3]
+            ax = acc[2 * b]
+            ay = acc[2 * b + 1]
+            for j in range(n):
+                ax[j] += h0 * pc[j] - h1 * ps[j]
+                ay[j] += h2 * pc[j] - h3 * ps[j]
+    if has_half:
+        # e^{i phi/2} from e^{i phi}: the square roots of the half-angle formulas,
+        # their signs from where the unwrapped angle is in its 4 pi period.
+        for j in range(n):
             hh = out[j, 22] * 0.5
             hh = hh - 2.0 * math.pi * math.floor(hh / (2.0 * math.pi))
-            hc = math.sqrt(max(0.5 * (1.0 + zc), 0.0))
-            hs = math.sqrt(max(0.5 * (1.0 - zc), 0.0))
+            hc = math.sqrt(max(0.5 * (1.0 + zc[j]), 0.0))
+            hs = math.sqrt(max(0.5 * (1.0 - zc[j]), 0.0))
             if 0.5 * math.pi < hh < 1.5 * math.pi:
                 hc = -hc
             if hh > math.pi:
                 hs = -hs
             for b in range(sensors):
-                acc[2 * b] += half[b, 0] * hc - half[b, 1] * hs
-                acc[2 * b + 1] += half[b, 2] * hc - half[b, 3] * hs
-        for c in range(2 * sensors):
-            acc[c] *= scale
-        if has_slot:
-            # e^{i N phi} by squaring, then times each sideband's time phasor.
-            nc = 1.0
-            ns = 0.0
-            bc = zc
-            bs = zs
-            e = slot_count
-            while e > 0:
-                if e & 1:
-                    nc, ns = nc * bc - ns * bs, ns * bc + nc * bs
-                bc, bs = bc * bc - bs * bs, 2.0 * bc * bs
-                e >>= 1
-            for q in range(3):
-                cq = nc * tc[q + 1] - ns * ts[q + 1]
-                sq = ns * tc[q + 1] + nc * ts[q + 1]
-                for b in range(sensors):
-                    acc[2 * b] += slot[q, b, 0] * cq - slot[q, b, 1] * sq
-                    acc[2 * b + 1] += slot[q, b, 2] * cq - slot[q, b, 3] * sq
-        if has_timed:
+                acc[2 * b, j] += half[b, 0] * hc - half[b, 1] * hs
+                acc[2 * b + 1, j] += half[b, 2] * hc - half[b, 3] * hs
+    for c in range(channels):
+        a = acc[c]
+        for j in range(n):
+            a[j] *= scale[j]
+    # The time phasors of every sample: rotated, or exactly at an anchor.
+    tc = np.empty((4, n))
+    ts = np.empty((4, n))
+    if has_slot or has_timed:
+        for q in range(4):
+            if phasors[q, 2] == start:
+                c0, s0, step_c, step_s = (phasors[q, 0], phasors[q, 1], phasors[q, 3],
+                                          phasors[q, 4])
+            else:
+                c0, s0, step_c, step_s = _time_phasor(start, freqs[q], rate)
+            to_anchor = ANCHOR - start % ANCHOR     # samples until the next anchor
+            for j in range(n):
+                tc[q, j] = c0
+                ts[q, j] = s0
+                to_anchor -= 1
+                if to_anchor == 0:
+                    to_anchor = ANCHOR
+                    c0, s0, step_c, step_s = _time_phasor(start + j + 1, freqs[q], rate)
+                else:
+                    cq = c0
+                    c0 = cq * step_c - s0 * step_s
+                    s0 = s0 * step_c + cq * step_s
+            phasors[q, 0] = c0
+            phasors[q, 1] = s0
+            phasors[q, 3] = step_c
+            phasors[q, 4] = step_s
+            phasors[q, 2] = start + n
+    if has_slot:
+        # e^{i N phi} by squaring, then times each sideband's time phasor.
+        nc = np.ones(n)
+        ns = np.zeros(n)
+        bc = zc.copy()
+        bs = zs.copy()
+        e = slot_count
+        while e > 0:
+            if e & 1:
+                for j in range(n):
+                    a = nc[j] * bc[j] - ns[j] * bs[j]
+                    ns[j] = ns[j] * bc[j] + nc[j] * bs[j]
+                    nc[j] = a
+            for j in range(n):
+                a = bc[j] * bc[j] - bs[j] * bs[j]
+                bs[j] = 2.0 * bc[j] * bs[j]
+                bc[j] = a
+            e >>= 1
+        for q in range(3):
             for b in range(sensors):
-                acc[2 * b] += timed[b, 0] * tc[0] - timed[b, 1] * ts[0]
-                acc[2 * b + 1] += timed[b, 2] * tc[0] - timed[b, 3] * ts[0]
-        for c in range(2 * sensors):
-            result[j, c] += acc[c]
-        if running.shape[0] > 0:
-            for c in range(2 * sensors):
+                s0 = slot[q, b, 0]
+                s1 = slot[q, b, 1]
+                s2 = slot[q, b, 2]
+                s3 = slot[q, b, 3]
+                ax = acc[2 * b]
+                ay = acc[2 * b + 1]
+                for j in range(n):
+                    cq = nc[j] * tc[q + 1, j] - ns[j] * ts[q + 1, j]
+                    sq = ns[j] * tc[q + 1, j] + nc[j] * ts[q + 1, j]
+                    ax[j] += s0 * cq - s1 * sq
+                    ay[j] += s2 * cq - s3 * sq
+    if has_timed:
+        for b in range(sensors):
+            ax = acc[2 * b]
+            ay = acc[2 * b + 1]
+            for j in range(n):
+                ax[j] += timed[b, 0] * tc[0, j] - timed[b, 1] * ts[0, j]
+                ay[j] += timed[b, 2] * tc[0, j] - timed[b, 3] * ts[0, j]
+    for j in range(n):
+        for c in range(channels):
+            result[j, c] += acc[c, j]
+    if running.shape[0] > 0:
+        for j in range(n):
+            for c in range(channels):
                 result[j, c] += running[0, c]
                 running[0, c] = phi * running[0, c] + running[j + 1, c]
-        # The next sample's time phasors: rotate, or exactly at an anchor.
-        if has_slot or has_timed:
-            to_anchor -= 1
-            if to_anchor == 0:
-                to_anchor = ANCHOR
-                for q in range(4):
-                    tc[q], ts[q], sc[q], ss[q] = _time_phasor(start + j + 1, freqs[q], rate)
-            else:
-                for q in range(4):
-                    cq = tc[q]
-                    tc[q] = cq * sc[q] - ts[q] * ss[q]
-                    ts[q] = ts[q] * sc[q] + cq * ss[q]
-    for q in range(4):
-        phasors[q, 0] = tc[q]
-        phasors[q, 1] = ts[q]
-        phasors[q, 2] = start + n
-        phasors[q, 3] = sc[q]
-        phasors[q, 4] = ss[q]
 
 
 class Background:
@@ -310,7 +344,7 @@ class Background:
         if p.running_noise_level > 0:
             running = np.empty((n + 1, 2 * self.sensors))
             running[0] = self._running
-            running[1:] = self._running_rng.standard_normal((n, 2 * self.sensors))
+            self._running_rng.standard_normal(out=running[1:])
             running[1:] *= self._running_gain
         else:
             running = self._no_running
@@ -327,7 +361,8 @@ class Background:
         p = self.params
         out = np.zeros((n, 2 * self.sensors))
         if p.random_force_stddev > 0:
-            out += p.random_force_stddev * self._force_rng.standard_normal(out.shape)
+            self._force_rng.standard_normal(out=out)
+            out *= p.random_force_stddev
         if p.impact_force > 0:
             while self._next_impact < start + n:
                 k = int(self._next_impact) - start
