@@ -368,8 +368,17 @@ def advance(y, angles, phase, fs, w, acc, wc, accc, p, nb, co, so, d_bearing, d_
                     row[27] = cc0
                     row[28] = sc0
                     if balls.shape[0] > 0:
-                        _ball_rows(nb, t_a + 0.5 * seg, ball_phase, phase, rate, curv,
-                                   d_bearing, d_ball, d_a, d_g, d_p, d_w, drop, balls[j])
+                        # The same drops as u_l, u_r (same midpoint), split by race; where
+                        # no ball has any (most samples), only zeros to write.
+                        hit = False
+                        for i in range(nb):
+                            if u_l[i] != 0.0 or u_r[i] != 0.0:
+                                hit = True
+                        if hit:
+                            _ball_rows(nb, t_a + 0.5 * seg, ball_phase, phase, rate, curv,
+                                       d_bearing, d_ball, d_a, d_g, d_p, d_w, drop, balls[j])
+                        else:
+                            balls[j] = 0.0
                     first = False
                 cph, sph, ww = _trig_at(t0 + 0.5 * dt, phi0, cph0, sph0, w0, a0, phic0, cc0, sc0,
                                          wc0, ac0, co, so, c, s, nb)
