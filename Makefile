@@ -25,7 +25,7 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 export AMENT_PREFIX_PATH ?= $(abspath $(VENV))
 export PYTHONDONTWRITEBYTECODE ?=
 
-.PHONY: run test test-stress bench mutation venv aot clean
+.PHONY: run test test-stress docs bench mutation venv aot clean
 
 venv: $(STAMP)
 
@@ -61,6 +61,18 @@ test: aot
 HOGS ?= 2
 test-stress: aot
 	BEARING_SIM_REQUIRE_AOT=1 $(BIN)/python test/stress.py --hogs $(HOGS) -- $(ORDER) $(PYTEST_ARGS)
+
+# The documentation site (docs/, Sphinx with myst-parser and sphinx-gallery) into
+# docs/_build/html, warnings as errors; the gallery's examples run as it builds.
+# Links are checked against the pages and files here; nothing is fetched.
+DOCS_STAMP := $(VENV)/.docs-installed
+$(DOCS_STAMP): requirements-docs.txt $(STAMP)
+	$(BIN)/python -m pip install --quiet -r requirements-docs.txt
+	@touch $@
+
+docs: aot $(DOCS_STAMP)
+	$(BIN)/sphinx-build -W --keep-going -q -b html docs docs/_build/html
+	@echo "docs: open docs/_build/html/index.html"
 
 # Mutation testing of the core (66 minutes on 2 cores; not part of make test).
 # MODULES="bearing_sim_ros/io/blocks.py ..." limits it; results in mutation/RESULTS.md.

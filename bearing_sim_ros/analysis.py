@@ -69,7 +69,8 @@ def _hann(n: int) -> np.ndarray:
 
 
 def envelope(x: np.ndarray, fs: float, band=DEFAULT_BAND, order: int = 4) -> np.ndarray:
-    """|Hilbert| envelope of ``x`` band-passed to ``band`` (Hz), mean NOT removed."""
+    """Hilbert envelope (the analytic signal's magnitude) of ``x`` band-passed to ``band``
+    (Hz), mean NOT removed."""
     x = np.asarray(x, dtype=float)
     lo, hi = _band(fs, band)
     sos = _bandpass(int(order), float(lo), float(hi), float(fs)).copy()  # scipy wants it writable

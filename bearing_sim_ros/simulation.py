@@ -165,7 +165,7 @@ class Session:
             ``self.base_config`` the one given).
     """
 
-    #: |displacement| beyond which the integration is declared unstable (m).
+    #: Largest journal or disk displacement (m) before the integration counts as unstable.
     DISPLACEMENT_LIMIT = 1e-3
 
     def __init__(self, config: Config):

@@ -1,9 +1,12 @@
-"""The README's configuration table is what the code does: every default, every range.
+"""The documented configuration table is what the code does: every default, every range.
 
-Each key's documented default must be the default a Config really has, and
-each documented bound must be enforced exactly where the README puts it: a
-value on an inclusive bound is accepted, one on an exclusive bound or just
-past either is refused with a message that names the key and the value.
+The docs' table (``docs/configuration.md``) is generated from the parameter
+dataclasses by ``config.parameter_table``. Each key's documented default must be
+the default a Config really has, and each documented bound must be enforced
+exactly where the table puts it: a value on an inclusive bound is accepted, one
+on an exclusive bound or just past either is refused with a message that names
+the key and the value. The table's text is parsed back here, so a bound the
+validation forgot, or a formatting that rounds a bound, fails.
 """
 
 import math
@@ -11,7 +14,8 @@ import re
 
 import pytest
 
-from bearing_sim_ros.config import Config, _known_keys
+from bearing_sim_ros.config import (Config, _known_keys, parameter_table,
+                                    parameter_table_markdown)
 
 from conftest import ROOT
 
@@ -19,31 +23,30 @@ HEADER = "| key | default | unit | allowed | meaning |"
 
 
 def table_rows():
-    """(key, documented default or None, documented allowed text) for every README key."""
-    lines = (ROOT / "README.md").read_text().splitlines()
+    """(key, documented default, documented allowed text) for every key, read back from
+    the Markdown table the docs include."""
+    lines = parameter_table_markdown().splitlines()
+    assert lines[0] == HEADER
     rows = []
-    for line in lines[lines.index(HEADER) + 2:]:
-        if not line.startswith("|"):
-            break
-        cells = [c.strip() for c in line.strip().strip("|").split("|")]
-        names = re.findall(r"`([^`]+)`", cells[0])
-        group = names[0].split(".")[0] + "." if "." in names[0] else ""
-        keys = [n if "." in n or not group else group + n for n in names]
-        defaults = [d.strip() for d in cells[1].split(",")] if cells[1] else [None]
-        if len(defaults) != len(keys):
-            defaults = [cells[1] or None] * len(keys)
-        allowed = [a.strip() for a in cells[3].split(";")]
-        if len(allowed) != len(keys):
-            allowed = allowed * len(keys)
-        rows += zip(keys, defaults, allowed)
+    for line in lines[2:]:
+        cells = [c.strip() for c in re.split(r"(?<!\\)\|", line.strip())[1:-1]]
+        (key,) = re.findall(r"`([^`]+)`", cells[0])
+        rows.append((key, cells[1], cells[3]))
     return rows
+
+
+def test_the_docs_page_includes_the_generated_table():
+    page = (ROOT / "docs" / "configuration.md").read_text()
+    assert "```{include} _generated/parameters.md" in page
+    assert HEADER not in page                    # no hand-written copy that could drift
+    assert [r["key"] for r in parameter_table()] == [k for k, _, _ in table_rows()]
 
 
 ROWS = table_rows()
 
 
 def number(text):
-    """A README number: 1e-5, 48000, 3π/2, -2π."""
+    """A number as the table writes it: 1e-5, 48000, 3π/2, -2π."""
     m = re.fullmatch(r"(-?\d*)π(?:/(\d+))?", text)
     if m:
         factor = {"": 1, "-": -1}.get(m[1], None)
@@ -73,7 +76,7 @@ def test_documented_defaults_are_the_defaults(key, text):
 
 def bounds():
     for key, _, allowed in ROWS:
-        if allowed in ("any", "listed", "true, false"):
+        if allowed in ("any", "true, false") or allowed.startswith("one of "):
             continue
         kind = _known_keys()[key]["kind"]
         for part in allowed.split(","):
@@ -107,7 +110,7 @@ def nudge(value, direction):
 
 
 @pytest.mark.parametrize("key,op,value", BOUNDS, ids=[f"{k}{o}{v:g}" for k, o, v in BOUNDS])
-def test_each_documented_bound_is_enforced_where_the_readme_puts_it(key, op, value):
+def test_each_documented_bound_is_enforced_where_the_table_puts_it(key, op, value):
     inside = {">": 1, ">=": 1, "<": -1, "<=": -1}[op]
     if op in (">=", "<="):
         assert refusal(key, value) is None, (key, value)

@@ -181,7 +181,7 @@ def test_bad_designs_are_refused_with_the_key_and_what_is_allowed(text, message)
 
 
 def test_a_design_over_the_run_limit_is_refused_before_expanding():
-    assert MAX_RUNS == 1_000_000                # the README's limit
+    assert MAX_RUNS == 1_000_000                # the docs' limit (datasets.md)
     n = 1001
     values = ", ".join(str(1 + i * 1e-3) for i in range(n))
     with pytest.raises(DesignError, match="grid: 1002001 runs: at most 1000000 in one design"):
@@ -203,7 +203,7 @@ def test_relative_paths_are_taken_from_the_design_file(tmp_path):
 
 
 def test_a_runs_sensor_seed_is_drawn_as_the_readme_defines_it():
-    # README: run i draws from SeedSequence(seed, (hash of its condition, repeat)), the
+    # docs/datasets.md: run i draws from SeedSequence(seed, (hash of its condition, repeat)), the
     # hash being the sha256 of the condition's JSON (sorted keys), first 8 bytes, >> 1;
     # the random factors come first, in key order, then sensor.seed from [0, 2**62).
     import hashlib

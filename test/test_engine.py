@@ -161,7 +161,7 @@ def test_an_unreachable_scheduler_is_an_engine_error_naming_it():
 
 
 def test_a_scheduler_without_workers_is_an_engine_error_after_the_wait(monkeypatch):
-    assert engine_module.WORKER_WAIT == 60.0            # the README's wait
+    assert engine_module.WORKER_WAIT == 60.0            # the docs' wait (datasets.md)
     from distributed import LocalCluster
 
     from bearing_sim_ros.datasets import engine

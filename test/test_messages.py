@@ -1,7 +1,7 @@
 """The rig's messages as a subscriber sees them: topics, order, stamps, Imu, ground truth.
 
 No ROS: ``MessageStream`` turns a session's blocks into the field dicts the
-node publishes and the recorder writes (README, "Topics").
+node publishes and the recorder writes (docs/topics.md).
 """
 
 import math

@@ -1,7 +1,7 @@
 """The accelerometer model against its statistics, and the DAQ and mount against theory.
 
 No simulation: the sensor chain is fed known signals, and what comes out is
-compared with what the model's equations say (README, "The sensor path").
+compared with what the model's equations say (docs/faults.md, "The sensor path").
 """
 
 import math

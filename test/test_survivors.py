@@ -1,4 +1,4 @@
-"""Behaviour the README promises that the suite once let break (issue 15's survivors).
+"""Behaviour the docs promise that the suite once let break (issue 15's survivors).
 
 Each test measures the promise itself: the accelerometer's sensitivity, the Imu
 anti-alias corner at 0.4 x imu_rate, and a lost block counted in the next

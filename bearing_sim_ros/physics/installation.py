@@ -13,21 +13,21 @@ scales it by draws from the documented ranges below, each from its own
 stream, so adding a draw never changes the others. ``installation.variability``
 widens or narrows every range (0 = every installation is the typical one, 1 =
 the ranges as written). The configuration itself never changes: a recording
-keeps the seed, and regenerating draws the same installation again.
+keeps the seed, and regenerating draws the same installation again. The ranges::
 
-| what                      | keys scaled                                    | factor                   | why it varies |
-|---------------------------|------------------------------------------------|--------------------------|---------------|
-| looseness                 | background.looseness_level                     | 3 s^2, s ~ U(0, 1)       | bolt preload and fits at each refitting |
-| severe looseness          | background.looseness_subharmonic               | max(0, (s - 0.7) / 0.3)  | only the loosest rattle at 1/2x |
-| path across the ring      | path.far_side_gain (at most 1)                 | log-uniform 0.7 ... 1.4  | how the outer ring sits in the housing |
-| path across the balls     | path.interface_gain (at most 1)                | log-uniform 0.7 ... 1.4  | fits and film at the ball contacts |
-| housing modes             | path.mode{1,2,3}_frequency                     | U(0.85, 1.15)            | the housing, its bolts and its base |
-| housing mode gains        | path.mode{1,2,3}_gain                          | log-uniform 0.7 ... 1.4  | the same |
-| background lines          | background.unbalance/misalignment/electrical/slot/slot_sideband levels | log-uniform 1/2 ... 2 | the motor and coupling as refitted |
-| background noise          | background.random_force_stddev, running_noise_level | log-uniform 1/2 ... 2 | the machine's running around the rig |
-| non-bearing impacts       | background.impact_rate                         | log-uniform 1/4 ... 4    | loose parts come and go |
-| sensor mounting           | sensor.mount_frequency (if > 0)                | U(0.75, 1.25)            | stud, adhesive or magnet, and its surface |
-| ball spall off the track  | fault.ball_track_offset (added, rad)           | U(0, 0.3)                | where on the ball the spall was seeded |
+    | what                      | keys scaled                                    | factor                   | why it varies |
+    |---------------------------|------------------------------------------------|--------------------------|---------------|
+    | looseness                 | background.looseness_level                     | 3 s^2, s ~ U(0, 1)       | bolt preload and fits at each refitting |
+    | severe looseness          | background.looseness_subharmonic               | max(0, (s - 0.7) / 0.3)  | only the loosest rattle at 1/2x |
+    | path across the ring      | path.far_side_gain (at most 1)                 | log-uniform 0.7 ... 1.4  | how the outer ring sits in the housing |
+    | path across the balls     | path.interface_gain (at most 1)                | log-uniform 0.7 ... 1.4  | fits and film at the ball contacts |
+    | housing modes             | path.mode{1,2,3}_frequency                     | U(0.85, 1.15)            | the housing, its bolts and its base |
+    | housing mode gains        | path.mode{1,2,3}_gain                          | log-uniform 0.7 ... 1.4  | the same |
+    | background lines          | background.unbalance/misalignment/electrical/slot/slot_sideband levels | log-uniform 1/2 ... 2 | the motor and coupling as refitted |
+    | background noise          | background.random_force_stddev, running_noise_level | log-uniform 1/2 ... 2 | the machine's running around the rig |
+    | non-bearing impacts       | background.impact_rate                         | log-uniform 1/4 ... 4    | loose parts come and go |
+    | sensor mounting           | sensor.mount_frequency (if > 0)                | U(0.75, 1.25)            | stud, adhesive or magnet, and its surface |
+    | ball spall off the track  | fault.ball_track_offset (added, rad)           | U(0, 0.3)                | where on the ball the spall was seeded |
 
 >>> from bearing_sim_ros.config import load_config
 >>> cfg = load_config(None, {"installation.seed": 3, "path.enabled": True})
