@@ -96,7 +96,7 @@ def _contact(x, y, c, s, gamma, kb, u, nb):
     return fx, fy
 
 
-@jit
+@inline_jit
 def _rhs(y, c, s, u_left, u_right, cph, sph, w, alpha, p, nb, dy, force):
     """Time derivative of ``y`` into ``dy``; bearing forces (N) into ``force``."""
     m_r = p[0]
@@ -156,7 +156,7 @@ def _trig_at(tau, phi0, cph0, sph0, w0, a0, phic0, cc0, sc0, wc0, ac0, co, so, c
     return cph, sph, w0 + a0 * tau
 
 
-@jit
+@inline_jit
 def _set_drops(tau, nb, ball_phase, phase, rate, curv, d_bearing, d_ball, d_g, d_p, d_w, d_u,
                u_left, u_right):
     """Fill per-ball compression drops (m) valid on a segment containing ``tau``."""
@@ -218,7 +218,7 @@ def _root(r0, r1, rb, ra, level):
     return -2.0 * c0 / den
 
 
-@jit
+@inline_jit
 def _breaks(h, nb, ball_phase, phase, rate, curv, d_bearing, d_ball, d_g, d_p, d_w, out):
     """Times in (0, h) at which any defect window opens or closes; sorted into ``out``.
 
