@@ -6,8 +6,11 @@
 Each module of :data:`compiled.ENTRY_POINTS` gets one extension module
 ``_<stem>_aot_<hash>`` beside its source (or in ``NUMBA_CACHE_DIR`` when that
 folder is read-only), compiled by numba's pycc from the same Python source and
-options as the JIT, for a generic CPU of the platform so that a build copied
-to another machine of the same kind still runs. Builds of earlier source are
+options as the JIT, for this machine's CPU as the JIT compiles (for a generic
+CPU of the platform the kernel ran some 25 % slower than the JIT once its
+helpers were inlined). The twin's name hashes the CPU's model and flags too
+(``compiled.cpu_identity``), so a build copied to another kind of CPU is not
+loaded there, and that machine takes the JIT until it builds its own. Builds of earlier source are
 removed. It takes some 10 s and a C compiler; without one the rig still runs,
 on the JIT, and only its start-up is slower (``make aot``, which ``make run``,
 ``make test`` and ``make bench`` run first).
@@ -55,6 +58,9 @@ def build(module_name: str) -> Path:
     folder.mkdir(parents=True, exist_ok=True)
     cc = CC(name)
     cc.verbose = False
+    import llvmlite.binding as llvm
+
+    cc.target_cpu = llvm.get_host_cpu_name()     # what numba's JIT targets here too
     for func, signature in ENTRY_POINTS[module_name].items():
         deferred = getattr(module, func)
         if not isinstance(deferred, _Deferred):

@@ -11,9 +11,10 @@ waits for its first block. Two things here avoid it:
   call one another compile as before.
 * An entry point listed in :data:`ENTRY_POINTS` may have an ahead-of-time
   twin, built by ``python -m bearing_sim_ros.aot`` with numba's pycc
-  into an extension module beside its source. The module's name carries a
-  hash of that source, so a build is used only for the exact code it was
-  built from. A call whose arguments have exactly the compiled types goes to
+  into an extension module beside its source, compiled for this machine's
+  CPU as the JIT is. The module's name carries a hash of that source and of
+  the CPU, so a build is used only for the exact code it was built from, on
+  the kind of CPU it was built on. A call whose arguments have exactly the compiled types goes to
   the twin; any other call goes to the JIT, which compiles what it needs.
   ``BEARING_SIM_NO_AOT=1`` in the environment ignores the twins.
 
@@ -28,6 +29,7 @@ import hashlib
 import importlib.machinery
 import importlib.util
 import os
+import platform
 import sys
 import threading
 from pathlib import Path
@@ -128,10 +130,33 @@ def make_guard(signature: str):
     return guard
 
 
+@functools.lru_cache(maxsize=1)
+def cpu_identity() -> str:
+    """What this machine's CPU is, as far as compiled code cares: its model and feature
+    flags (``/proc/cpuinfo`` on Linux; elsewhere only the machine type). Read, not probed:
+    loading a twin must not import numba or llvmlite."""
+    try:
+        text = Path("/proc/cpuinfo").read_text(errors="replace")
+    except OSError:
+        text = ""
+    fields = {}
+    for line in text.splitlines():
+        key, _, value = line.partition(":")
+        key = key.strip()
+        if key in ("vendor_id", "cpu family", "model", "model name", "flags", "Features",
+                   "CPU implementer", "CPU part") and key not in fields:
+            fields[key] = " ".join(sorted(value.split())) if key in ("flags", "Features") \
+                else value.strip()
+    return f"{platform.machine()}; {sorted(fields.items())}"
+
+
 def source_key(path) -> str:
-    """Hash of the source file at ``path`` and of what its twin depends on (16 hex digits)."""
+    """Hash of the source file at ``path`` and of what its twin depends on (16 hex digits):
+    numpy's major version, the interpreter, and this machine's CPU, since the twin is
+    compiled for it (``aot.py``) and may not run, or not run as fast, on another."""
     h = hashlib.sha256(Path(path).read_bytes())
     h.update(f"numpy {np.__version__.split('.')[0]}; {sys.implementation.cache_tag}".encode())
+    h.update(cpu_identity().encode())
     return h.hexdigest()[:16]
 
 
