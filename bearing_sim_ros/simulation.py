@@ -12,6 +12,7 @@ No ROS, no I/O, no clock reads.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -181,8 +182,9 @@ class Session:
         self._cage_ratio = cage_ratio(config.bearing.pitch_diameter,
                                       config.bearing.ball_diameter,
                                       config.bearing.contact_angle)
-        self.state = self.model.static_equilibrium(cage_angle=0.0)
-        self._check_stability()
+        rest, limit = _at_rest(config.rotor, config.bearing, self.DISPLACEMENT_LIMIT)
+        self.state = rest.copy()
+        self._check_stability(limit)
         # phi, phi_c (rad, wrapped), shaft and cage revolutions
         self.angles = np.zeros(4)
         self.ramp = SpeedRamp(config.speed.initial, config.speed.max_acceleration,
@@ -213,19 +215,18 @@ class Session:
         self._slip_phi = math.exp(-1.0 / (self.sim_rate * b.slip_correlation_time))
         self._slip_gain = b.slip_stddev * math.sqrt(1.0 - self._slip_phi ** 2)
 
-    def _check_stability(self) -> None:
+    def _check_stability(self, limit) -> None:
         """Refuse a config the integrator cannot step, before it runs.
 
-        The rest position must lie within the model's range, and RK4 is stable
-        only while h |lambda| stays inside its region for every eigenvalue of
-        the motion linearised about that rest state. A stiffer shaft or
-        contact raises the top mode; the message names it and the step it needs.
+        The rest position must lie within the model's range (``_at_rest`` has
+        checked that), and RK4 is stable only while h |lambda| stays inside its
+        region for every eigenvalue of the motion linearised about that rest
+        state (``limit``, the largest stable step). A stiffer shaft or contact
+        raises the top mode; the message names it and the step it needs.
 
         Raises:
             ParameterError: naming the key, its value and what is allowed.
         """
-        self.model.check_static(self.state, self.DISPLACEMENT_LIMIT)
-        limit = self.model.step_limit(self.state)
         s = self.config.sampling
         step = min(s.max_step, 1.0 / self.sim_rate)
         if step > limit.max_step:
@@ -491,6 +492,25 @@ class Session:
             n = min(size, total - done)
             yield self.advance(n)
             done += n
+
+
+@functools.lru_cache(maxsize=64)
+def _at_rest(rotor, bearing, displacement_limit: float):
+    """(rest state (12,), read-only; RK4 step limit) of a rotor on its bearings.
+
+    What every run of the same machine shares, whatever its speed, fault or
+    sensor: the static equilibrium (m), its range check and the linearised step
+    limit, some 40 ms together. Worked out once per process for each rotor and
+    bearing (frozen, hashable parameter groups), so the runs of a dataset on one
+    worker, or a node's restarts, pay it once; the numbers are the same either
+    way. A machine that has no valid rest state raises every time.
+    """
+    model = RotorBearingModel(rotor, bearing)
+    state = model.static_equilibrium(cage_angle=0.0)
+    model.check_static(state, displacement_limit)
+    limit = model.step_limit(state)
+    state.setflags(write=False)
+    return state, limit
 
 
 def concatenate(blocks) -> dict[str, np.ndarray]:

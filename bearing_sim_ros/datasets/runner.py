@@ -14,6 +14,7 @@ stop the others.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import math
@@ -51,9 +52,17 @@ def base_row(spec: RunSpec) -> dict:
     return row
 
 
+@functools.lru_cache(maxsize=16)
+def _base(text: str):
+    """The design's base config, parsed and validated once per worker process (a Config
+    is frozen, so every run may share it; each run's overrides make a new one)."""
+    from ..config import loads
+
+    return loads(text, source="base")
+
+
 def execute(spec: RunSpec, out_dir: str) -> dict:
     """Simulate ``spec`` into ``out_dir``/runs and return its manifest row."""
-    from ..config import loads
     from ..physics.kinematics import characteristic_frequencies
     from ..rig import Rig
     from ..scenario import loads_scenario
@@ -62,7 +71,7 @@ def execute(spec: RunSpec, out_dir: str) -> dict:
     row = base_row(spec)
     writer = None
     try:
-        cfg = loads(spec.base_yaml, source="base").with_overrides(spec.overrides)
+        cfg = _base(spec.base_yaml).with_overrides(spec.overrides)
         scenario = loads_scenario(spec.scenario_yaml, spec.scenario_name) \
             if spec.scenario_yaml else None
         rig = Rig(cfg, scenario=scenario)

@@ -9,6 +9,7 @@ is cut into blocks.
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -89,20 +90,39 @@ class MountResonance:
     """
 
     def __init__(self, frequency: float, damping: float, sample_rate: float, channels: int):
-        from scipy import signal  # lazily: only the rigs that filter pay
         if not 0 < frequency < 0.45 * sample_rate:
             raise ValueError(f"sensor.mount_frequency = {frequency!r}: must be > 0 and below "
                              f"0.45 x the simulated rate ({0.45 * sample_rate:g} Hz)")
-        fs = float(sample_rate)
-        w = 2 * fs * math.tan(math.pi * frequency / fs)      # prewarped
-        b, a = signal.bilinear([2 * damping * w, w * w], [1.0, 2 * damping * w, w * w], fs)
-        self.sos = signal.tf2sos(b, a)
+        self.sos = _mount_sections(float(frequency), float(damping), float(sample_rate)).copy()
         self.zi = np.zeros((self.sos.shape[0], 2, channels))
 
     def apply(self, x: np.ndarray) -> np.ndarray:
         from scipy import signal  # lazily: only the rigs that filter pay
         y, self.zi = signal.sosfilt(self.sos, x, axis=0, zi=self.zi)
         return y
+
+
+@functools.lru_cache(maxsize=64)
+def _mount_sections(frequency: float, damping: float, fs: float) -> np.ndarray:
+    """The mount resonance's second-order sections (read-only), designed once per
+    process for each frequency (Hz), damping and rate (Hz): scipy's design is most of
+    a sensor chain's set-up, and every run of a dataset's machine shares it."""
+    from scipy import signal  # lazily: only the rigs that filter pay
+    w = 2 * fs * math.tan(math.pi * frequency / fs)      # prewarped
+    b, a = signal.bilinear([2 * damping * w, w * w], [1.0, 2 * damping * w, w * w], fs)
+    sos = signal.tf2sos(b, a)
+    sos.setflags(write=False)
+    return sos
+
+
+@functools.lru_cache(maxsize=16)
+def _antialias_sections(out_rate: float, factor: int) -> np.ndarray:
+    """The DAQ's anti-alias filter (8th-order Butterworth at 0.4 x the output rate, Hz)
+    as read-only second-order sections, designed once per process and rate."""
+    from scipy import signal  # lazily: only the rigs that filter pay
+    sos = signal.butter(8, 0.4 * out_rate, fs=out_rate * factor, output="sos")
+    sos.setflags(write=False)
+    return sos
 
 
 class Daq:
@@ -123,8 +143,7 @@ class Daq:
         self.step = 2.0 * full_scale / 2 ** bits if bits else 0.0
         self.clipped = 0
         if self.factor > 1:
-            from scipy import signal  # lazily: only the rigs that filter pay
-            self.sos = signal.butter(8, 0.4 * out_rate, fs=out_rate * factor, output="sos")
+            self.sos = _antialias_sections(float(out_rate), self.factor).copy()
             self.zi = np.zeros((self.sos.shape[0], 2, channels))
 
     def decimate(self, x: np.ndarray) -> np.ndarray:
