@@ -1,0 +1,91 @@
+"""A dataset run's fixed cost: what one short run costs on a worker, this tree against REV.
+
+    .venv/bin/python benchmarks/bench_run_cost.py [--against REV] [--runs 20] [--rounds 5]
+        [--seconds 0.02]
+
+Each tree (REV from its own git worktree) runs ``--runs`` runs of a CWRU-like design
+(``--seconds`` s each, 12 kHz, the right accelerometer, NPZ) through the worker's
+``datasets.runner.execute`` in a fresh Python pinned to one core, after one warm-up
+run (the kernel's cache, the imports). The two trees alternate for ``--rounds``
+rounds. At 0.02 s a run is one block: its time is the fixed cost (config, rest
+state, stability check, Rig, sensor chain, writing the file and its sidecar).
+Figures on a shared machine vary from run to run; compare the ratio.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from revision import revision_tree  # noqa: E402 - benchmarks/revision.py
+
+RUNS = """
+import os, sys, tempfile, time
+from pathlib import Path
+os.sched_setaffinity(0, {{sorted(os.sched_getaffinity(0))[0]}})
+from bearing_sim_ros.datasets.design import loads_design
+from bearing_sim_ros.datasets.runner import execute
+tree = Path({tree!r})
+design = loads_design('''
+base: {tree}/config/cwru_6205_de_12k.yaml
+duration: {seconds}
+format: npz
+channels: [right/accel]
+seed: 1
+repeats: {repeats}
+grid:
+  fault.type: [none, inner, outer, ball]
+  speed.initial: [188.18, 185.56, 183.26, 181.16, 180.0]
+random:
+  sensor.noise_stddev: {{uniform: [0.02, 0.2]}}
+''', tree / "designs" / "bench.yaml")
+runs = design.runs[:{runs}]
+with tempfile.TemporaryDirectory() as out:
+    (Path(out) / "runs").mkdir()
+    execute(runs[0], out)
+    t = time.perf_counter()
+    for spec in runs:
+        row = execute(spec, out)
+        assert row["status"] == "ok", row
+    print((time.perf_counter() - t) / len(runs))
+"""
+
+
+def per_run(tree: Path, runs: int, seconds: float) -> float:
+    code = RUNS.format(tree=str(tree), seconds=seconds, runs=runs, repeats=-(-runs // 20))
+    out = subprocess.run([sys.executable, "-c", code], cwd=tree, capture_output=True,
+                         text=True, check=True, env=dict(os.environ, PYTHONPATH=str(tree)))
+    return float(out.stdout.split()[-1])
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--against", default="8fe09c1", metavar="REV")
+    p.add_argument("--runs", type=int, default=20)
+    p.add_argument("--rounds", type=int, default=5)
+    p.add_argument("--seconds", type=float, default=0.02)
+    a = p.parse_args()
+    with revision_tree(a.against) as (other, label):
+        trees = {"this tree": ROOT, label: other}
+        times = {name: [] for name in trees}
+        for r in range(a.rounds):
+            for name, tree in trees.items():
+                times[name].append(per_run(tree, a.runs, a.seconds))
+                print(f"  round {r + 1} {name:>9}: {1e3 * times[name][-1]:6.1f} ms a run",
+                      flush=True)
+    new, old = (statistics.median(times[n]) for n in trees)
+    print(f"{a.runs} runs of {a.seconds:g} s (CWRU-like, 12 kHz, NPZ) through execute(), one "
+          f"core, median of {a.rounds} alternating rounds:")
+    print(f"  per run: {1e3 * new:.1f} ms against {1e3 * old:.1f} ms for {label} -> "
+          f"{new / old:.2f} of it")
+
+
+if __name__ == "__main__":
+    main()
