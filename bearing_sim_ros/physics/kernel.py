@@ -96,6 +96,9 @@ def _contact(x, y, c, s, gamma, kb, u, nb):
     return fx, fy
 
 
+# _rhs, _set_drops and _breaks are inlined into advance: each call passed a dozen arrays
+# (several machine words each), and for _rhs, four times a step, that cost about a fifth
+# of the kernel's time; inlined, the numbers are the same to the last bit.
 @inline_jit
 def _rhs(y, c, s, u_left, u_right, cph, sph, w, alpha, p, nb, dy, force):
     """Time derivative of ``y`` into ``dy``; bearing forces (N) into ``force``."""
