@@ -171,3 +171,22 @@ def test_a_scheduler_without_workers_is_an_engine_error_after_the_wait(monkeypat
         with pytest.raises(EngineError, match=r"has no workers \(waited 1 s\)"):
             with cluster(scheduler=bare.scheduler_address):
                 pass
+
+
+def test_only_the_interrupted_waits_cancellation_is_kept_out_of_the_log():
+    """Ctrl-C during a client wait can make distributed's cancel callback fail on its event
+    loop, and tornado logs that with a traceback (seen under make test-stress): that one
+    message is dropped; any other error, from tornado or not, still shows."""
+    import logging
+
+    from bearing_sim_ros.datasets.engine import _quiet_interrupted_wait
+
+    def record(text, *args):
+        return logging.LogRecord("tornado.application", logging.ERROR, __file__, 1, text, args,
+                                 None)
+
+    cancel = "functools.partial(<function sync.<locals>.cancel at 0x7fe6750dbba0>)"
+    assert not _quiet_interrupted_wait(record("Exception in callback %r", cancel))
+    assert _quiet_interrupted_wait(record("Exception in callback %r", "functools.partial("
+                                          "<function Worker.heartbeat at 0x1>)"))
+    assert _quiet_interrupted_wait(record("Uncaught exception GET /status"))

@@ -137,6 +137,11 @@ def test_connecting_to_an_unresponsive_viewer_never_stalls_the_rig():
         with in_process_rig(real_time_factor=1.0) as (rig, probe, rec, spin):
             accel = rec[f"{NS}/right/accel"]
             spin(lambda: len(accel) >= 25)
+            # This machine's own overruns over a second with no viewer at all: what its
+            # load makes, whatever the connect does (29 a second under make test-stress).
+            base_overruns, base_start = rig.overruns, time.monotonic()
+            spin(lambda: time.monotonic() > base_start + 1.0, timeout=bound(10))
+            base_rate = (rig.overruns - base_overruns) / (time.monotonic() - base_start)
             arrivals = []
             n0 = len(accel)
             overruns = rig.overruns
@@ -154,11 +159,13 @@ def test_connecting_to_an_unresponsive_viewer_never_stalls_the_rig():
             assert waited >= 0.9                       # the connect really hung for its timeout
             gaps = [b - a for a, b in zip(arrivals, arrivals[1:])]
             # 50 blocks/s: a blocked pacing thread would leave a gap of a second, publish
-            # nothing while it waits, and overrun some 50 times as it catches up. Each
-            # bound sits halfway, so a slow or loaded machine's hiccups cannot trip it.
+            # nothing while it waits, and overrun some 50 times as it catches up, on top
+            # of what the machine's load makes anyway (the baseline above). Each bound
+            # sits halfway, so a slow or loaded machine's hiccups cannot trip it.
             assert max(gaps) < min(bound(0.3), 0.6), max(gaps)
             assert len(accel) - n0 >= 0.5 * 50 * waited
-            assert rig.overruns - overruns < 25
+            assert rig.overruns - overruns < base_rate * waited + 25, (
+                rig.overruns - overruns, base_rate * waited)
     finally:
         for s in sockets:
             s.close()

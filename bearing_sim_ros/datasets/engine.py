@@ -65,6 +65,16 @@ class Summary:
         return self.simulated / self.wall if self.wall > 0 else 0.0
 
 
+def _quiet_interrupted_wait(record: logging.LogRecord) -> bool:
+    """Drop one known message: when Ctrl-C interrupts a client call that waits on the
+    cluster, distributed cancels that wait on its event loop, and the cancellation can
+    fail there once the wait is already gone; tornado then logs the failure with a
+    traceback. The interrupt itself is handled (the CLI says what was kept), so that
+    traceback is only noise. Every other message passes."""
+    return not (record.getMessage().startswith("Exception in callback")
+                and "sync.<locals>.cancel" in record.getMessage())
+
+
 @contextlib.contextmanager
 def cluster(workers: int | None = None, scheduler: str | None = None):
     """A connected ``distributed.Client``: to ``scheduler``, or to a new loopback LocalCluster.
@@ -76,6 +86,7 @@ def cluster(workers: int | None = None, scheduler: str | None = None):
     # The CLI logs at INFO; the cluster's own chatter (start, stop, every worker) is noise.
     for name in ("distributed", "bokeh", "tornado"):
         logging.getLogger(name).setLevel(logging.WARNING)
+    logging.getLogger("tornado.application").addFilter(_quiet_interrupted_wait)
     address = scheduler or os.environ.get("DASK_SCHEDULER_ADDRESS") or None
     if address:
         try:
