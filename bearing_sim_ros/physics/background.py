@@ -46,7 +46,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .kernel import jit
+from .kernel import inline_jit, jit
 from .params import Validated, spec
 
 __all__ = ["BackgroundParams", "Background", "ANCHOR"]
@@ -131,6 +131,25 @@ def _time_phasor(n, freq, rate):
     return c, s, step_c, step_s
 
 
+@inline_jit
+def _add_line(acc, amplitude, pc, ps):
+    """Add one line, ``Re(amplitude * (pc + i ps))`` per sample, to ``acc`` (channels, n).
+
+    ``amplitude`` (sensors, 4): x re, x im, y re, y im of each sensor;
+    Re((a + i b) (pc + i ps)) = a pc - b ps.
+    """
+    for b in range(amplitude.shape[0]):
+        h0 = amplitude[b, 0]
+        h1 = amplitude[b, 1]
+        h2 = amplitude[b, 2]
+        h3 = amplitude[b, 3]
+        ax = acc[2 * b]
+        ay = acc[2 * b + 1]
+        for j in range(pc.size):
+            ax[j] += h0 * pc[j] - h1 * ps[j]
+            ay[j] += h2 * pc[j] - h3 * ps[j]
+
+
 @jit
 def _lines(start, out, ref_speed, harmonics, half, slot_count, slot, freqs, timed, rate,
            phasors, running, phi, result):
@@ -171,17 +190,7 @@ def _lines(start, out, ref_speed, harmonics, half, slot_count, slot, freqs, time
             a = pc[j] * zc[j] - ps[j] * zs[j]
             ps[j] = ps[j] * zc[j] + pc[j] * zs[j]
             pc[j] = a
-        for b in range(sensors):
-            # Re((a + i b) (pc + i ps)) = a pc - b ps
-            h0 = harmonics[k, b, 0]
-            h1 = harmonics[k, b, 1]
-            h2 = harmonics[k, b, 2]
-            h3 = harmonics[k, b, 3]
-            ax = acc[2 * b]
-            ay = acc[2 * b + 1]
-            for j in range(n):
-                ax[j] += h0 * pc[j] - h1 * ps[j]
-                ay[j] += h2 * pc[j] - h3 * ps[j]
+        _add_line(acc, harmonics[k], pc, ps)
     if has_half:
         # e^{i phi/2} from e^{i phi}: the square roots of the half-angle formulas,
         # their signs from where the unwrapped angle is in its 4 pi period.
@@ -246,26 +255,15 @@ def _lines(start, out, ref_speed, harmonics, half, slot_count, slot, freqs, time
                 bs[j] = 2.0 * bc[j] * bs[j]
                 bc[j] = a
             e >>= 1
+        cq = np.empty(n)
+        sq = np.empty(n)
         for q in range(3):
-            for b in range(sensors):
-                s0 = slot[q, b, 0]
-                s1 = slot[q, b, 1]
-                s2 = slot[q, b, 2]
-                s3 = slot[q, b, 3]
-                ax = acc[2 * b]
-                ay = acc[2 * b + 1]
-                for j in range(n):
-                    cq = nc[j] * tc[q + 1, j] - ns[j] * ts[q + 1, j]
-                    sq = ns[j] * tc[q + 1, j] + nc[j] * ts[q + 1, j]
-                    ax[j] += s0 * cq - s1 * sq
-                    ay[j] += s2 * cq - s3 * sq
-    if has_timed:
-        for b in range(sensors):
-            ax = acc[2 * b]
-            ay = acc[2 * b + 1]
             for j in range(n):
-                ax[j] += timed[b, 0] * tc[0, j] - timed[b, 1] * ts[0, j]
-                ay[j] += timed[b, 2] * tc[0, j] - timed[b, 3] * ts[0, j]
+                cq[j] = nc[j] * tc[q + 1, j] - ns[j] * ts[q + 1, j]
+                sq[j] = ns[j] * tc[q + 1, j] + nc[j] * ts[q + 1, j]
+            _add_line(acc, slot[q], cq, sq)
+    if has_timed:
+        _add_line(acc, timed, tc[0], ts[0])
     for j in range(n):
         for c in range(channels):
             result[j, c] += acc[c, j]
