@@ -44,6 +44,7 @@ setup(
         "console_scripts": [
             "bearing-sim = bearing_sim_ros.cli:script",
             "bearing_sim_node = bearing_sim_ros.ros.node:main",
+            "bearing_sim_lifecycle_node = bearing_sim_ros.ros.managed:main",
             "bag_replay = bearing_sim_ros.ros.replay:main",
             "envelope_detector = bearing_sim_ros.ros.detector:main",
         ],

@@ -83,7 +83,8 @@ def _write_atomic(path: Path, write) -> None:
 
 
 def _open_recorder(path, cfg, source, node="/bearing_sim", start_sample=0, scenario=None):
-    from .io.recorder import BagRecorder, RecorderError, RecordingSink, recording_metadata
+    from .io.recorder import (BagRecorder, RecorderError, RecordingSink, recording_metadata,
+                              static_messages)
 
     c = cfg.rig
     try:
@@ -91,7 +92,8 @@ def _open_recorder(path, cfg, source, node="/bearing_sim", start_sample=0, scena
             cfg, source=source, node=node, start_sample=start_sample,
             scenario=scenario.text if scenario is not None else ""),
                                chunk_size=c.record_chunk_size, compression=c.record_compression,
-                               max_bytes=c.record_max_bytes, max_duration=c.record_max_duration)
+                               max_bytes=c.record_max_bytes, max_duration=c.record_max_duration,
+                               static=static_messages(cfg, start_sample / cfg.sampling.rate))
     except RecorderError as exc:
         raise CliError(str(exc)) from None
     return RecordingSink(recorder, node=node, min_free_bytes=c.record_min_free_bytes)

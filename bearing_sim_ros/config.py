@@ -24,6 +24,7 @@ from typing import Any, Iterable, Mapping
 
 import yaml
 
+from .geometry import GeometryParams
 from .physics.background import BackgroundParams
 from .physics.installation import InstallationParams
 from .physics.params import (BearingParams, FaultParams, ParameterError, RotorParams,
@@ -46,6 +47,7 @@ GROUPS = {
     "path": PathParams,
     "background": BackgroundParams,
     "installation": InstallationParams,
+    "geometry": GeometryParams,
 }
 
 
@@ -66,9 +68,11 @@ class Config:
     path: PathParams = field(default_factory=PathParams)
     background: BackgroundParams = field(default_factory=BackgroundParams)
     installation: InstallationParams = field(default_factory=InstallationParams)
+    geometry: GeometryParams = field(default_factory=GeometryParams)
     rig: RigParams = field(default_factory=RigParams)
 
     def __post_init__(self):
+        self.geometry.check_fits(self.bearing)
         if self.fault.type != "none" and self.fault.diameter >= self.bearing.ball_diameter:
             raise ConfigError(
                 f"fault.diameter = {self.fault.diameter!r}: must be < bearing.ball_diameter = "

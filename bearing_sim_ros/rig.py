@@ -34,14 +34,15 @@ RUNTIME_KEYS = frozenset({
     "rotor.eccentricity", "speed.max_acceleration",
     "sensor.noise_stddev", "sensor.sensitivity", "sensor.bias_mean", "sensor.bias_stddev",
     "sensor.dynamic_bias_stddev", "sensor.dynamic_bias_correlation_time",
-    "real_time_factor", "imu_rate",
+    "real_time_factor", "imu_rate", "markers",
     "record_path", "record_max_bytes", "record_max_duration", "record_compression",
     "rerun", "rerun_target", "rerun_port", "rerun_web_port", "rerun_decimation",
 })
 
 #: Keys whose change alters the simulated data (and so must be recorded as events).
 DATA_KEYS = frozenset(k for k in RUNTIME_KEYS if k.split(".")[0] in
-                      ("fault", "rotor", "speed", "sensor") or k == "imu_rate")
+                      ("fault", "rotor", "speed", "sensor")
+                      or k in ("imu_rate", "markers"))
 
 
 class Rig:
@@ -141,6 +142,8 @@ class Rig:
                 self._stream.set_sensor(new.sensor)
         if new.rig.imu_rate != old.rig.imu_rate and self._stream is not None:
             self._stream.set_imu_rate(new.rig.imu_rate)
+        if new.rig.markers != old.rig.markers and self._stream is not None:
+            self._stream.set_markers(new.rig.markers)
         data_changes = {k: after[k] for k in changed if k in DATA_KEYS}
         if data_changes:
             self._event("config", changes=json.dumps(data_changes, sort_keys=True))

@@ -45,6 +45,9 @@ class RigParams(Validated):
                                    choices=COMPRESSIONS)
     record_chunk_size: int = spec(1048576, "B", "MCAP chunk size: at most this much is lost "
                                   "if the process is killed", ge=4096, le=1 << 30)
+    markers: bool = spec(False, "", "publish visualization_msgs/MarkerArray on ~/markers at "
+                         "about 5 Hz (shaft, disk, rings, balls, defects, journal orbits) and "
+                         "record it")
     scenario: str = spec("", "", "scenario file of timed events, run from t = 0 ('' = none)")
     rerun: str = spec("off", "", "rerun dashboard: off, save (to rerun_target .rrd), serve "
                       "(on 127.0.0.1:rerun_port), connect (to the viewer at rerun_target)",

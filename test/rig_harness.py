@@ -75,14 +75,18 @@ def spinner(ex):
 
 
 @contextmanager
-def in_process_rig(**overrides):
-    """(rig node, probe node, recorder, spin(cond, timeout)) in an isolated context."""
+def in_process_rig(node_class=None, params=None, **overrides):
+    """(rig node, probe node, recorder, spin(cond, timeout)) in an isolated context.
+
+    ``node_class`` defaults to the plain node; ``params`` replaces the overrides.
+    """
     from bearing_sim_ros.ros.node import BearingSimNode
 
     ctx = Context()
     rclpy.init(context=ctx)
     overrides.setdefault("depth", 2000)
-    rig = BearingSimNode(context=ctx, parameter_overrides=overrides_from(**overrides))
+    rig = (node_class or BearingSimNode)(
+        context=ctx, parameter_overrides=params or overrides_from(**overrides))
     probe = Node("probe", context=ctx)
     rec = Recorder(probe)
     ex = SingleThreadedExecutor(context=ctx)

@@ -125,5 +125,5 @@ def test_each_documented_bound_is_enforced_where_the_table_puts_it(key, op, valu
 def test_the_table_checks_something_in_every_numeric_group():
     groups = {k.split(".")[0] for k, _, _ in BOUNDS if "." in k}
     assert groups == {"rotor", "bearing", "fault", "speed", "sampling", "sensor", "path",
-                      "background", "installation"}
+                      "background", "installation", "geometry"}
     assert len(BOUNDS) >= 70

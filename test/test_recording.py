@@ -53,31 +53,77 @@ def test_cdr_bytes_equal_mcap_ros2_and_round_trip_through_rclpy():
 
     from bearing_sim_ros.ros.convert import MSG_CLASSES, to_msg
 
+    from rosbags.typesys import Stores, get_typestore
+
+    from bearing_sim_ros.io.scene import tf_static
+
     encoders = {t: serialize_dynamic(t, SCHEMAS[t])[t] for t in SCHEMAS}
-    msgs = sample_stream(publish_clock=True, sensor__noise_stddev=0.3)
+    msgs = sample_stream(publish_clock=True, sensor__noise_stddev=0.3, markers=True,
+                         fault__type="ball")
+    msgs.append(tf_static(paper_config(geometry__bearing_span=0.55), 1.25))
     assert {x.type for x in msgs} == set(SCHEMAS)
+    jazzy = get_typestore(Stores.ROS2_JAZZY)
     for x in msgs:
         ours = cdr.encode(x.type, x.fields)
         fields = dict(x.fields)
         if x.type == m.FLOAT64_MULTI_ARRAY:
             fields["data"] = array.array("d", x.fields["data"].tobytes())
+        if x.type == m.MARKER_ARRAY:
+            fields["markers"] = [dict(mk, points=[dict(zip("xyz", p)) for p in mk["points"]])
+                                 for mk in x.fields["markers"]]
         assert ours == bytes(encoders[x.type](fields)), x.topic
-        # rclpy leaves CDR padding uninitialised, so compare it by round trip.
-        assert deserialize_message(ours, MSG_CLASSES[x.type]) == to_msg(x), x.topic
+        if x.type in to_msg.__globals__["_CONVERTERS"]:
+            # rclpy leaves CDR padding uninitialised, so compare it by round trip.
+            assert deserialize_message(ours, MSG_CLASSES[x.type]) == to_msg(x), x.topic
+        elif x.type == m.MARKER_ARRAY:       # rclpy has the type, not a converter here
+            from visualization_msgs.msg import MarkerArray
+            back = deserialize_message(ours, MarkerArray)
+            assert len(back.markers) == len(x.fields["markers"])
+            for got, want in zip(back.markers, x.fields["markers"]):
+                assert (got.ns, got.id, got.type, got.action) == (
+                    want["ns"], want["id"], want["type"], want["action"])
+                assert got.header.frame_id == want["header"]["frame_id"]
+                assert got.pose.position.x == want["pose"]["position"]["x"]
+                assert [(p.x, p.y, p.z) for p in got.points] == [tuple(p) for p in want["points"]]
+                assert [c.r for c in got.colors] == pytest.approx([c["r"] for c in want["colors"]])
+        else:                                # tf2_msgs: not in these wheels; rosbags has it
+            back = jazzy.deserialize_cdr(ours, x.type)
+            t = back.transforms[1]
+            assert (t.header.frame_id, t.child_frame_id) == ("rig", "right_bearing")
+            assert (t.transform.translation.x, t.transform.rotation.w) == (0.55, 0.5)
+            assert (t.header.stamp.sec, t.header.stamp.nanosec) == (1, 250_000_000)
 
 
 def test_schemas_and_hashes_match_installed_jazzy_interfaces():
+    from rosbags.typesys import Stores, get_typestore
+
+    jazzy = get_typestore(Stores.ROS2_JAZZY)
     share = Path(sys.prefix) / "share"
+    checked_installed = 0
     for type_name, text in SCHEMAS.items():
         pkg, _, name = type_name.split("/")
+        ours = [line.split() for line in text.split("=" * 80)[0].splitlines() if line.strip()]
         msg_file = share / pkg / "msg" / f"{name}.msg"
+        # Every type against rosbags' own Jazzy store (it has tf2_msgs, which the wheels
+        # lack); constants aside, the fields must be the same, and the hash.
+        theirs = [line.split() for line in
+                  jazzy.generate_msgdef(type_name, ros_version=2)[0].split("=" * 80)[0]
+                  .splitlines() if line.strip()]
+        def plain(fs):     # rosbags names same-package types in full; so compare bare names
+            return [(f[0].split("/")[-1], *f[1:]) for f in fs if "=" not in f[-1]]
+        assert plain(ours) == plain(theirs), type_name
+        assert TYPE_HASHES[type_name] == jazzy.hash_rihs01(type_name), type_name
+        if not msg_file.exists():
+            assert pkg == "tf2_msgs", type_name          # the one package the wheels lack
+            continue
+        checked_installed += 1
         fields = [line.split("#")[0].split() for line in msg_file.read_text().splitlines()]
         fields = [f for f in fields if f]
-        ours = [line.split() for line in text.split("=" * 80)[0].splitlines() if line.strip()]
         assert ours == fields, type_name
         doc = json.loads((share / pkg / "msg" / f"{name}.json").read_text())
         hashes = {h["type_name"]: h["hash_string"] for h in doc["type_hashes"]}
         assert TYPE_HASHES[type_name] == hashes[type_name]
+    assert checked_installed == len(SCHEMAS) - 1
 
 
 def test_bag_layout_metadata_and_readers(tmp_path):
@@ -90,12 +136,16 @@ def test_bag_layout_metadata_and_readers(tmp_path):
     assert info["relative_file_paths"] == ["bag_0.mcap"]
     assert info["custom_data"]["bearing_sim.state"] == "complete"
     topics = {t["topic_metadata"]["name"]: t for t in info["topics_with_message_count"]}
-    assert set(topics) == set(RIG_TOPICS) | {"/clock"}
+    assert set(topics) == set(RIG_TOPICS) | {"/clock", "/tf_static"}
     for name, t in topics.items():
         meta = t["topic_metadata"]
         assert meta["serialization_format"] == "cdr"
         assert meta["offered_qos_profiles"][0]["reliability"] == "reliable"
+        # The frames are latched, as tf2's static broadcaster offers them.
+        assert meta["offered_qos_profiles"][0]["durability"] == (
+            "transient_local" if name == "/tf_static" else "volatile")
         assert meta["type_description_hash"] == TYPE_HASHES[meta["type"]]
+    assert topics["/tf_static"]["message_count"] == 1
     assert topics["/bearing_sim/right/accel"]["message_count"] == 50
     assert topics["/bearing_sim/right/imu"]["message_count"] == 200
     assert info["message_count"] == sum(t["message_count"] for t in topics.values())
@@ -109,7 +159,8 @@ def test_bag_layout_metadata_and_readers(tmp_path):
     counts = {}
     for topic, kind, _, _ in via_rosbags:
         counts[topic] = counts.get(topic, 0) + 1
-        assert kind == (RIG_TOPICS.get(topic) or "rosgraph_msgs/msg/Clock")
+        assert kind == (RIG_TOPICS.get(topic) or {"/clock": "rosgraph_msgs/msg/Clock",
+                                                  "/tf_static": m.TF_MESSAGE}[topic])
     assert counts == {n: t["message_count"] for n, t in topics.items()}
 
     # Decoded samples equal the session's own arrays.

@@ -234,7 +234,7 @@ def test_a_dashboard_asked_for_at_launch_gets_the_first_block(monkeypatch, delay
     import time
 
     from bearing_sim_ros.io import rerun_sink
-    from bearing_sim_ros.ros import node
+    from bearing_sim_ros.ros import core as node   # the pacing lives in core
     from rig_harness import in_process_rig
 
     monkeypatch.setattr(rerun_sink, "RerunSink", SlowViewer)

@@ -1,4 +1,4 @@
-"""CDR (XCDR1, little endian) encoders for the rig's five message types.
+"""CDR (XCDR1, little endian) encoders for the rig's message types.
 
 The generic serializer of mcap_ros2 walks every float in Python (about
 0.75 ms for one 1,920-sample block), and rclpy's needs a ROS install. These
@@ -25,6 +25,11 @@ _I32U32 = struct.Struct("<iI")
 #: covariance (9), linear acceleration (3), its covariance (9); each field 8-aligned, so
 #: together one 8-aligned run of 37 doubles.
 _IMU_BODY = struct.Struct("<37d")
+_I32 = struct.Struct("<i")
+_3I32 = struct.Struct("<3i")
+_4F32 = struct.Struct("<4f")
+_3D = struct.Struct("<3d")
+_7D = struct.Struct("<7d")
 
 
 class _Writer:
@@ -124,12 +129,73 @@ def _clock(f: dict, w: _Writer) -> None:
     w.time(f["clock"])
 
 
+def _tf_message(f: dict, w: _Writer) -> None:
+    w.u32(len(f["transforms"]))
+    for t in f["transforms"]:
+        w.header(t["header"])
+        w.string(t["child_frame_id"])
+        tr, q = t["transform"]["translation"], t["transform"]["rotation"]
+        w.f64_fixed(_7D, (tr["x"], tr["y"], tr["z"], q["x"], q["y"], q["z"], q["w"]))
+
+
+def _bytes(w: _Writer, data: bytes) -> None:
+    w.u32(len(data))
+    w.buf += data
+
+
+def _rgba(w: _Writer, c: dict) -> None:
+    w.align(4)
+    w.buf += _4F32.pack(c["r"], c["g"], c["b"], c["a"])
+
+
+def _marker(m: dict, w: _Writer) -> None:
+    w.header(m["header"])
+    w.string(m["ns"])
+    w.align(4)
+    w.buf += _3I32.pack(m["id"], m["type"], m["action"])
+    p, q, s = m["pose"]["position"], m["pose"]["orientation"], m["scale"]
+    w.f64_fixed(_7D, (p["x"], p["y"], p["z"], q["x"], q["y"], q["z"], q["w"]))
+    w.f64_fixed(_3D, (s["x"], s["y"], s["z"]))
+    _rgba(w, m["color"])
+    w.time(m["lifetime"])
+    w.u8(bool(m["frame_locked"]))
+    points = np.ascontiguousarray(m["points"], dtype="<f8").reshape(-1, 3)
+    w.u32(len(points))
+    if len(points):
+        w.align(8)
+        w.buf += points.tobytes()
+    w.u32(len(m["colors"]))
+    for c in m["colors"]:
+        _rgba(w, c)
+    w.string(m["texture_resource"])
+    tex = m["texture"]
+    w.header(tex["header"])
+    w.string(tex["format"])
+    _bytes(w, bytes(tex["data"]))
+    w.u32(len(m["uv_coordinates"]))
+    for uv in m["uv_coordinates"]:
+        w.buf += struct.pack("<2f", uv["u"], uv["v"])
+    w.string(m["text"])
+    w.string(m["mesh_resource"])
+    w.string(m["mesh_file"]["filename"])
+    _bytes(w, bytes(m["mesh_file"]["data"]))
+    w.u8(bool(m["mesh_use_embedded_materials"]))
+
+
+def _marker_array(f: dict, w: _Writer) -> None:
+    w.u32(len(f["markers"]))
+    for m in f["markers"]:
+        _marker(m, w)
+
+
 ENCODERS = {
     "std_msgs/msg/Float64MultiArray": _float64_multi_array,
     "sensor_msgs/msg/Imu": _imu,
     "sensor_msgs/msg/JointState": _joint_state,
     "diagnostic_msgs/msg/DiagnosticArray": _diagnostic_array,
     "rosgraph_msgs/msg/Clock": _clock,
+    "tf2_msgs/msg/TFMessage": _tf_message,
+    "visualization_msgs/msg/MarkerArray": _marker_array,
 }
 
 

@@ -21,14 +21,17 @@ import numpy as np
 from . import blocks
 from ..physics.kinematics import frequency_ratios
 
-__all__ = ["OutMessage", "MessageStream", "TOPICS", "GLOBAL_TOPICS", "FLOAT64_MULTI_ARRAY",
-           "IMU", "JOINT_STATE", "DIAGNOSTIC_ARRAY", "CLOCK", "stamp", "Decimator"]
+__all__ = ["OutMessage", "MessageStream", "TOPICS", "GLOBAL_TOPICS", "OPTIONAL_TOPICS",
+           "FLOAT64_MULTI_ARRAY", "IMU", "JOINT_STATE", "DIAGNOSTIC_ARRAY", "CLOCK", "TF_MESSAGE",
+           "MARKER_ARRAY", "stamp", "Decimator"]
 
 FLOAT64_MULTI_ARRAY = blocks.TYPE
 IMU = "sensor_msgs/msg/Imu"
 JOINT_STATE = "sensor_msgs/msg/JointState"
 DIAGNOSTIC_ARRAY = "diagnostic_msgs/msg/DiagnosticArray"
 CLOCK = "rosgraph_msgs/msg/Clock"
+TF_MESSAGE = "tf2_msgs/msg/TFMessage"
+MARKER_ARRAY = "visualization_msgs/msg/MarkerArray"
 
 BEARINGS = ("left", "right")
 #: Private topics (relative to the node, ``~/``) and their types. Binding.
@@ -41,6 +44,9 @@ TOPICS = {
 }
 #: Global topics.
 GLOBAL_TOPICS = {"/diagnostics": DIAGNOSTIC_ARRAY, "/clock": CLOCK}
+#: Topics that carry messages only when a key turns them on (``markers``), or once
+#: per recording file (``/tf_static``).
+OPTIONAL_TOPICS = {"markers": MARKER_ARRAY, "/tf_static": TF_MESSAGE}
 
 # diagnostic_msgs/DiagnosticStatus levels
 OK, WARN, ERROR = 0, 1, 2
@@ -118,6 +124,8 @@ class MessageStream:
                                         b.contact_angle)
         self._decimator: Decimator | None = None
         self.set_imu_rate(config.rig.imu_rate)
+        from .scene import MarkerStream
+        self.markers = MarkerStream(config, config.rig.markers)
         self._gt_signature = None
         self._gt_last = -math.inf
 
@@ -129,6 +137,10 @@ class MessageStream:
         # One filter for both bearings' x and y (each channel is filtered on its own).
         self._decimator = (None if rate == 0 else
                            Decimator(self.config.sampling.rate, rate, 2 * len(BEARINGS)))
+
+    def set_markers(self, on: bool) -> None:
+        """Turn ``~/markers`` on or off (off sends one DELETEALL)."""
+        self.markers.set_enabled(on)
 
     def set_sensor(self, sensor) -> None:
         """Use new sensor parameters for the Imu covariance."""
@@ -165,6 +177,7 @@ class MessageStream:
         gt = self._maybe_ground_truth(truth, t_end)
         if gt is not None:
             out.append(gt)
+        out.extend(self.markers.messages(block, truth))
         return out
 
     def _imu(self, bearing, t, accel, dec, log_time) -> OutMessage:

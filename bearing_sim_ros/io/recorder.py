@@ -36,11 +36,11 @@ from mcap.well_known import MessageEncoding, SchemaEncoding
 from mcap.writer import CompressionType, Writer
 
 from .. import __version__
-from .ros_types import QOS_YAML, SCHEMAS, TYPE_HASHES, qos_profiles
+from .ros_types import SCHEMAS, TRANSIENT_LOCAL_TOPICS, TYPE_HASHES, qos_profiles, qos_yaml
 
 __all__ = ["BagRecorder", "RecorderError", "RecordingSink", "COMPRESSIONS", "check_record_path",
            "path_under_root", "free_bytes",
-           "recording_metadata", "resolve_topic"]
+           "recording_metadata", "resolve_topic", "static_messages"]
 
 MAGIC = b"\x89MCAP0\r\n"
 COMPRESSIONS = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4,
@@ -249,6 +249,9 @@ class BagRecorder:
         max_bytes: start a new file after this many bytes (0 = never).
         max_duration: start a new file after this span of log time in s (0 = never).
         qos_depth: the publishers' history depth, for ``offered_qos_profiles``.
+        static: ``(topic, type, cdr bytes)`` written at the head of every file, at
+            the log time of its first message: the ``/tf_static`` frames, so a
+            viewer places them whichever file it opens (see ``static_messages``).
 
     Raises:
         RecorderError: the directory cannot be created or is not empty.
@@ -256,8 +259,9 @@ class BagRecorder:
 
     def __init__(self, path, metadata: dict, *, chunk_size: int = 1 << 20,
                  compression: str = "none", max_bytes: int = 0, max_duration: float = 0.0,
-                 qos_depth: int = 10):
+                 qos_depth: int = 10, static=()):
         self.path = Path(path)
+        self.static = [(str(t), str(k), bytes(d)) for t, k, d in static]
         if compression not in COMPRESSIONS:
             raise ValueError(f"record compression {compression!r}: one of "
                              f"{', '.join(COMPRESSIONS)}")
@@ -339,7 +343,7 @@ class BagRecorder:
                                                SCHEMAS[type_name].encode())
                 f.schemas[type_name] = sid
             cid = f.writer.register_channel(topic, MessageEncoding.CDR, sid, {
-                "offered_qos_profiles": QOS_YAML, "topic_type_hash": TYPE_HASHES[type_name]})
+                "offered_qos_profiles": qos_yaml(topic), "topic_type_hash": TYPE_HASHES[type_name]})
             f.channels[topic] = cid
         if topic not in self.topics:
             self.topics[topic] = type_name
@@ -358,6 +362,16 @@ class BagRecorder:
             raise RecorderError(errno.EBADF, f"recording {str(self.path)!r} is closed")
         f = self.current
         ns = int(round(log_time * 1e9))
+        if f.count == 0 and self.static:
+            for s_topic, s_type, s_data in self.static:
+                self._add(f, s_topic, s_type, ns, s_data)
+        self._add(f, topic, type_name, ns, data)
+        if f.stream.pending:               # the writer just finished a chunk
+            self._commit(f)
+            if self._rotation_due(f):
+                self._rotate()
+
+    def _add(self, f: _File, topic: str, type_name: str, ns: int, data: bytes) -> None:
         cid = self._channel(f, topic, type_name)
         f.writer.add_message(cid, log_time=ns, data=data, publish_time=ns,
                              sequence=self.counts[topic])
@@ -366,10 +380,6 @@ class BagRecorder:
         f.end = max(f.end, ns)
         f.count += 1
         self.counts[topic] += 1
-        if f.stream.pending:               # the writer just finished a chunk
-            self._commit(f)
-            if self._rotation_due(f):
-                self._rotate()
 
     def add_event(self, event: dict) -> None:
         """Record a runtime change (kept for every later file too)."""
@@ -478,7 +488,8 @@ class BagRecorder:
             "topics_with_message_count": [{
                 "topic_metadata": {
                     "name": topic, "type": kind, "serialization_format": "cdr",
-                    "offered_qos_profiles": qos_profiles(self.qos_depth),
+                    "offered_qos_profiles": qos_profiles(
+                        self.qos_depth, transient_local=topic in TRANSIENT_LOCAL_TOPICS),
                     "type_description_hash": TYPE_HASHES[kind],
                 },
                 "message_count": self.counts[topic],
@@ -531,6 +542,14 @@ def recording_metadata(config, *, source: str, node: str, start_sample: int = 0,
         "source": source,
         "created_utc": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
     }
+
+
+def static_messages(config, time: float = 0.0) -> list[tuple[str, str, bytes]]:
+    """What every file of a recording of ``config`` starts with: ``/tf_static``."""
+    from .scene import tf_static
+
+    tf = tf_static(config, time)
+    return [(tf.topic, tf.type, tf.cdr)]
 
 
 def resolve_topic(topic: str, node: str) -> str:

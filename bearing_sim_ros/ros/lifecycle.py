@@ -6,7 +6,7 @@ import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
-__all__ = ["spin_until_shutdown", "RCLError"]
+__all__ = ["spin_until_shutdown", "serve", "RCLError"]
 
 RCLError = _rclpy.RCLError
 
@@ -25,3 +25,14 @@ def spin_until_shutdown(node) -> None:
     except RCLError:
         if rclpy.ok():
             raise
+
+
+def serve(node) -> int:
+    """Spin ``node`` until shutdown, then close it (sinks finalised), destroy it, shut down."""
+    try:
+        spin_until_shutdown(node)
+    finally:
+        node.close()
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0

@@ -56,23 +56,38 @@ def check_unknown_overrides(names) -> None:
         raise ParameterError(f"unknown parameter {name!r}{hint}")
 
 
-def declare_all(node, defaults: dict) -> dict:
+def declare_all(node, defaults: dict, errors: list | None = None) -> dict:
     """Declare every rig parameter on ``node``; returns name -> value (schema-coerced).
 
     Overrides from ``--params-file`` or ``-p`` are coerced through the schema
     first, so ``eccentricity: 0`` (an integer) works for a double parameter.
 
+    Args:
+        errors: if given, a bad override is appended to it (the message) and the
+            default declared instead, rather than raised.
+
     Raises:
         ParameterError: an override has the wrong type or is out of range.
     """
     overrides = getattr(node, "_parameter_overrides", {})
-    check_unknown_overrides(overrides)
+    try:
+        check_unknown_overrides(overrides)
+    except ParameterError as exc:
+        if errors is None:
+            raise
+        errors.append(str(exc))
     values = {}
     for name, meta in KNOWN_KEYS.items():
         value = defaults[name]
         if name in overrides:
-            value = coerce(name, overrides[name].value, meta)
-            check(name, value, meta)
+            try:
+                value = coerce(name, overrides[name].value, meta)
+                check(name, value, meta)
+            except ParameterError as exc:
+                if errors is None:
+                    raise
+                errors.append(str(exc))
+                value = defaults[name]
         if meta["kind"] is tuple:
             # rclpy infers an empty list as a byte array: declare by type when empty.
             value = list(value) if value else Parameter.Type.STRING_ARRAY

@@ -1,0 +1,260 @@
+"""Frames on /tf_static and the 3D markers: placed by the geometry, drawn from the state."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import yaml
+
+from bearing_sim_ros import cli
+from bearing_sim_ros.geometry import FRAMES, MODEL_AXES
+from bearing_sim_ros.io import scene
+from bearing_sim_ros.rig import Rig
+
+from bag_helpers import mcap_messages, rosbags_messages
+from conftest import PAPER, paper_config
+
+
+def rotate(q, v):
+    """v turned by the unit quaternion q = (x, y, z, w) (Hamilton product q v q*)."""
+    x, y, z, w = q
+    u = np.array([x, y, z])
+    v = np.asarray(v, dtype=float)
+    return v + 2.0 * np.cross(u, np.cross(u, v) + w * v)
+
+
+def test_bearing_frames_carry_the_model_axes_into_rep103():
+    # Model x is horizontal across the shaft, y is up (the Imu's +g), z along the shaft.
+    assert np.allclose(rotate(MODEL_AXES, [1, 0, 0]), [0, 1, 0])     # -> rig y (left)
+    assert np.allclose(rotate(MODEL_AXES, [0, 1, 0]), [0, 0, 1])     # -> rig z (up)
+    assert np.allclose(rotate(MODEL_AXES, [0, 0, 1]), [1, 0, 0])     # -> rig x (the shaft)
+    assert math.isclose(sum(c * c for c in MODEL_AXES), 1.0)
+    # Gravity in a bearing frame (-y) points down in the rig.
+    assert np.allclose(rotate(MODEL_AXES, [0, -9.81, 0]), [0, 0, -9.81])
+
+
+def test_tf_static_places_each_frame_where_the_geometry_puts_it():
+    cfg = paper_config(geometry__bearing_span=0.62, geometry__disk_position=0.7,
+                       geometry__shaft_height=0.21)
+    msg = scene.tf_static(cfg, 2.5)
+    assert msg.topic == "/tf_static" and msg.time == 2.5
+    got = {t["child_frame_id"]: t for t in msg.fields["transforms"]}
+    assert list(got) == list(FRAMES)
+    want = {"left_bearing": (0.0, 0.0, 0.21), "right_bearing": (0.62, 0.0, 0.21),
+            "disk": (0.7, 0.0, 0.21)}
+    for name, t in got.items():
+        assert t["header"]["frame_id"] == "rig"
+        tr = t["transform"]["translation"]
+        assert (tr["x"], tr["y"], tr["z"]) == want[name]
+        # The journal's 1 mm up in its own frame is 1 mm up in the rig.
+        q = tuple(t["transform"]["rotation"][k] for k in "xyzw")
+        assert np.allclose(np.array(want[name]) + rotate(q, [0, 1e-3, 0]),
+                           np.array(want[name]) + [0, 0, 1e-3])
+
+
+def test_a_shaft_thicker_than_the_inner_race_is_refused_by_name():
+    with pytest.raises(ValueError, match=r"geometry.shaft_diameter = 0.05: must be < "
+                                         r"bearing.pitch_diameter - bearing.ball_diameter"):
+        paper_config(geometry__shaft_diameter=0.05)
+
+
+def _marker_runs(seconds, speed_to=None, **overrides):
+    """(block, truth, marker dicts by ns) for every block that carried markers."""
+    cfg = paper_config(markers=True, **overrides)
+    rig = Rig(cfg)
+    if speed_to is not None:
+        rig.set_speed(speed_to)
+    out = []
+    while rig.session.time < seconds - 1e-9:
+        block, msgs = rig.step()
+        arrays = [m for m in msgs if m.topic == "markers"]
+        assert len(arrays) <= 1
+        if arrays:
+            by_ns = {}
+            for mk in arrays[0].fields["markers"]:
+                by_ns.setdefault(mk["ns"], []).append(mk)
+            out.append((block, rig.session.ground_truth(), arrays[0], by_ns))
+    return cfg, out
+
+
+def test_markers_come_five_times_a_simulated_second_whatever_the_block_size():
+    for block_rate in (50.0, 40.0, 80.0):
+        cfg, runs = _marker_runs(2.0, sampling__block_rate=block_rate)
+        period = cfg.sampling.rate / scene.MARKER_RATE
+        starts = [b.start for b, *_ in runs]
+        # Each marker block holds the sample k x fs/5, for k = 0, 1, ... 9: 10 in 2 s.
+        assert len(runs) == 10, block_rate
+        for k, (b, *_rest) in enumerate(runs):
+            assert b.start <= k * period < b.start + b.n, (block_rate, k, starts)
+
+
+def test_balls_sit_at_the_cage_angle_and_defects_where_the_kinematics_put_them():
+    # Over a speed ramp with cage slip, every ball of every marker array against the
+    # cage angle of the block's last sample.
+    cfg, runs = _marker_runs(3.0, speed_to=260.0, speed__initial=150.0,
+                             bearing__slip_stddev=0.02,
+                             fault__type="inner", fault__start_angle=0.4,
+                             fault__additional=("outer left 6e-4 angle=4.0",
+                                                "ball right 6e-4 ball=3"))
+    b = cfg.bearing
+    r_in = 0.5 * (b.pitch_diameter - b.ball_diameter)
+    r_out = 0.5 * (b.pitch_diameter + b.ball_diameter)
+    worst = 0.0
+    assert len(runs) == 15
+    for block, truth, array, by_ns in runs:
+        phic = block.channels["cage/angle"][-1]
+        phi = block.channels["shaft/angle"][-1]
+        assert array.fields["markers"][0]["action"] == scene.DELETEALL
+        for bearing in ("left", "right"):
+            (balls,) = by_ns[f"{bearing}/balls"]
+            assert balls["header"]["frame_id"] == f"{bearing}_bearing"
+            pts = balls["points"]
+            assert len(pts) == b.ball_count
+            assert np.allclose(np.hypot(pts[:, 0], pts[:, 1]), 0.5 * b.pitch_diameter)
+            want = phic + 2 * np.pi * np.arange(b.ball_count) / b.ball_count
+            err = np.angle(np.exp(1j * (np.arctan2(pts[:, 1], pts[:, 0]) - want)))
+            worst = max(worst, float(np.max(np.abs(err))))
+            red = [k for k, c in enumerate(balls["colors"]) if c["g"] < 0.2]
+            assert red == ([3] if bearing == "right" else [])
+        assert sorted(mk["id"] for mk in by_ns["defect"]) == [0, 1, 2]
+        inner_ring = by_ns["right/inner_ring"][0]["points"]
+        centre = inner_ring[:-1, :2].mean(axis=0)     # the journal's drawn position
+        for mk in by_ns["defect"]:
+            pos = np.array([mk["pose"]["position"][k] for k in "xyz"])
+            if mk["id"] == 0:          # inner, right: turns with the shaft
+                rel = pos[:2] - centre
+                assert math.isclose(np.hypot(*rel), r_in, rel_tol=1e-9)
+                assert abs(np.angle(np.exp(1j * (np.arctan2(rel[1], rel[0])
+                                                 - (phi + 0.4))))) < 1e-9
+            elif mk["id"] == 1:        # outer, left: fixed at its angle
+                assert mk["header"]["frame_id"] == "left_bearing"
+                assert np.allclose(pos[:2], r_out * np.array([math.cos(4.0), math.sin(4.0)]))
+            else:                      # ball 3, right: on that ball
+                assert mk["header"]["frame_id"] == "right_bearing"
+                (balls,) = by_ns["right/balls"]
+                assert np.allclose(pos, balls["points"][3])
+    assert worst < 1e-6
+    speeds = [block.channels["shaft/speed"][-1] for block, *_ in runs]
+    assert speeds[0] < 160 and speeds[-1] > 250          # the ramp was on
+
+
+def test_orbits_are_the_journal_path_about_its_mean_magnified():
+    cfg, runs = _marker_runs(1.0, geometry__orbit_scale=2500.0)
+    rig_blocks = []
+    rig = Rig(paper_config())
+    while rig.session.time < 1.0 - 1e-9:
+        rig_blocks.append(rig.session.advance())
+    disp = np.concatenate([b.channels["right/displacement"] for b in rig_blocks])
+    stride = int(round(cfg.sampling.rate / scene.ORBIT_POINT_RATE))
+    keep = int(round(scene.ORBIT_SECONDS * cfg.sampling.rate / stride))
+    for block, truth, array, by_ns in runs[2:]:
+        end = block.start + block.n
+        kept = disp[:end:stride][-keep:]                 # every stride-th sample, globally
+        (orbit,) = by_ns["right/orbit"]
+        want = (kept - kept.mean(axis=0)) * 2500.0
+        assert np.allclose(orbit["points"][:, :2], want, rtol=0, atol=1e-12)
+        assert np.all(orbit["points"][:, 2] == 0)
+        ring = by_ns["right/inner_ring"][0]["points"]
+        jx, jy = want[-1] if (end - 1) % stride == 0 else (
+            (disp[end - 1] - kept.mean(axis=0)) * 2500.0)
+        assert np.allclose(ring[:-1, :2].mean(axis=0), (jx, jy), atol=1e-12)
+
+
+def test_turning_markers_off_at_runtime_clears_them_once():
+    cfg = paper_config(markers=True)
+    rig = Rig(cfg)
+    rig.step()
+    rig.apply(rig.candidate({"markers": False}))
+    _, msgs = rig.step()
+    (clear,) = [m for m in msgs if m.topic == "markers"]
+    assert [mk["action"] for mk in clear.fields["markers"]] == [scene.DELETEALL]
+    for _ in range(20):
+        _, msgs = rig.step()
+        assert not [m for m in msgs if m.topic == "markers"]
+    assert rig.events[-1]["kind"] == "config"      # recorded: a regenerated bag has it too
+
+
+def test_every_recording_file_starts_with_the_frames_and_foxglove_decodes_every_topic(tmp_path):
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    bag = tmp_path / "bag"
+    assert cli.main(["simulate", "--config", str(PAPER), "-d", "1.2", "-q", "--record",
+                     str(bag), "--set", "geometry.bearing_span=0.55", "markers=true",
+                     "record_max_duration=0.5", "publish_clock=true"]) == 0
+    files = sorted(bag.glob("*.mcap"))
+    assert len(files) >= 2
+    info = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    counts = {t["topic_metadata"]["name"]: t["message_count"]
+              for t in info["topics_with_message_count"]}
+    assert counts["/tf_static"] == len(files) and counts["/bearing_sim/markers"] == 6
+    for path in files:
+        with open(path, "rb") as f:
+            reader = make_reader(f, decoder_factories=[DecoderFactory()])
+            decoded = list(reader.iter_decoded_messages(log_time_order=True))
+        first_schema, first_channel, first_msg, first = decoded[0]
+        assert first_channel.topic == "/tf_static"
+        assert "transient_local" in first_channel.metadata["offered_qos_profiles"]
+        assert first_msg.log_time == min(m.log_time for _, _, m, _ in decoded)
+        frames = {t.child_frame_id: t.transform.translation for t in first.transforms}
+        assert frames["right_bearing"].x == 0.55
+        # Foxglove's own readers decode every topic of the file.
+        assert {c.topic for _, c, _, _ in decoded} >= {
+            "/tf_static", "/bearing_sim/markers", "/bearing_sim/right/accel", "/clock",
+            "/bearing_sim/ground_truth", "/bearing_sim/right/imu"}
+    # rosbags, which knows tf2_msgs, reads the frames with the configured geometry.
+    tf = [msg for topic, kind, _, msg in rosbags_messages(bag) if topic == "/tf_static"]
+    assert len(tf) == len(files)
+    assert [t.child_frame_id for t in tf[0].transforms] == list(FRAMES)
+    assert tf[0].transforms[1].transform.translation.x == 0.55
+    assert tf[0].transforms[2].transform.translation.x == 0.2
+    assert len(mcap_messages(bag)) == info["message_count"]
+
+
+@pytest.mark.ros
+def test_the_node_publishes_markers_at_their_rate_with_the_balls_at_the_cage_angle():
+    from visualization_msgs.msg import MarkerArray
+
+    from rig_harness import DEEP, in_process_rig
+
+    class CageAngles:
+        """A sink: the cage angle at the last sample of every block, by block end time."""
+
+        def __init__(self):
+            self.at = {}
+
+        def write(self, block, out):
+            end = block.start + block.n
+            self.at[end] = float(block.channels["cage/angle"][-1])
+
+        def close(self):
+            pass
+
+    with in_process_rig(real_time_factor=0.0, markers=True, speed__initial=200.0) as (
+            rig, probe, rec, spin):
+        got = []
+        probe.create_subscription(MarkerArray, "/bearing_sim/markers", got.append, DEEP)
+        cage = CageAngles()
+        rig.sinks.append(cage)
+        spin(lambda: len(got) >= 12 and rig.session.time >= 2.4)
+        rig._stop_pacing()
+        fs = rig.config.sampling.rate
+        n_balls = rig.config.bearing.ball_count
+        # 5 a simulated second: one per 9600 samples, the first with block 0.
+        period = int(fs / scene.MARKER_RATE)
+        expected = (max(cage.at) - 1) // period + 1
+        spin(lambda: len(got) >= expected)
+        assert len(got) == expected
+    worst = 0.0
+    for array in got:
+        stamp = array.markers[1].header.stamp
+        end = round((stamp.sec + stamp.nanosec * 1e-9) * fs)
+        assert end in cage.at
+        (balls,) = [mk for mk in array.markers if mk.ns == "right/balls"]
+        pts = np.array([(p.x, p.y) for p in balls.points])
+        want = cage.at[end] + 2 * np.pi * np.arange(n_balls) / n_balls
+        err = np.angle(np.exp(1j * (np.arctan2(pts[:, 1], pts[:, 0]) - want)))
+        worst = max(worst, float(np.abs(err).max()))
+    assert worst < 1e-6
