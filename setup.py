@@ -21,6 +21,7 @@ setup(
         ("share/ament_index/resource_index/packages", [f"resource/{package_name}"]),
         (f"share/{package_name}", ["package.xml"]),
         (f"share/{package_name}/config", glob("config/*.yaml")),
+        (f"share/{package_name}/config/fleets", glob("config/fleets/*.yaml")),
         (f"share/{package_name}/launch", glob("launch/*.py")),
         (f"share/{package_name}/designs", glob("designs/*.yaml")),
     ],

@@ -18,7 +18,8 @@ Extra arguments after ``--`` go to the node, e.g. ``-- -p imu_rate:=1000.0``.
 ``--rigs N`` starts 1, 2, ... N rigs (namespaces ``/rig0``...) pinned to one
 core (``--core``, the probe runs on the others) and reports how many keep real
 time with 0 lost blocks. ``--record`` measures twice in one run, without and with ``record_path``, and
-prints the recording overhead. ``--against REV`` measures this tree and REV (a
+prints the recording overhead; ``--markers`` does the same with ``markers:=true``
+(and first times one MarkerArray in this process). ``--against REV`` measures this tree and REV (a
 git worktree of it) in alternation and prints the CPU ratio.
 """
 
@@ -93,6 +94,8 @@ def main() -> None:
     parser.add_argument("--threads", action="store_true",
                         help="also print the node's CPU per thread (pacing, record-writer, "
                              "rerun-writer, DDS and rerun SDK threads...)")
+    parser.add_argument("--markers", action="store_true",
+                        help="also measure with markers:=true and print the markers' cost")
     parser.add_argument("node_args", nargs="*")
     args = parser.parse_args()
     rclpy.init()
@@ -110,7 +113,16 @@ def main() -> None:
             rclpy.try_shutdown()
         return
     try:
+        if args.markers:
+            per_array, per_second = marker_cost()
+            print(f"markers, in process: {per_array * 1e3:.2f} ms to build and serialize one "
+                  f"MarkerArray, {per_second * 100:.2f} % of one core at "
+                  "5 arrays a second")
         base = measure(args, args.node_args)
+        if args.markers:
+            mk = measure(args, [*args.node_args, "-p", "markers:=true"])
+            print(f"  markers overhead     : {mk - base:+.1f} % of one core "
+                  f"({base:.1f} % -> {mk:.1f} %)")
         if args.record or args.full:
             with tempfile.TemporaryDirectory() as tmp:
                 bag = Path(tmp) / "bag"
@@ -129,6 +141,30 @@ def main() -> None:
                   "not counted)")
     finally:
         rclpy.try_shutdown()
+
+
+def marker_cost(rounds: int = 200) -> tuple[float, float]:
+    """(s per MarkerArray built and serialized, s of CPU per simulated second at 5 Hz)."""
+    from bearing_sim_ros.config import load_config
+    from bearing_sim_ros.io.cdr import encode
+    from bearing_sim_ros.io.messages import MARKER_ARRAY
+    from bearing_sim_ros.io.scene import MarkerStream
+    from bearing_sim_ros.rig import Rig
+
+    cfg = load_config(PAPER, {"markers": True})
+    rig = Rig(cfg)
+    blocks = [rig.session.advance() for _ in range(60)]
+    truth = rig.session.ground_truth()
+    stream = MarkerStream(cfg, True)
+    for b in blocks:               # fill the orbit history
+        stream.messages(b, truth)
+    last = blocks[-1]
+    t = last.t0 + last.n / last.sample_rate
+    start = time.process_time()
+    for _ in range(rounds):
+        encode(MARKER_ARRAY, {"markers": stream.markers(last, truth, t)})
+    per_array = (time.process_time() - start) / rounds
+    return per_array, per_array * 5.0
 
 
 def against(args) -> None:

@@ -33,7 +33,7 @@ def test_scripts_install_where_ros2_run_looks():
 def test_entry_points_exist():
     import importlib
     scripts = console_scripts()
-    assert {"bearing-sim", "bearing_sim_node"} <= set(scripts)
+    assert {"bearing-sim", "bearing_sim_node", "bearing_sim_lifecycle_node"} <= set(scripts)
     for target in scripts.values():
         module, func = target.split(":")
         assert callable(getattr(importlib.import_module(module), func)), target

@@ -1,0 +1,109 @@
+"""The fleet launch file's structure, without launch_ros (not in these wheels)."""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+import types
+from pathlib import Path
+
+import pytest
+
+from bearing_sim_ros.fleet import FleetError, fleet
+
+from conftest import PAPER
+
+ROOT = Path(__file__).resolve().parents[1]
+CWRU = ROOT / "config" / "cwru_6205_de_12k.yaml"
+FLEET = ROOT / "config" / "fleets" / "cwru.yaml"
+
+
+class _Recorded:
+    """Stands for a launch action or substitution: keeps what it was made with."""
+
+    def __init__(self, *args, **kwargs):
+        self.args, self.kwargs = args, kwargs
+
+
+class _Config(_Recorded):
+    values: dict = {}
+
+    def perform(self, context):
+        return context[self.args[0]]
+
+
+@pytest.fixture
+def launch_file(monkeypatch):
+    """generate_launch_description of launch/fleet.launch.py, with stand-in launch modules."""
+    mods = {
+        "launch": {"LaunchDescription": _Recorded},
+        "launch.actions": {"DeclareLaunchArgument": _Recorded, "OpaqueFunction": _Recorded},
+        "launch.substitutions": {"LaunchConfiguration": _Config,
+                                 "PathJoinSubstitution": _Recorded},
+        "launch_ros.actions": {"Node": _Recorded},
+        "launch_ros.substitutions": {"FindPackageShare": _Recorded},
+    }
+    for name, attrs in mods.items():
+        monkeypatch.setitem(sys.modules, name, types.SimpleNamespace(**attrs))
+    monkeypatch.setitem(sys.modules, "launch_ros", types.SimpleNamespace())
+    spec = importlib.util.spec_from_file_location("fleet_launch", ROOT / "launch" /
+                                                  "fleet.launch.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+
+    def run(**given):
+        ld = module.generate_launch_description()
+        (declared, opaque) = ld.args[0][:-1], ld.args[0][-1]
+        defaults = {a.args[0]: a.kwargs["default_value"] for a in declared}
+        context = {**{k: (v if isinstance(v, str) else str(PAPER)) for k, v in
+                      defaults.items()}, **{k: str(v) for k, v in given.items()}}
+        return defaults, opaque.kwargs["function"](context)
+    return run
+
+
+def test_a_fleet_of_four_has_four_namespaces_and_four_seeds(launch_file):
+    defaults, nodes = launch_file(count=4, seed=20)
+    assert set(defaults) >= {"config", "count", "faults", "seed", "record_dir", "lifecycle"}
+    assert len(nodes) == 4
+    assert [n.kwargs["namespace"] for n in nodes] == ["/rig0", "/rig1", "/rig2", "/rig3"]
+    params = [n.kwargs["parameters"] for n in nodes]
+    assert [p[1]["sensor.seed"] for p in params] == [20, 21, 22, 23]
+    assert all(p[0] == str(PAPER) for p in params)
+    assert {n.kwargs["name"] for n in nodes} == {"bearing_sim"}
+    assert {n.kwargs["executable"] for n in nodes} == {"bearing_sim_node"}
+    assert all("record_path" not in p[1] for p in params)
+
+
+def test_a_faults_file_gives_one_rig_each_with_its_overrides_and_recording(launch_file,
+                                                                           tmp_path):
+    _, nodes = launch_file(config=CWRU, faults=FLEET, record_dir=tmp_path, lifecycle="true")
+    assert [n.kwargs["namespace"] for n in nodes] == ["/healthy", "/inner_007", "/ball_014",
+                                                      "/outer_021"]
+    assert {n.kwargs["executable"] for n in nodes} == {"bearing_sim_lifecycle_node"}
+    p = {n.kwargs["namespace"]: n.kwargs["parameters"][1] for n in nodes}
+    assert p["/ball_014"]["fault.type"] == "ball"
+    assert p["/ball_014"]["fault.diameter"] == 3.556e-4
+    assert p["/outer_021"]["record_path"] == str(tmp_path / "outer_021")
+    assert len({q["sensor.seed"] for q in p.values()}) == 4
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    ({"count": 0}, "nothing to launch"),
+    ({"count": 5, "faults": FLEET}, "lists only 4 rigs"),
+    ({"faults": [{"name": "a", "set": {"fault.tipe": "inner"}}]}, "rig 0 (a): unknown key "
+     "'fault.tipe'"),
+    ({"faults": [{"name": "a"}, {"name": "a"}]}, "rig 1 (a): the name is used twice"),
+    ({"faults": [{"name": "2x"}]}, "name must match"),
+    ({"faults": [{"set": {"fault.diameter": -1.0}}]}, "rig 0 (rig0): fault.diameter = -1.0"),
+    ({"faults": [{"record": True}]}, "record: true needs record_dir"),
+    ({"faults": [{"seed": -3}]}, "seed = -3"),
+    ({"faults": [{"colour": "red"}]}, "unknown field"),
+])
+def test_a_fleet_that_cannot_launch_names_the_rig_and_the_problem(kwargs, message):
+    with pytest.raises(FleetError, match=message.replace("(", r"\(").replace(")", r"\)")):
+        fleet(PAPER, **kwargs)
+
+
+def test_every_rig_of_the_shipped_fleet_loads():
+    rigs = fleet(CWRU, faults=FLEET)
+    assert [r.name for r in rigs] == ["healthy", "inner_007", "ball_014", "outer_021"]
