@@ -10,6 +10,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64MultiArray, Header, MultiArrayDimension
+from visualization_msgs.msg import MarkerArray
 
 from ..io import messages as m
 
@@ -21,7 +22,13 @@ MSG_CLASSES = {
     m.JOINT_STATE: JointState,
     m.DIAGNOSTIC_ARRAY: DiagnosticArray,
     m.CLOCK: Clock,
+    m.MARKER_ARRAY: MarkerArray,
 }
+try:                    # every ROS install has tf2_msgs; the PyPI wheels do not
+    from tf2_msgs.msg import TFMessage
+    MSG_CLASSES[m.TF_MESSAGE] = TFMessage
+except ImportError:
+    pass
 
 
 def _time(f) -> Time:

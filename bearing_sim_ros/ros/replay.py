@@ -18,10 +18,11 @@ import time
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
 from ..io.bag import BagError, Pacer, open_bag
+from ..io.ros_types import TRANSIENT_LOCAL_TOPICS
 from .convert import MSG_CLASSES
 
 __all__ = ["main", "Replayer"]
@@ -57,7 +58,12 @@ class Replayer(Node):
                 self.get_logger().warning(f"{topic}: type {kind} unknown here; skipped")
                 self._pubs[topic] = False
                 return False
-            pub = self._pubs[topic] = self.create_publisher(cls, topic, self._qos)
+            qos = self._qos
+            if topic in TRANSIENT_LOCAL_TOPICS:      # latched as recorded (the frames)
+                qos = QoSProfile(reliability=ReliabilityPolicy.RELIABLE,
+                                 history=HistoryPolicy.KEEP_LAST, depth=1,
+                                 durability=DurabilityPolicy.TRANSIENT_LOCAL)
+            pub = self._pubs[topic] = self.create_publisher(cls, topic, qos)
         return pub
 
     def play_once(self, ok=rclpy.ok) -> bool:
