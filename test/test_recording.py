@@ -61,6 +61,16 @@ def test_cdr_bytes_equal_mcap_ros2_and_round_trip_through_rclpy():
     msgs = sample_stream(publish_clock=True, sensor__noise_stddev=0.3, markers=True,
                          fault__type="ball")
     msgs.append(tf_static(paper_config(geometry__bearing_span=0.55), 1.25))
+    # Every Marker field the rig leaves empty, filled once, so the encoder is pinned there too.
+    full = msgs[[x.type for x in msgs].index(m.MARKER_ARRAY)]
+    extra = dict(full.fields["markers"][1], text="shaft", mesh_resource="package://x/y.stl",
+                 uv_coordinates=[{"u": 0.25, "v": 0.5}, {"u": 1.0, "v": 0.0}],
+                 texture={"header": {"stamp": {"sec": 7, "nanosec": 3}, "frame_id": "cam"},
+                          "format": "png", "data": b"\x01\x02\x03"},
+                 mesh_file={"filename": "y.stl", "data": b"\x04\x05"}, frame_locked=True,
+                 mesh_use_embedded_materials=True, lifetime={"sec": 2, "nanosec": 9})
+    msgs.append(m.OutMessage("markers", m.MARKER_ARRAY, 0.5,
+                             {"markers": [extra, full.fields["markers"][2]]}))
     assert {x.type for x in msgs} == set(SCHEMAS)
     jazzy = get_typestore(Stores.ROS2_JAZZY)
     for x in msgs:
@@ -86,6 +96,18 @@ def test_cdr_bytes_equal_mcap_ros2_and_round_trip_through_rclpy():
                 assert got.pose.position.x == want["pose"]["position"]["x"]
                 assert [(p.x, p.y, p.z) for p in got.points] == [tuple(p) for p in want["points"]]
                 assert [c.r for c in got.colors] == pytest.approx([c["r"] for c in want["colors"]])
+                assert (got.text, got.mesh_resource, got.mesh_file.filename) == (
+                    want["text"], want["mesh_resource"], want["mesh_file"]["filename"])
+                assert [(uv.u, uv.v) for uv in got.uv_coordinates] == [
+                    (uv["u"], uv["v"]) for uv in want["uv_coordinates"]]
+                assert bytes(got.texture.data) == want["texture"]["data"]
+                assert bytes(got.mesh_file.data) == want["mesh_file"]["data"]
+                assert (got.texture.format, got.texture.header.frame_id) == (
+                    want["texture"]["format"], want["texture"]["header"]["frame_id"])
+                assert (got.lifetime.sec, got.lifetime.nanosec, got.frame_locked,
+                        got.mesh_use_embedded_materials) == (
+                    want["lifetime"]["sec"], want["lifetime"]["nanosec"],
+                    want["frame_locked"], want["mesh_use_embedded_materials"])
         else:                                # tf2_msgs: not in these wheels; rosbags has it
             back = jazzy.deserialize_cdr(ours, x.type)
             t = back.transforms[1]
