@@ -8,7 +8,11 @@ before its first message, gives a :class:`BagError` naming the file.
 Bags are untrusted input. Every chunk's CRC is checked (the recorder writes
 them); a chunk that fails, or that declares more than ``MAX_CHUNK_BYTES``
 uncompressed, or an unknown compression, is reported in :attr:`Bag.damage`
-and skipped, and reading goes on with the next one. No record larger than
+and skipped, and reading goes on with the next one. Damage outside the
+chunks is reported too: the data section's CRC (the records between chunks,
+such as the config and event metadata), the summary section's CRC (its
+indexes and statistics), and a finished recording whose ``metadata.yaml``
+declares other message counts than its files hold. No record larger than
 ``MAX_RECORD_BYTES`` is ever read into memory. ``metadata.yaml`` is checked for
 shape before anything in it is used, and only names plain files inside the bag
 directory. Whatever the bytes, reading ends in messages, a :class:`BagError`
@@ -20,6 +24,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Iterator
+
+import zlib
 
 import yaml
 from mcap.records import Channel, Chunk, DataEnd, Footer, Message, Metadata, Schema
@@ -62,6 +68,7 @@ class Bag:
     damage: list = field(default_factory=list)
     metadata: dict = field(default_factory=dict)       # the bearing_sim record
     events: list[dict] = field(default_factory=list)
+    _counts: dict = field(default_factory=dict, repr=False)   # topic -> messages read
 
     @property
     def state(self) -> str:
@@ -133,11 +140,50 @@ class Bag:
         self.cut = ""
         self.damage = []
         self.events = []
+        self._counts = {}
         for path in self.files:
             yield from self._read_file(path, wanted)
         if not self.cut and self.state == "recording":
             self.cut = ("metadata.yaml says the recording never finished (the recorder was "
                         "killed or is still running)")
+        if not self.cut and not self.damage and self.state == "complete":
+            self._check_counts()        # (skipped chunks would explain any difference)
+
+    def _check_counts(self) -> None:
+        """A finished recording's metadata.yaml must count what its files hold."""
+        for t in self.yaml_info.get("topics_with_message_count", None) or []:
+            try:
+                name, declared = t["topic_metadata"]["name"], t["message_count"]
+            except (KeyError, TypeError):
+                self.damage.append("metadata.yaml: a topic entry without name or message_count")
+                continue
+            held = self._counts.get(name, 0)
+            if declared != held:
+                self.damage.append(f"metadata.yaml declares {declared!r} messages on "
+                                   f"{str(name)[:80]!r}; the files hold {held}")
+        declared = self.yaml_info.get("message_count")
+        held = sum(self._counts.values())
+        if declared != held:
+            self.damage.append(f"metadata.yaml declares {declared!r} messages in all; the "
+                               f"files hold {held}")
+
+    @staticmethod
+    def _summary_damage(path: Path, footer: Footer) -> str:
+        """Why the summary section of ``path`` fails its CRC ("" = it passes or has none)."""
+        if footer.summary_start == 0 or footer.summary_crc == 0:
+            return ""
+        # The CRC covers the summary records and the footer up to its own crc field.
+        end = path.stat().st_size - len(b"\x89MCAP0\r\n") - 4
+        if not 0 < footer.summary_start <= end or end - footer.summary_start > MAX_CHUNK_BYTES:
+            return f"summary start {footer.summary_start} lies outside the file"
+        with open(path, "rb") as fh:
+            fh.seek(footer.summary_start)
+            crc = zlib.crc32(fh.read(end - footer.summary_start))
+        if crc != footer.summary_crc:
+            return (f"summary section CRC mismatch ({crc:#010x}, the footer says "
+                    f"{footer.summary_crc:#010x}): its indexes and statistics are not to be "
+                    "trusted; the messages were read from the data section")
+        return ""
 
     def quick_check(self) -> str:
         """Why the recording looks incomplete, from metadata.yaml and footers alone ("" = fine)."""
@@ -207,6 +253,7 @@ class Bag:
                             continue
                         topic, kind = channels[rec.channel_id]
                         count += 1
+                        self._counts[topic] = self._counts.get(topic, 0) + 1
                         if wanted is None or topic in wanted:
                             yield BagMessage(topic, kind, rec.log_time, rec.data)
                     elif isinstance(rec, Metadata):
@@ -221,6 +268,8 @@ class Bag:
                             self.cut = (f"{path.name} has no index: the recorder was killed or "
                                         "ran out of space; everything up to its last complete "
                                         "chunk is intact")
+                        elif why := self._summary_damage(path, rec):
+                            self.damage.append(f"{path.name}: {why}")
                         break
         except FileNotFoundError:
             raise BagError(f"{str(path)!r}: file listed in metadata.yaml is missing") from None

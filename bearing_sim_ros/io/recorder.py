@@ -318,8 +318,9 @@ class BagRecorder:
         except OSError as exc:
             raise RecorderError(exc.errno or errno.EIO, f"cannot create "
                                 f"{str(self.path / name)!r}: {exc.strerror or exc}") from None
+        # The data CRC covers what lies between the chunks too (the config and the events).
         writer = Writer(stream, chunk_size=self.chunk_size,
-                        compression=COMPRESSIONS[self.compression])
+                        compression=COMPRESSIONS[self.compression], enable_data_crcs=True)
         writer.start(profile="ros2", library=f"bearing_sim_ros {__version__}")
         f = _File(name, stream, writer)
         self.files.append(f)
