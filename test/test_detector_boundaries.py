@@ -74,9 +74,12 @@ def test_line_threshold_decides_exactly_at_the_family_score(inner):
     s = first.scores["inner"]
     assert s > documented()["line_threshold"]
     band = first.band            # fixed, so only the threshold moves
-    at = _verdict(cfg, x, angle, speed, band=band, line_threshold=s - EPS)
+    # "Reaches": a score equal to the threshold is a fault; a hair below it is not.
+    at = _verdict(cfg, x, angle, speed, band=band, line_threshold=s)
+    below = _verdict(cfg, x, angle, speed, band=band, line_threshold=s - EPS)
     over = _verdict(cfg, x, angle, speed, band=band, line_threshold=s + EPS)
     assert at.kind == "inner" and at.scores["inner"] == s
+    assert below.kind == "inner"
     assert over.kind != "inner" and over.scores["inner"] == s
 
 
@@ -89,6 +92,7 @@ def test_outer_threshold_and_the_kurtosis_floor_decide_exactly_at_their_values(o
     band = first.band
     # (The inner family's own threshold out of the way: it ranks by evidence over threshold.)
     only = dict(band=band, line_threshold=1e3)
+    assert _verdict(cfg, x, angle, speed, outer_threshold=s, **only).kind == "outer"
     assert _verdict(cfg, x, angle, speed, outer_threshold=s - EPS, **only).kind == "outer"
     assert _verdict(cfg, x, angle, speed, outer_threshold=s + EPS, **only).kind == "none"
     # The floor on the band's spectral kurtosis: at it the verdict stands, just above it
@@ -113,15 +117,24 @@ def test_min_band_rms_keeps_a_band_of_exactly_that_level_and_drops_a_quieter_one
     assert quiet.kind == "none" and "no band above 0.02 m/s^2" in quiet.notes[0]
 
 
-@pytest.mark.parametrize("name", [n for lines in diagnosis._families(
-    frequency_ratios(0.052, 0.0119, 8, 0.0)).values() for n, _ in lines])
+def theory_orders(r) -> dict[str, float]:
+    """Each published line's order of f_R from the kinematics, written out here (not taken
+    from the detector): the outer train and its harmonics, the inner one with its shaft-rate
+    sidebands, and twice the ball spin with its cage-rate sidebands and the cage itself."""
+    return {"bpfo": r.bpfo, "2bpfo": 2 * r.bpfo, "3bpfo": 3 * r.bpfo,
+            "bpfi": r.bpfi, "bpfi-fr": r.bpfi - 1.0, "bpfi+fr": r.bpfi + 1.0,
+            "2bpfi": 2 * r.bpfi, "two_bsf": 2 * r.bsf, "two_bsf-ftf": 2 * r.bsf - r.ftf,
+            "two_bsf+ftf": 2 * r.bsf + r.ftf, "ftf": r.ftf}
+
+
+@pytest.mark.parametrize("name", sorted(theory_orders(frequency_ratios(0.052, 0.0119, 8, 0.0))))
 def test_every_reported_line_is_measured_at_its_theoretical_frequency(name):
     """A carrier amplitude-modulated at one line's frequency: that line, and only a line
     at that frequency, stands out; moved 10 Hz off (outside the line's +-1 Hz and the
     floor's +-3 Hz, where the 1 s Hann window's leakage has fallen away), it no longer does."""
-    fs, seconds, omega = 48000.0, 1.0, 2 * math.pi * 50.0
+    fs, seconds, omega = 48000.0, 1.0, 2 * math.pi * 150.0   # 1 Hz is under 2 % of FTF
     ratios = frequency_ratios(0.052, 0.0119, 8, 0.0)
-    lines = dict(line for family in diagnosis._families(ratios).values() for line in family)
+    lines = theory_orders(ratios)
     f_line = lines[name] * omega / (2 * math.pi)
     t = np.arange(int(fs * seconds)) / fs
     rng = np.random.default_rng(3)
@@ -139,7 +152,7 @@ def test_every_reported_line_is_measured_at_its_theoretical_frequency(name):
     on = snr_with_line_at(f_line)
     assert on[name] > 30.0, (name, f_line, on[name])
     for other, order in lines.items():           # lines elsewhere see only the floor
-        if abs(order - lines[name]) * 50.0 > 4.0:
+        if abs(order - lines[name]) * 150.0 > 4.0:
             assert on[other] < 10.0, (name, other, on[other])
     off = snr_with_line_at(f_line + 10.0)
-    assert off[name] < 6.0, (name, off[name])
+    assert off[name] < 10.0, (name, off[name])     # noise alone: the best of 9 bins, 5-8 dB
