@@ -107,3 +107,30 @@ def test_a_fleet_that_cannot_launch_names_the_rig_and_the_problem(kwargs, messag
 def test_every_rig_of_the_shipped_fleet_loads():
     rigs = fleet(CWRU, faults=FLEET)
     assert [r.name for r in rigs] == ["healthy", "inner_007", "ball_014", "outer_021"]
+
+
+def test_fleet_edges(tmp_path):
+    import dataclasses
+
+    rigs = fleet(PAPER, count=2)
+    assert [r.seed for r in rigs] == [1, 2]                       # the documented default
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        rigs[0].seed = 5
+    assert len(fleet(CWRU, count=4, faults=FLEET)) == 4          # exactly as many as listed
+    assert [r.name for r in fleet(CWRU, count=2, faults=FLEET)] == ["healthy", "inner_007"]
+    with pytest.raises(FleetError, match="count = -1: must be >= 0"):
+        fleet(PAPER, count=-1)
+    assert fleet(PAPER, faults=[{"seed": 0}])[0].seed == 0       # 0 is a seed
+    for bad in (True, -1, "3", 1.5):
+        with pytest.raises(FleetError, match="seed = "):
+            fleet(PAPER, faults=[{"seed": bad}])
+    with pytest.raises(FleetError, match="fleet file .*missing.yaml"):
+        fleet(PAPER, faults=tmp_path / "missing.yaml")
+    broken = tmp_path / "broken.yaml"
+    broken.write_text("rigs: [ {name: a\n")
+    with pytest.raises(FleetError, match="fleet file .*broken.yaml"):
+        fleet(PAPER, faults=broken)
+    for text in ("rigs: {a: 1}\n", "rigs: []\n", "- a\n"):
+        broken.write_text(text)
+        with pytest.raises(FleetError, match="expected a non-empty list under 'rigs'"):
+            fleet(PAPER, faults=broken)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -58,6 +59,11 @@ def test_a_shaft_thicker_than_the_inner_race_is_refused_by_name():
     with pytest.raises(ValueError, match=r"geometry.shaft_diameter = 0.05: must be < "
                                          r"bearing.pitch_diameter - bearing.ball_diameter"):
         paper_config(geometry__shaft_diameter=0.05)
+    b = paper_config().bearing
+    bore = b.pitch_diameter - b.ball_diameter
+    with pytest.raises(ValueError, match="geometry.shaft_diameter"):
+        paper_config(geometry__shaft_diameter=bore)               # touching is not fitting
+    assert paper_config(geometry__shaft_diameter=bore * (1 - 1e-9)).geometry.shaft_diameter
 
 
 def _marker_runs(seconds, speed_to=None, **overrides):
@@ -258,3 +264,41 @@ def test_the_node_publishes_markers_at_their_rate_with_the_balls_at_the_cage_ang
         err = np.angle(np.exp(1j * (np.arctan2(pts[:, 1], pts[:, 0]) - want)))
         worst = max(worst, float(np.abs(err).max()))
     assert worst < 1e-6
+
+
+def test_the_geometry_keys_are_what_the_docs_table_says():
+    """docs/ros-integration.md lists the geometry keys by hand: defaults and ranges."""
+    import dataclasses
+
+    from bearing_sim_ros.config import Config
+    from conftest import ROOT
+
+    text = (ROOT / "docs" / "ros-integration.md").read_text()
+    rows = re.findall(r"^\| `geometry\.(\w+)` \| ([-0-9.e]+) \| ([^|]+) \|", text, flags=re.M)
+    g = Config().geometry
+    assert {name for name, _, _ in rows} == {f.name for f in dataclasses.fields(g)}
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        g.bearing_span = 1.0
+    for name, default, allowed in rows:
+        key = f"geometry__{name}"
+        assert getattr(g, name) == float(default), name
+        for bound in (b.strip() for b in allowed.split(",")):
+            op, value = bound.split(" ", 1)
+            if value == "D − d":
+                continue                                  # the relation, tested above
+            v = float(value)
+            step = max(abs(v), 1.0) * 1e-9
+            if op == ">":
+                with pytest.raises(ValueError, match=f"geometry.{name}"):
+                    paper_config(**{key: v})
+                assert getattr(paper_config(**{key: v + step}).geometry, name) == v + step
+            elif op == ">=":
+                assert getattr(paper_config(**{key: v}).geometry, name) == v
+                with pytest.raises(ValueError, match=f"geometry.{name}"):
+                    paper_config(**{key: v - step})
+            elif op == "<=":
+                assert getattr(paper_config(**{key: v}).geometry, name) == v
+                with pytest.raises(ValueError, match=f"geometry.{name}"):
+                    paper_config(**{key: v + step})
+            else:
+                raise AssertionError(f"{name}: unknown bound {bound!r}")
