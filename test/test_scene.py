@@ -302,3 +302,47 @@ def test_the_geometry_keys_are_what_the_docs_table_says():
                     paper_config(**{key: v + step})
             else:
                 raise AssertionError(f"{name}: unknown bound {bound!r}")
+
+
+def test_the_drawn_sizes_follow_the_geometry():
+    """Shaft, disk, mark, rings, orbit lines and defect sizes, from the geometry keys and
+    the drawing sizes scene.py names."""
+    cfg, runs = _marker_runs(0.25, geometry__disk_position=0.7, geometry__disk_width=0.05,
+                             fault__type="outer", fault__diameter=4e-3,
+                             fault__additional=("inner left 2e-4", "ball right 6e-4 ball=1"))
+    g, b = cfg.geometry, cfg.bearing
+    block, truth, array, by_ns = runs[-1]
+    (shaft,) = by_ns["shaft"]
+    reach = scene.SHAFT_REACH * b.pitch_diameter
+    lo, hi = -reach, 0.7 + 0.025 + reach          # the overhung disk is the outermost part
+    assert shaft["pose"]["position"]["z"] == pytest.approx(0.5 * (lo + hi))
+    assert shaft["scale"] == {"x": g.shaft_diameter, "y": g.shaft_diameter,
+                              "z": pytest.approx(hi - lo)}
+    (disk,) = by_ns["disk"]
+    assert disk["scale"] == {"x": g.disk_diameter, "y": g.disk_diameter, "z": 0.05}
+    d = block.channels["disk/displacement"][-1] * g.orbit_scale
+    assert (disk["pose"]["position"]["x"], disk["pose"]["position"]["y"]) == (d[0], d[1])
+    (mark,) = by_ns["shaft_mark"]
+    start, end = mark["points"]
+    assert start[2] == end[2] == 0.025 + scene.MARK_GAP
+    assert np.hypot(*(end - start)[:2]) == pytest.approx(scene.MARK_LENGTH * g.disk_diameter)
+    phi = block.channels["shaft/angle"][-1]
+    assert math.atan2(*(end - start)[1::-1]) == pytest.approx(math.atan2(math.sin(phi),
+                                                                         math.cos(phi)))
+    assert (mark["scale"]["x"], mark["scale"]["y"]) == (scene.MARK_SHAFT, scene.MARK_HEAD)
+    for bearing in ("left", "right"):
+        for ring in ("outer_ring", "inner_ring"):
+            (m,) = by_ns[f"{bearing}/{ring}"]
+            assert m["scale"]["x"] == scene.RING_LINE and len(m["points"]) == \
+                scene.CIRCLE_POINTS + 1
+            assert np.allclose(m["points"][0], m["points"][-1])          # a closed circle
+        (orbit,) = by_ns[f"{bearing}/orbit"]
+        assert orbit["scale"]["x"] == scene.ORBIT_LINE
+        stride = cfg.sampling.rate / scene.ORBIT_POINT_RATE
+        assert len(orbit["points"]) == round(scene.ORBIT_SECONDS * cfg.sampling.rate / stride)
+    sizes = {mk["id"]: mk["scale"]["x"] for mk in by_ns["defect"]}
+    assert sizes[0] == 4e-3                                   # larger than the least size
+    assert sizes[1] == scene.DEFECT_MIN * b.ball_diameter     # 0.2 mm: drawn at the least
+    assert sizes[2] == scene.BALL_DEFECT * b.ball_diameter    # around its ball
+    assert all(c == pytest.approx(1.0) for mk in array.fields["markers"][1:]
+               for c in [mk["color"]["a"]])

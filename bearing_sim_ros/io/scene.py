@@ -48,11 +48,25 @@ CIRCLE_POINTS = 72      # points of a ring's line strip
 ARROW, CYLINDER, SPHERE, LINE_STRIP, SPHERE_LIST = 0, 3, 2, 4, 7
 ADD, DELETEALL = 0, 3
 
-_STEEL = (0.62, 0.64, 0.68, 1.0)
-_RING = (0.35, 0.55, 0.85, 1.0)
-_BALL = (0.85, 0.85, 0.88, 1.0)
-_RED = (0.9, 0.1, 0.1, 1.0)
-_ORBIT = (0.1, 0.75, 0.3, 1.0)
+#: Sizes the markers draw with (m), beside the geometry's own: line widths, the
+#: shaft's reach past the outermost part, the shaft mark, and a defect's least size.
+RING_LINE = 2e-3            # width of the race circles
+ORBIT_LINE = 1e-3           # width of the orbit lines
+SHAFT_REACH = 1.0           # pitch diameters the shaft reaches past the outermost part
+MARK_LENGTH = 0.45          # the shaft mark's length, in disk diameters
+MARK_GAP = 1e-3             # the mark stands this far off the disk's face
+MARK_SHAFT, MARK_HEAD = 0.01, 0.02     # arrow shaft and head diameters
+DEFECT_MIN = 0.25           # a race defect is drawn at least this many ball diameters
+BALL_DEFECT = 1.1           # a defective ball's marker, in ball diameters (around the ball)
+
+
+def _hex(code: str) -> tuple:
+    """(r, g, b, a) in 0..1 from ``#rrggbb`` (opaque)."""
+    return tuple(int(code[k:k + 2], 16) / 255.0 for k in (1, 3, 5)) + (1.0,)
+
+
+_STEEL, _DISK, _MARK = _hex("#9ea3ad"), _hex("#737885"), _hex("#f2bf1a")
+_RING, _BALL, _RED, _ORBIT = _hex("#598cd9"), _hex("#d9d9e0"), _hex("#e61a1a"), _hex("#1abf4d")
 _IDENTITY = (0.0, 0.0, 0.0, 1.0)
 
 
@@ -156,8 +170,9 @@ class MarkerStream:
         phic = float(block.channels["cage/angle"][-1])
         # Every array starts by clearing the last: a defect removed at runtime leaves no
         # stale marker behind.
-        lo = min(0.0, g.disk_position - 0.5 * g.disk_width) - b.pitch_diameter
-        hi = max(g.bearing_span, g.disk_position + 0.5 * g.disk_width) + b.pitch_diameter
+        reach = SHAFT_REACH * b.pitch_diameter
+        lo = min(0.0, g.disk_position - 0.5 * g.disk_width) - reach
+        hi = max(g.bearing_span, g.disk_position + 0.5 * g.disk_width) + reach
         out = [
             _marker(RIG_FRAME, t, "", ARROW, action=DELETEALL),
             _marker("left_bearing", t, "shaft", CYLINDER, position=(0.0, 0.0, 0.5 * (lo + hi)),
@@ -166,12 +181,12 @@ class MarkerStream:
         disk = block.channels["disk/displacement"][-1] * scale
         out.append(_marker("disk", t, "disk", CYLINDER, position=(disk[0], disk[1], 0.0),
                            scale=(g.disk_diameter, g.disk_diameter, g.disk_width),
-                           color=(0.45, 0.47, 0.52, 1.0)))
+                           color=_DISK))
         # The arrow on the disk's face points along the shaft angle: it shows the turning.
-        r = 0.45 * g.disk_diameter
-        face = 0.5 * g.disk_width + 1e-3
-        out.append(_marker("disk", t, "shaft_mark", ARROW, scale=(0.01, 0.02, 0.02),
-                           color=(0.95, 0.75, 0.1, 1.0),
+        r = MARK_LENGTH * g.disk_diameter
+        face = 0.5 * g.disk_width + MARK_GAP
+        out.append(_marker("disk", t, "shaft_mark", ARROW, scale=(MARK_SHAFT, MARK_HEAD, 0.0),
+                           color=_MARK,
                            points=[(disk[0], disk[1], face),
                                    (disk[0] + r * math.cos(phi), disk[1] + r * math.sin(phi),
                                     face)]))
@@ -189,9 +204,9 @@ class MarkerStream:
             centre = path.mean(axis=0) if len(path) else journal
             jx, jy = (journal - centre) * scale
             out.append(_marker(frame, t, f"{bearing}/outer_ring", LINE_STRIP,
-                               scale=(0.002, 0.0, 0.0), color=_RING, points=_circle(r_out)))
+                               scale=(RING_LINE, 0.0, 0.0), color=_RING, points=_circle(r_out)))
             out.append(_marker(frame, t, f"{bearing}/inner_ring", LINE_STRIP,
-                               scale=(0.002, 0.0, 0.0), color=_RING,
+                               scale=(RING_LINE, 0.0, 0.0), color=_RING,
                                points=_circle(r_in, jx, jy)))
             colors = [_BALL] * b.ball_count
             for f in faults:
@@ -204,12 +219,12 @@ class MarkerStream:
             if len(path):
                 orbit[:, :2] = (path - centre) * scale
             out.append(_marker(frame, t, f"{bearing}/orbit", LINE_STRIP,
-                               scale=(0.001, 0.0, 0.0), color=_ORBIT, points=orbit))
+                               scale=(ORBIT_LINE, 0.0, 0.0), color=_ORBIT, points=orbit))
             for k, f in enumerate(faults):
                 d = f.defect
                 if d.bearing != bearing:
                     continue
-                size = max(d.diameter, 0.25 * b.ball_diameter)
+                size = max(d.diameter, DEFECT_MIN * b.ball_diameter)
                 if d.kind == "inner":
                     a = phi + d.start_angle
                     where = (jx + r_in * math.cos(a), jy + r_in * math.sin(a), 0.0)
@@ -218,7 +233,7 @@ class MarkerStream:
                              0.0)
                 else:
                     where = tuple(balls[d.ball_index])
-                    size = 1.1 * b.ball_diameter
+                    size = BALL_DEFECT * b.ball_diameter
                 out.append(_marker(frame, t, "defect", SPHERE, position=where,
                                    scale=(size,) * 3, color=_RED, marker_id=k))
         return out
