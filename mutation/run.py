@@ -479,9 +479,10 @@ def write_report() -> None:
              "\"Survivors re-run\": the module's survivors were run again (`--retest`) against",
              "tests added after its full run. Equivalent mutants that the list names before",
              "the run are recorded without being run (\"not run\"; `--all` runs them).", "",
+             "<!-- table: docs/testing.md includes what lies between these two lines -->",
              "| module | mutants | killed | survived | equivalent | incompetent | kill rate "
              "| target | tests' time | run time |", "|---|---|---|---|---|---|---|---|---|---|"]
-    detail = []
+    detail = ["<!-- end of table -->"]
     for r in records:
         s = summarize(r, equivalents)
         c = s["counts"]

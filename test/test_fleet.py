@@ -122,7 +122,7 @@ def test_fleet_edges(tmp_path):
         fleet(PAPER, count=-1)
     assert fleet(PAPER, faults=[{"seed": 0}])[0].seed == 0       # 0 is a seed
     for bad in (True, -1, "3", 1.5):
-        with pytest.raises(FleetError, match="seed = "):
+        with pytest.raises(FleetError, match=r"\(rig0\): seed = .*: must be an integer >= 0"):
             fleet(PAPER, faults=[{"seed": bad}])
     with pytest.raises(FleetError, match="fleet file .*missing.yaml"):
         fleet(PAPER, faults=tmp_path / "missing.yaml")

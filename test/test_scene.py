@@ -346,3 +346,115 @@ def test_the_drawn_sizes_follow_the_geometry():
     assert sizes[2] == scene.BALL_DEFECT * b.ball_diameter    # around its ball
     assert all(c == pytest.approx(1.0) for mk in array.fields["markers"][1:]
                for c in [mk["color"]["a"]])
+
+
+def test_marker_types_and_actions_are_visualization_msgs_own():
+    from visualization_msgs.msg import Marker
+
+    assert (scene.ARROW, scene.CYLINDER, scene.SPHERE, scene.LINE_STRIP,
+            scene.SPHERE_LIST) == (Marker.ARROW, Marker.CYLINDER, Marker.SPHERE,
+                                   Marker.LINE_STRIP, Marker.SPHERE_LIST)
+    assert (scene.ADD, scene.DELETEALL) == (Marker.ADD, Marker.DELETEALL)
+
+
+def test_colours_read_as_written():
+    assert scene._hex("#e61a1a") == (230 / 255, 26 / 255, 26 / 255, 1.0)
+    assert scene._hex("#00ff80") == (0.0, 1.0, 128 / 255, 1.0)
+
+
+def test_every_marker_is_plain_and_lasts_until_replaced():
+    """Poses unrotated in their frames, points in the frame's z = 0 plane, forever, not
+    frame-locked, no texture or mesh: what RViz and Foxglove need to draw them as meant."""
+    cfg, runs = _marker_runs(0.25, geometry__disk_position=-0.1, fault__type="outer",
+                             fault__additional=("inner left 2e-4", "ball right 6e-4 ball=1"))
+    g, b = cfg.geometry, cfg.bearing
+    block, truth, array, by_ns = runs[-1]
+    clear, *markers = array.fields["markers"]
+    assert clear["action"] == scene.DELETEALL and clear["ns"] == ""
+    for mk in markers:
+        assert mk["action"] == scene.ADD
+        assert mk["pose"]["orientation"] == {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}, mk["ns"]
+        assert mk["lifetime"] == {"sec": 0, "nanosec": 0} and mk["frame_locked"] is False
+        assert mk["texture"] == {"header": {"stamp": {"sec": 0, "nanosec": 0}, "frame_id": ""},
+                                 "format": "", "data": b""}
+        assert mk["mesh_file"] == {"filename": "", "data": b""}
+        assert mk["mesh_use_embedded_materials"] is False and mk["uv_coordinates"] == []
+        assert mk["id"] == (mk["id"] if mk["ns"] == "defect" else 0)
+        if mk["type"] in (scene.LINE_STRIP, scene.SPHERE_LIST):
+            assert mk["pose"]["position"] == {"x": 0.0, "y": 0.0, "z": 0.0}, mk["ns"]
+            assert np.all(mk["points"][:, 2] == 0.0), mk["ns"]
+            assert (mk["scale"]["y"], mk["scale"]["z"]) == ((0.0, 0.0) if mk["type"] ==
+                                                            scene.LINE_STRIP else
+                                                            (b.ball_diameter,) * 2)
+        elif mk["type"] == scene.SPHERE:
+            assert mk["pose"]["position"]["z"] == 0.0
+        else:
+            assert mk["points"].shape[1] == 3
+    (shaft,) = by_ns["shaft"]
+    assert (shaft["pose"]["position"]["x"], shaft["pose"]["position"]["y"]) == (0.0, 0.0)
+    # The disk overhangs the left bearing: the shaft reaches past it.
+    reach = scene.SHAFT_REACH * b.pitch_diameter
+    lo, hi = -0.1 - 0.5 * g.disk_width - reach, g.bearing_span + reach
+    assert shaft["pose"]["position"]["z"] == pytest.approx(0.5 * (lo + hi))
+    assert shaft["scale"]["z"] == pytest.approx(hi - lo)
+    (disk,) = by_ns["disk"]
+    assert disk["pose"]["position"]["z"] == 0.0
+    (mark,) = by_ns["shaft_mark"]
+    assert mark["scale"]["z"] == 0.0                  # the viewer's default head length
+    # The circles start at angle 0 and turn counter-clockwise, like the angles.
+    (ring,) = by_ns["right/outer_ring"]
+    angles = np.unwrap(np.arctan2(ring["points"][:, 1], ring["points"][:, 0]))
+    assert np.allclose(angles, np.linspace(0, 2 * np.pi, scene.CIRCLE_POINTS + 1))
+    assert np.allclose(np.hypot(ring["points"][:, 0], ring["points"][:, 1]),
+                       0.5 * (b.pitch_diameter + b.ball_diameter))
+    assert scene.tf_static(cfg).fields["transforms"][0]["header"]["stamp"] == {"sec": 0,
+                                                                               "nanosec": 0}
+
+
+def test_the_drawing_sizes_are_the_documented_ones():
+    """docs/ros-integration.md states the drawing sizes; scene.py must use those."""
+    from conftest import ROOT
+
+    text = (ROOT / "docs" / "ros-integration.md").read_text()
+    stated = dict(re.findall(r"^\| `(\w+)` \| ([-0-9.e]+) \|", text, flags=re.M))
+    names = ("RING_LINE", "ORBIT_LINE", "SHAFT_REACH", "MARK_LENGTH", "MARK_GAP", "MARK_SHAFT",
+             "MARK_HEAD", "DEFECT_MIN", "BALL_DEFECT", "CIRCLE_POINTS", "ORBIT_SECONDS",
+             "ORBIT_POINT_RATE", "MARKER_RATE")
+    for name in names:
+        assert float(stated[name]) == getattr(scene, name), name
+
+
+def test_markers_off_by_default_and_on_again_start_a_fresh_orbit():
+    cfg = paper_config(sampling__block_rate=48.0)       # 1000-sample blocks: not 24-aligned
+    stream = scene.MarkerStream(cfg)
+    assert not stream.enabled
+    rig = Rig(cfg)
+    blocks = [rig.session.advance() for _ in range(12)]
+    truth = rig.session.ground_truth()
+    assert all(stream.messages(b, truth) == [] for b in blocks[:3])
+    stream.set_enabled(True)
+    stream.set_enabled(True)                            # on twice: nothing to clear
+    got = [stream.messages(b, truth) for b in blocks[3:10]]
+    assert all(m == [] or m[0].fields["markers"][0]["action"] == scene.DELETEALL and
+               len(m[0].fields["markers"]) > 1 for m in got)
+    # Every stride-th sample by global index, whatever the block edges.
+    disp = np.concatenate([b.channels["right/displacement"] for b in blocks[3:10]])
+    stride = round(cfg.sampling.rate / scene.ORBIT_POINT_RATE)
+    start = blocks[3].start
+    want = disp[(-start) % stride::stride]
+    assert np.array_equal(np.asarray(stream._paths["right"]), want)
+    stream.set_enabled(False)
+    (clear,) = stream.messages(blocks[10], truth)
+    assert [m["action"] for m in clear.fields["markers"]] == [scene.DELETEALL]
+    stream.set_enabled(True)
+    stream.messages(blocks[11], truth)
+    assert len(stream._paths["right"]) == len(range((-blocks[11].start) % stride, 1000, stride))
+
+
+def test_a_block_carries_markers_when_it_holds_the_sample_even_as_its_last():
+    stream = scene.MarkerStream(paper_config(markers=True))
+    period = 9600
+    assert stream.due(period - 959, 960)          # the multiple is the block's last sample
+    assert not stream.due(period - 960, 960)      # it ends just before it
+    assert stream.due(period, 960) and stream.due(0, 1)
+    assert not stream.due(period + 1, 960 * 9)
