@@ -64,6 +64,12 @@ def _seq_t0(msgs):
     return np.array([h.seq for h in heads]), np.array([h.t0 for h in heads])
 
 
+def drain(spin, rec, topic):
+    """Spin until ``topic`` has been quiet for a while (what was sent has arrived)."""
+    while _quiet(spin, rec, topic, bound(0.3)):
+        pass
+
+
 def _quiet(spin, rec, topic, seconds):
     """Spin ``seconds`` and return how many ``topic`` messages came meanwhile."""
     before = len(rec[topic])
@@ -77,7 +83,7 @@ def _quiet(spin, rec, topic, seconds):
 
 def test_configure_activate_deactivate_activate_streams_without_gap_or_jump(tmp_path):
     accel = "/bearing_sim/right/accel"
-    with managed_rig(real_time_factor=4.0) as (rig, srv, rec, spin):
+    with managed_rig(real_time_factor=1.0) as (rig, srv, rec, spin):
         assert srv.get() == "unconfigured"
         assert "configure" in srv.transitions()
         assert _quiet(spin, rec, accel, 0.3) == 0           # nothing before configure
@@ -98,23 +104,24 @@ def test_configure_activate_deactivate_activate_streams_without_gap_or_jump(tmp_
         spin(lambda: len(rec[accel]) >= 30)
         assert srv.set(Transition.TRANSITION_DEACTIVATE)
         assert srv.get() == "inactive"
-        # What was published before the call drains; then nothing comes.
-        _quiet(spin, rec, accel, 0.3)
-        stopped_at = len(rec[accel])
-        assert _quiet(spin, rec, accel, 0.5) == 0
-        assert rig.session.seq == stopped_at                # the state waits at the next block
+        stopped_at = rig.session.seq                # the next block, kept
+        time.sleep(0.3)                             # inactive time must not leap or burst
+        assert rig.session.seq == stopped_at        # nothing was stepped while inactive
+        drain(spin, rec, accel)
+        assert len(rec[accel]) == stopped_at        # and everything stepped was published
 
-        time.sleep(0.3)                                     # inactive time must not leap
         assert srv.set(Transition.TRANSITION_ACTIVATE)
+        # Pacing restarts from the kept sample at the activation: no catch-up burst.
+        spin(lambda: rig._anchor_wall is not None)
+        assert rig._anchor_sample == stopped_at * N
         spin(lambda: len(rec[accel]) >= stopped_at + 30)
         assert srv.set(Transition.TRANSITION_DEACTIVATE)
-        _quiet(spin, rec, accel, 0.3)
+        drain(spin, rec, accel)
 
         seq, t0 = _seq_t0(rec[accel])
         assert np.array_equal(seq, np.arange(len(seq)))     # no gap, no repeat
         assert np.array_equal(t0, (seq * N) / FS)           # and no jump in time
-        # Pacing was re-anchored: the first blocks after activation were not a burst.
-        assert rig.re_anchors == 0
+        assert len(seq) == rig.session.seq
 
         assert srv.set(Transition.TRANSITION_CLEANUP)
         assert srv.get() == "unconfigured"
