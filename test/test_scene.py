@@ -371,6 +371,7 @@ def test_every_marker_is_plain_and_lasts_until_replaced():
     block, truth, array, by_ns = runs[-1]
     clear, *markers = array.fields["markers"]
     assert clear["action"] == scene.DELETEALL and clear["ns"] == ""
+    assert clear["points"].shape == (0, 3)
     for mk in markers:
         assert mk["action"] == scene.ADD
         assert mk["pose"]["orientation"] == {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}, mk["ns"]
@@ -388,8 +389,11 @@ def test_every_marker_is_plain_and_lasts_until_replaced():
                                                             (b.ball_diameter,) * 2)
         elif mk["type"] == scene.SPHERE:
             assert mk["pose"]["position"]["z"] == 0.0
+            assert mk["points"].shape == (0, 3)
+        elif mk["type"] == scene.CYLINDER:
+            assert mk["points"].shape == (0, 3)         # a shape, placed by its pose only
         else:
-            assert mk["points"].shape[1] == 3
+            assert mk["points"].shape == (2, 3)         # the arrow: from and to
     (shaft,) = by_ns["shaft"]
     assert (shaft["pose"]["position"]["x"], shaft["pose"]["position"]["y"]) == (0.0, 0.0)
     # The disk overhangs the left bearing: the shaft reaches past it.
