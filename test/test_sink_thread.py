@@ -202,3 +202,37 @@ def test_a_batching_sink_wakes_its_writer_once_per_batch_and_loses_nothing():
     sink.close()
     assert [c[1] for c in inner.calls if c[0] == "write"] == list(range(8))
     assert inner.closed
+
+
+def test_the_queue_holds_max_blocks_in_batches_on_a_daemon_thread():
+    for kw, size, batch in (({}, 20, 1), ({"batch": 5}, 4, 5), ({"batch": 3}, 6, 3),
+                            ({"batch": 0}, 20, 1), ({"max_blocks": 3, "batch": 5}, 1, 5)):
+        s = ThreadedSink(Calls(), **kw)
+        try:
+            assert (s._queue.maxsize, s.batch) == (size, batch), kw
+            assert isinstance(s._queue.maxsize, int)
+            assert s._thread.daemon                  # never keeps a dying process alive
+            assert (s.waits, s.high_water) == (0, 0)
+        finally:
+            s.close()
+
+
+def test_naming_the_os_thread_shows_in_proc_and_is_harmless_where_it_cannot(monkeypatch):
+    import ctypes
+
+    from bearing_sim_ros.io import sink_thread
+
+    seen = {}
+
+    def run():
+        sink_thread.name_os_thread("a-very-long-thread-name")
+        seen["comm"] = open(f"/proc/self/task/{threading.get_native_id()}/comm").read().strip()
+    t = threading.Thread(target=run)
+    t.start()
+    t.join()
+    assert seen["comm"] == "a-very-long-thr"           # the kernel's 15 bytes
+    for problem in (OSError("no libc"), AttributeError("no prctl")):
+        def broken(*a, problem=problem):
+            raise problem
+        monkeypatch.setattr(ctypes, "CDLL", broken)
+        sink_thread.name_os_thread("x")                 # nothing raised
