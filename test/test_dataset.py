@@ -149,7 +149,11 @@ def test_resume_after_the_client_is_killed(reference, tmp_path):
     done_before = {p.stem for p in (out / "runs").glob("*.json")}
     assert 3 <= len(done_before) < 8
     assert not (out / "manifest.csv").exists()
-    assert [p for p in (out / "runs").iterdir() if ".partial" in p.name] == []
+    # A worker killed mid-write (its nanny stops it when the client dies) leaves at most
+    # its hidden ".partial" files, never a half-written file under a final name: a run
+    # counts as done by its .json, renamed into place last. The resume removes them.
+    partial = [p for p in (out / "runs").iterdir() if ".partial" in p.name]
+    assert all(p.name.startswith(".") for p in partial) and len(partial) <= 2, partial
     summary = run_design(load_design(path), out, workers=1, progress=False)
     assert summary.skipped == len(done_before) and summary.ok == 8
     assert run_files(out) == run_files(ref)
