@@ -21,7 +21,6 @@ import time
 from pathlib import Path
 
 import numpy as np
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
@@ -34,7 +33,7 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import Float64
 from visualization_msgs.msg import MarkerArray
 
-from ..config import Config, ConfigError, KNOWN_KEYS, from_flat
+from ..config import Config, KNOWN_KEYS, from_flat
 from ..io import messages
 from ..io.recorder import (BagRecorder, RecorderError, RecordingSink, check_record_path,
                            path_under_root, recording_metadata, static_messages)
@@ -142,25 +141,29 @@ class RigNodeCore:
         self.record_root = Path(config.rig.record_root or os.getcwd()).resolve()
         self._window = (self._wall(), self.session.time)
 
+    @staticmethod
+    def _publisher_options() -> dict:
+        """Every rig publisher's options: the standard QoS overrides, no event handlers.
+
+        No QoS event handlers: each one is a waitable that rclpy adds to the wait set
+        on every spin, which made the executor the node's largest cost. A subscriber
+        with incompatible QoS still warns on its own side.
+        """
+        return {"qos_overriding_options": QoSOverridingOptions.with_default_policies(),
+                "event_callbacks": PublisherEventCallbacks(use_default_callbacks=False)}
+
     def _make_publisher(self, kind, topic, qos=None):
         """A publisher (the lifecycle node makes its data publishers managed ones)."""
-        # No QoS event handlers: each one is a waitable that rclpy adds to the wait
-        # set on every spin, which made the executor the node's largest cost. A
-        # subscriber with incompatible QoS still warns on its own side.
-        return self.create_publisher(
-            kind, topic, qos or PUBLISHER_QOS,
-            qos_overriding_options=QoSOverridingOptions.with_default_policies(),
-            event_callbacks=PublisherEventCallbacks(use_default_callbacks=False))
+        return self.create_publisher(kind, topic, qos or PUBLISHER_QOS,
+                                     **self._publisher_options())
 
     def _open_interfaces(self) -> None:
         """Publishers, the speed command subscription and the 1 Hz diagnostics."""
         self._pubs = {topic: self._make_publisher(MSG_CLASSES[kind], f"~/{topic}")
                       for topic, kind in messages.TOPICS.items()}
         self._pubs["markers"] = self._make_publisher(MarkerArray, "~/markers")
-        self._pubs["/diagnostics"] = Node.create_publisher(
-            self, DiagnosticArray, "/diagnostics", PUBLISHER_QOS,
-            qos_overriding_options=QoSOverridingOptions.with_default_policies(),
-            event_callbacks=PublisherEventCallbacks(use_default_callbacks=False))
+        self._pubs["/diagnostics"] = Node.create_publisher(      # unmanaged: always reports
+            self, DiagnosticArray, "/diagnostics", PUBLISHER_QOS, **self._publisher_options())
         if self.config.rig.publish_clock:
             self._pubs["/clock"] = self._make_publisher(ClockMsg, "/clock")
         self._publish_tf_static()

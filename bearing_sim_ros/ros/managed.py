@@ -38,7 +38,7 @@ from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackRet
 
 from ..config import Config, ConfigError, from_flat
 from ..physics.params import ParameterError
-from .core import RigNodeCore, check_params_files
+from .core import PUBLISHER_QOS, RigNodeCore, check_params_files
 from .lifecycle import serve
 from .parameters import declare_all
 
@@ -71,14 +71,8 @@ class BearingSimLifecycleNode(RigNodeCore, LifecycleNode):
         self.get_logger().info("unconfigured; configure, then activate, to stream")
 
     def _make_publisher(self, kind, topic, qos=None):
-        from rclpy.event_handler import PublisherEventCallbacks
-        from rclpy.qos_overriding_options import QoSOverridingOptions
-
-        from .core import PUBLISHER_QOS
-        return self.create_lifecycle_publisher(
-            kind, topic, qos or PUBLISHER_QOS,
-            qos_overriding_options=QoSOverridingOptions.with_default_policies(),
-            event_callbacks=PublisherEventCallbacks(use_default_callbacks=False))
+        return self.create_lifecycle_publisher(kind, topic, qos or PUBLISHER_QOS,
+                                               **self._publisher_options())
 
     # -- transitions --------------------------------------------------------------------
 
