@@ -19,6 +19,7 @@ on the JIT, and only its start-up is slower (``make aot``, which ``make run``,
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
 import os
 import sys
@@ -45,6 +46,52 @@ def built(module_name: str) -> Path | None:
     return twin_path(module_name, importlib.import_module(module_name).__file__)
 
 
+#: The JIT options that change the generated code and that pycc must be given too.
+CODE_OPTIONS = ("error_model", "boundscheck")
+#: Options that do not: ``inline`` is the callee's, which pycc honours as the JIT does.
+OTHER_OPTIONS = ("cache", "inline")
+
+
+def _flag_options(entry: dict, seen: dict, name: str) -> dict:
+    """The code options of one entry point, which must agree with the module's others."""
+    unknown = sorted(set(entry) - set(CODE_OPTIONS) - set(OTHER_OPTIONS))
+    if unknown:
+        raise ValueError(f"{name}: option {unknown[0]!r} is not passed to pycc (only "
+                         f"{', '.join(CODE_OPTIONS)} are); the twin would differ from the JIT")
+    mine = {k: v for k, v in entry.items() if k in CODE_OPTIONS}
+    if seen and mine != seen:
+        raise ValueError(f"{name}: options {mine} differ from the module's other entry "
+                         f"points' {seen}; pycc builds a module with one set")
+    return mine
+
+
+@contextlib.contextmanager
+def _entry_flags(options: dict):
+    """Compile pycc's exports with the JIT's options.
+
+    pycc builds every export with default flags, whose ``error_model='python'``
+    checks each division for zero and so keeps the compiler from vectorising
+    the loops (the kernel ran some 25 % slower than its JIT). Its compiler
+    module makes its flags from ``Flags()``; for the build, that name gives
+    flags with these options set.
+    """
+    from numba.pycc import compiler
+
+    base = compiler.Flags
+
+    class EntryFlags(base):
+        def __init__(self, *args, **kw):
+            super().__init__(*args, **kw)
+            for key, value in options.items():
+                setattr(self, key, value)
+
+    compiler.Flags = EntryFlags
+    try:
+        yield
+    finally:
+        compiler.Flags = base
+
+
 def build(module_name: str) -> Path:
     """Compile the twin of ``module_name``'s entry points; returns its path."""
     with warnings.catch_warnings():
@@ -61,14 +108,16 @@ def build(module_name: str) -> Path:
     import llvmlite.binding as llvm
 
     cc.target_cpu = llvm.get_host_cpu_name()     # what numba's JIT targets here too
+    options = {}
     for func, signature in ENTRY_POINTS[module_name].items():
         deferred = getattr(module, func)
         if not isinstance(deferred, _Deferred):
             raise TypeError(f"{module_name}.{func} is not a lazy_njit function")
+        options = _flag_options(deferred.options, options, f"{module_name}.{func}")
         cc.export(func, signature)(deferred.py_func)
     # Compile in a scratch folder and move the result in whole: a reader never sees a
     # half-written extension, and a failed build leaves nothing behind.
-    with tempfile.TemporaryDirectory(dir=folder) as scratch:
+    with tempfile.TemporaryDirectory(dir=folder) as scratch, _entry_flags(options):
         cc.output_dir = scratch
         cc.compile()
         made = [p for p in Path(scratch).iterdir() if p.name.startswith(name + ".")]

@@ -46,14 +46,27 @@ ENTRY_POINTS = {
         "advance": "i8(f8[::1], f8[::1], f8[::1], f8, f8[::1], f8[::1], f8[::1], f8[::1], "
                    "f8[::1], i8, f8[::1], f8[::1], i8[::1], i8[::1], f8[::1], f8[::1], "
                    "f8[::1], f8[::1], f8[::1], f8[::1], f8, f8[:, ::1], f8[:, :, ::1], "
-                   "f8[:, ::1])",
+                   "i8[::1], f8[:, ::1])",
         "rhs_forces": "UniTuple(f8[::1], 2)(f8[::1], f8, f8, f8, f8, f8[::1], i8, f8[::1], "
                       "f8[::1], f8[::1], f8[::1])",
+    },
+    "bearing_sim_ros.physics.path": {
+        "_transmit": "void(f8[:, ::1], f8[:, :, ::1], i8[::1], i8[:, ::1], f8[::1], f8[::1], "
+                     "f8, f8, f8, f8, f8, f8, f8[::1], f8[:, ::1], f8[:, ::1], "
+                     "f8[:, :, :, ::1], f8[:, :, ::1], f8[:, ::1])",
+    },
+    "bearing_sim_ros.physics.background": {
+        "_lines": "void(i8, f8[:, ::1], f8, f8[:, :, ::1], f8[:, ::1], i8, f8[:, :, ::1], "
+                  "f8[::1], f8[:, ::1], f8, f8[:, ::1], f8[:, ::1], f8, f8, f8[:, ::1])",
     },
     "bearing_sim_ros.io.filters": {
         "_sosfilt": "void(f8[:, ::1], f8[:, ::1], f8[:, :, ::1], f8[:, ::1])",
     },
 }
+
+#: How ``aot.py`` builds a twin; raised when that changes, so that twins built the old
+#: way are rebuilt (2: the entry points' own options, ``error_model`` above all, apply).
+AOT_BUILD = 2
 
 #: Set (to anything) to ignore the ahead-of-time builds and JIT-compile everything.
 NO_AOT = "BEARING_SIM_NO_AOT"
@@ -157,6 +170,7 @@ def source_key(path) -> str:
     h = hashlib.sha256(Path(path).read_bytes())
     h.update(f"numpy {np.__version__.split('.')[0]}; {sys.implementation.cache_tag}".encode())
     h.update(cpu_identity().encode())
+    h.update(f"build {AOT_BUILD}".encode())
     return h.hexdigest()[:16]
 
 

@@ -52,6 +52,8 @@ CHANNELS = {
     "shaft/speed": ((23,), "rad/s"),
     "cage/angle": ((24,), "rad"),
 }
+assert all(cols == tuple(range(cols[0], cols[-1] + 1)) for cols, _ in CHANNELS.values()), \
+    "a channel's columns must be adjacent: a Block holds them as one slice of the rows"
 BEARING_NAMES = ("left", "right")
 #: Every channel of a Block, in a fixed order.
 OUTPUT_CHANNELS = tuple(CHANNELS) + ("left/accel", "right/accel")
@@ -203,6 +205,7 @@ class Session:
                                   self._rngs)
         nb = config.bearing.ball_count
         self._no_balls = np.empty((0, kernel.N_BALL_ROWS, nb))
+        self._no_hits = np.empty(0, dtype=np.int64)
         self._no_depths = np.empty((0, 0))
         self._path = (TransmissionPath(config.path, config.bearing, self.sim_rate)
                       if config.path.enabled else None)
@@ -396,7 +399,7 @@ class Session:
                        np.zeros(1), self.model.params, self.model.ball_count,
                        self.model.ball_cos, self.model.ball_sin, *self._table.columns,
                        self.config.sampling.max_step, np.empty((1, kernel.N_OUT)),
-                       self._no_balls, self._no_depths)
+                       self._no_balls, self._no_hits, self._no_depths)
         return time.perf_counter() - start
 
     def advance(self, n_samples: int | None = None) -> Block:
@@ -409,15 +412,18 @@ class Session:
         w, acc = self.ramp.profile(self.sample * k, m)
         wc, accc = self._cage_speed(w, acc, m)
         out = np.empty((m, kernel.N_OUT))
-        balls = (np.empty((m, kernel.N_BALL_ROWS, self.model.ball_count)) if self._path
-                 else self._no_balls)
+        if self._path is not None:
+            balls = np.empty((m, kernel.N_BALL_ROWS, self.model.ball_count))
+            hits = np.empty(m, dtype=np.int64)
+        else:
+            balls, hits = self._no_balls, self._no_hits
         latitude = self._contact.latitude.copy() if self._contact else None
         before = (self.state.copy(), self.angles.copy(), self._phase.copy(), self._slip)
         steps = kernel.advance(
             self.state, self.angles, self._phase, float(self.sim_rate), w, acc, wc, accc,
             self.model.params, self.model.ball_count, self.model.ball_cos,
             self.model.ball_sin, *self._table.columns, self.config.sampling.max_step, out,
-            balls, self._depths(m))
+            balls, hits, self._depths(m))
         if not (np.all(np.isfinite(self.state))
                 and np.max(np.abs(self.state[:6])) < self.DISPLACEMENT_LIMIT):
             self.state, self.angles, self._phase, self._slip = before
@@ -428,9 +434,11 @@ class Session:
                 f"(|x| > {self.DISPLACEMENT_LIMIT} m or non-finite); state restored")
         self.steps += steps
         sampled = out[::k] if k > 1 else out
-        channels = {name: sampled[:, cols[0]] if len(cols) == 1 else sampled[:, list(cols)]
-                    for name, (cols, _) in CHANNELS.items()}
-        true_acc = self._at_sensors(out, balls, k)
+        # Views of the rows, not copies: a channel's columns are adjacent (copying them
+        # out of the rows took a tenth of a realistic session's time).
+        channels = {name: sampled[:, cols[0]] if len(cols) == 1
+                    else sampled[:, cols[0]:cols[-1] + 1] for name, (cols, _) in CHANNELS.items()}
+        true_acc = self._at_sensors(out, balls, hits, k)
         measured = self._accel.measure(true_acc)
         channels["left/accel"] = measured[:, 0:2]
         channels["right/accel"] = measured[:, 2:4]
@@ -449,7 +457,8 @@ class Session:
         depths[:, self._contact_rows] = self._contact.depths(m)
         return depths
 
-    def _at_sensors(self, out: np.ndarray, balls: np.ndarray, k: int) -> np.ndarray:
+    def _at_sensors(self, out: np.ndarray, balls: np.ndarray, hits: np.ndarray,
+                    k: int) -> np.ndarray:
         """What the accelerometers feel (m, 4) in m/s^2: left x, y; right x, y.
 
         The journals' own acceleration, or with the transmission path the housing's
@@ -462,7 +471,7 @@ class Session:
             m = out.shape[0]
             extra = (self._background.forces(start, m) if self._background is not None
                      else np.zeros((m, 2 * len(BEARING_NAMES))))
-            true_acc = self._path.transmit_all(out, balls, extra)
+            true_acc = self._path.transmit_all(out, balls, extra, hits)
         if self._background is not None and self.config.background.has_lines:
             true_acc += self._background.lines(start, out)
         return true_acc

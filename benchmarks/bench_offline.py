@@ -1,7 +1,7 @@
 """Offline speed of the paper case, against a naive transcription, in one run.
 
     .venv/bin/python benchmarks/bench_offline.py [--seconds 10]
-    .venv/bin/python benchmarks/bench_offline.py --against REV [--rounds 3] [--realism]
+    .venv/bin/python benchmarks/bench_offline.py --against REV [--rounds 3] [--realism] [--jit]
 
 Prints:
   * real-time factor of the paper case (48 kHz, all channels, one core);
@@ -180,9 +180,13 @@ Session(load_config({config!r}, {overrides!r})).advance(); print(time.perf_count
 """
 
 
+#: Set by ``--jit``: every tree runs on numba's JIT, its ahead-of-time twins ignored.
+JIT_ONLY = {}
+
+
 def _in_tree(tree: Path, args: list[str], **kw) -> subprocess.CompletedProcess:
     """Run Python with ``tree`` first on the path (and as cwd, which would shadow it)."""
-    env = dict(os.environ, PYTHONPATH=str(tree))
+    env = dict(os.environ, PYTHONPATH=str(tree), **JIT_ONLY)
     return subprocess.run([sys.executable, *args], cwd=tree, env=env, capture_output=True,
                           text=True, check=True, **kw)
 
@@ -211,6 +215,14 @@ def against(rev: str, rounds: int, seconds: float, realism: bool = False) -> Non
     with revision_tree(rev) as (other, label):
         trees = {"this tree": ROOT, label: other}
         ours = realism_overrides() if realism else {}
+        if not JIT_ONLY:
+            # Each tree as `make` runs it: with its ahead-of-time twins built (a tree
+            # without them, or whose build fails, runs on the JIT, as it would there).
+            for tree in trees.values():
+                if (tree / "bearing_sim_ros" / "aot.py").is_file():
+                    subprocess.run([sys.executable, "-m", "bearing_sim_ros.aot"], cwd=tree,
+                                   env=dict(os.environ, PYTHONPATH=str(tree)),
+                                   capture_output=True)
         for name, tree in trees.items():   # compile each tree's kernel cache first
             measure_tree(tree, 1.0, ours if tree is ROOT else None)
         results = {name: [] for name in trees}
@@ -228,6 +240,12 @@ def against(rev: str, rounds: int, seconds: float, realism: bool = False) -> Non
         print(f"median of {rounds} alternating rounds, one pinned core:")
         print(f"  session            : {new['session']:.1f}x vs {old['session']:.1f}x real "
               f"time -> {new['session'] / old['session']:.2f}x faster")
+        # This VM's speed changes by up to 2x from one minute to the next: the ratio of
+        # each round's two runs, taken back to back, is the steadier figure.
+        pairs = [a["session"] / b["session"] for a, b in zip(results["this tree"],
+                                                              results[label])]
+        print(f"  session, per round : median {statistics.median(pairs):.2f}x of {label} "
+              f"(rounds {', '.join(f'{p:.2f}' for p in pairs)})")
         print(f"  simulate -d 10 --out: {new['simulate']:.2f} s vs {old['simulate']:.2f} s "
               f"-> {old['simulate'] / new['simulate']:.2f}x faster")
         print(f"  warm start to first block: {new['first']:.2f} s vs {old['first']:.2f} s "
@@ -251,6 +269,9 @@ def main() -> None:
                         "the ratios; nothing else")
     parser.add_argument("--rounds", type=int, default=3, help="alternating rounds for --against")
     parser.add_argument("--profile", action="store_true", help="only the kernel profile")
+    parser.add_argument("--jit", action="store_true", help="with --against: both trees on "
+                        "the JIT alone (BEARING_SIM_NO_AOT=1); by default each builds and "
+                        "runs its ahead-of-time twins, as make does")
     parser.add_argument("--realism", action="store_true", help="with --against: this tree "
                         "with every realism mechanism on")
     args = parser.parse_args()
@@ -260,7 +281,10 @@ def main() -> None:
         return
     if args.against:
         what = " (this tree with every realism mechanism on)" if args.realism else ""
-        print(f"this tree against {args.against}: paper case, 48 kHz{what}")
+        if args.jit:
+            JIT_ONLY["BEARING_SIM_NO_AOT"] = "1"
+        how = "JIT only" if args.jit else "ahead-of-time twins built in both"
+        print(f"this tree against {args.against}: paper case, 48 kHz{what}; {how}")
         against(args.against, args.rounds, args.seconds, args.realism)
         return
     pin_one_core()

@@ -18,16 +18,16 @@ import pytest
 
 from bearing_sim_ros.io import filters
 from bearing_sim_ros import aot, compiled
-from bearing_sim_ros.physics import kernel
+from bearing_sim_ros.physics import background, kernel, path
 from bearing_sim_ros.simulation import Session, concatenate
 
 from conftest import ROOT, load_config
 from timing import bound
 
 CONFIGS = ["paper_jis6306", "outer_jis6306", "ball_jis6306", "combined_jis6306",
-           "healthy_jis6306", "cwru_6205_de_12k"]
-ENTRIES = [getattr(kernel, name) for name in compiled.ENTRY_POINTS[kernel.__name__]] + \
-          [getattr(filters, name) for name in compiled.ENTRY_POINTS[filters.__name__]]
+           "healthy_jis6306", "cwru_6205_de_12k", "cwru_realistic_12k"]
+ENTRIES = [getattr(module, name) for module in (kernel, path, background, filters)
+           for name in compiled.ENTRY_POINTS[module.__name__]]
 
 
 def twins_built() -> bool:
@@ -121,6 +121,39 @@ def test_arguments_of_other_types_go_to_the_jit_and_agree():
         assert all(np.array_equal(g, e) for g, e in zip(got, exact))
 
 
+@needs_twins
+def test_the_twin_is_compiled_with_the_jits_error_model():
+    """A division by zero gives inf in both, as error_model='numpy' has it; pycc's default
+    ('python') would raise ZeroDivisionError in the twin, and check every division,
+    which kept its loops from vectorising (the kernel ran some 25 % slower)."""
+    session = Session(load_config(ROOT / "config" / "paper_jis6306.yaml"))
+    model = session.model
+    p = model.params.copy()
+    p[kernel.P["m_right"]] = 0.0                             # dy[6] = force / 0
+    nb = model.ball_count
+    args = [np.full(12, 1e-6), 0.3, 0.1, 300.0, 0.0, p, nb, model.ball_cos, model.ball_sin,
+            np.zeros(nb), np.zeros(nb)]
+    assert kernel.rhs_forces.aot is not None
+    twin = kernel.rhs_forces.aot(*args)
+    jit = kernel.rhs_forces.dispatcher(*args)
+    assert not np.isfinite(twin[0][6]) and not np.isfinite(jit[0][6])
+    assert all(np.array_equal(a, b, equal_nan=True) for a, b in zip(twin, jit))
+
+
+def test_the_twin_build_takes_the_entry_points_code_options():
+    assert aot._flag_options({"cache": True, "error_model": "numpy", "inline": "always"}, {},
+                             "m.f") == {"error_model": "numpy"}
+    with pytest.raises(ValueError, match="'fastmath' is not passed to pycc"):
+        aot._flag_options({"fastmath": True}, {}, "m.f")
+    with pytest.raises(ValueError, match="m.g: options .* differ"):
+        aot._flag_options({"error_model": "python"}, {"error_model": "numpy"}, "m.g")
+    from numba.pycc import compiler
+    base = compiler.Flags
+    with aot._entry_flags({"error_model": "numpy"}):
+        assert compiler.Flags().error_model == "numpy"
+    assert compiler.Flags is base and base().error_model == "python"
+
+
 def test_without_a_build_the_rig_runs_on_the_jit(jit_only):
     # Without any build (the fixture hides it) the rig runs, on numba's dispatchers.
     data = run("paper_jis6306", 0.1)
@@ -175,18 +208,22 @@ FIRST_BLOCK = (
     "import sys\n"
     "from bearing_sim_ros.config import load_config\n"
     "from bearing_sim_ros.simulation import Session\n"
-    "from bearing_sim_ros.physics import kernel\n"
-    "Session(load_config('config/paper_jis6306.yaml')).advance()\n"
-    "print('numba' in sys.modules, kernel.advance.aot_calls, kernel.advance.jit_calls)\n")
+    "from bearing_sim_ros.physics import background, kernel, path\n"
+    "Session(load_config('config/{name}.yaml')).advance()\n"
+    "print('numba' in sys.modules, *(f.aot_calls + 10 * f.jit_calls for f in\n"
+    "      (kernel.advance, path._transmit, background._lines)))\n")
 
 
 @needs_twins
 def test_a_first_block_never_imports_numba():
-    assert fresh(FIRST_BLOCK) == ["False", "1", "0"]
+    assert fresh(FIRST_BLOCK.format(name="paper_jis6306")) == ["False", "1", "0", "0"]
+    # With every realism mechanism: the transmission path and the background too.
+    assert fresh(FIRST_BLOCK.format(name="cwru_realistic_12k")) == ["False", "1", "1", "1"]
 
 
 def test_without_the_builds_the_jit_does_the_work():
-    assert fresh(FIRST_BLOCK, BEARING_SIM_NO_AOT="1") == ["True", "0", "1"]
+    assert fresh(FIRST_BLOCK.format(name="cwru_realistic_12k"), BEARING_SIM_NO_AOT="1") == \
+        ["True", "10", "10", "10"]
 
 
 def test_twins_are_looked_for_beside_the_source_and_in_numbas_cache(monkeypatch, tmp_path):

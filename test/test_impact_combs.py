@@ -181,7 +181,7 @@ def test_kernel_advances_each_phase_by_its_own_rate():
                    np.zeros(n), session.model.params, session.model.ball_count,
                    session.model.ball_cos, session.model.ball_sin, *t.columns,
                    cfg.sampling.max_step, np.empty((n, kernel.N_OUT)), session._no_balls,
-                   session._no_depths)
+                   session._no_hits, session._no_depths)
     rate = t.coef_shaft * 300.0 + t.coef_cage * wc[0]
     expected = np.mod(start + rate * n / FS, t.period)
     assert phase == pytest.approx(expected, abs=1e-10)

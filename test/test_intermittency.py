@@ -26,7 +26,9 @@ def drops(overrides, seconds):
 
     def spy(*args):
         steps = real(*args)
-        rows.append(args[-2][:, kernel.BALL_ROWS["drop_rolling_right"], 0].copy())
+        balls, hits = args[-3], args[-2]               # rows written where hits is 1
+        rows.append(np.where(hits == 1, balls[:, kernel.BALL_ROWS["drop_rolling_right"], 0],
+                             0.0))
         return steps
 
     kernel.advance = spy                                # the module Session steps with

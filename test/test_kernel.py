@@ -106,6 +106,12 @@ def exact_edge_times(h, r0, rb, ra, period, width):
     return np.sort(times)
 
 
+def offsets(ball_phase, d_g, period):
+    offs = np.empty((len(d_g), len(ball_phase)))
+    kernel._offsets(ball_phase, np.asarray(d_g, float), np.asarray(period, float), offs)
+    return offs
+
+
 def test_break_times_are_the_roots_of_the_phase_quadratic():
     """Window edges within one sample, for rows that speed up, slow down or run backwards,
     on every ball or on one, against the roots of each ball's phase quadratic."""
@@ -130,7 +136,7 @@ def check_breaks(rng):
     # than any break) past the ones found must not leak into the sort.
     out = np.full(kernel.MAX_BREAKS, 1.0)
     n = kernel._breaks(h, nb, ball_phase, phase, rate, curv, np.zeros(rows, np.int64), d_ball,
-                       d_g, period, width, out)
+                       d_g, period, width, offsets(ball_phase, d_g, period), out)
     expected = []
     for k in range(rows):
         for i in range(nb):
@@ -143,6 +149,89 @@ def check_breaks(rng):
     assert out[:n] == pytest.approx(expected, rel=1e-9, abs=1e-18)
     assert np.all(np.diff(out[:n]) >= 0)
     return n
+
+
+def exact_breaks(h, nb, ball_phase, phase, rate, curv, d_ball, d_g, period, width):
+    """The window edges by reducing every ball's own phase, as the kernel did before it
+    passed over balls far from an edge: the same floating-point steps, in Python."""
+    found = []
+    for k in range(len(phase)):
+        rb, ra = rate[k], curv[k]
+        step = h * (rb + 0.5 * ra * h)
+        if step == 0.0:
+            continue
+        for i in range(nb):
+            if d_ball[k] >= 0 and d_ball[k] != i:
+                continue
+            r0 = phase[k] + d_g[k] * ball_phase[i]
+            r1 = r0 + step
+            lo, hi = min(r0, r1), max(r0, r1)
+            span = hi - lo
+            m_lo = lo - period[k] * math.floor(lo / period[k])
+            for edge in (0.0, width[k]):
+                gap = edge - m_lo
+                if gap < 0.0:
+                    gap += period[k]
+                while gap <= span:
+                    tau = kernel._root(r0, r1, rb, ra, lo + gap)
+                    if 0.0 < tau < h:
+                        found.append(tau)
+                    gap += period[k]
+    return sorted(found)
+
+
+def edge_phases(rng, rows, nb, ball_phase, d_g, period, width, ball):
+    """Row phases that put one ball within 1e-16 ... 1e-6 rad of an edge, either side."""
+    i = rng.integers(0, nb, rows)
+    i = np.where(ball >= 0, ball, i)
+    edge = np.where(rng.random(rows) < 0.5, 0.0, width)
+    near = rng.choice([-1, 1], rows) * 10.0 ** rng.uniform(-16, -6, rows)
+    return np.mod(edge + near - d_g * ball_phase[i], period)
+
+
+def test_balls_passed_over_near_an_edge_change_nothing():
+    """Phases a hair from a window edge, where the shortcut's own phase and the exact
+    reduction may round apart: the break times and the drops are the exact ones, bit for
+    bit, over thousands of such samples (the shortcut only ever skips work)."""
+    rng = np.random.default_rng(21)
+    nb, h = 9, 1.0 / FS
+    ball_phase = 2 * math.pi * np.arange(nb) / nb
+    breaks_seen = in_window = 0
+    for _ in range(3000):
+        rows = 3
+        period = rng.choice([math.pi, 2 * math.pi, 2 * math.pi / 9], rows)
+        width = rng.uniform(0.001, 0.3, rows) * period
+        d_g = rng.choice([0.0, 1.0, -2.6, 5.1], rows)
+        ball = np.where(rng.random(rows) < 0.5, -1, rng.integers(0, nb, rows)).astype(np.int64)
+        phase = edge_phases(rng, rows, nb, ball_phase, d_g, period, width, ball)
+        # From a standstill (the phase does not move at all) to fast, either way.
+        rate = rng.choice([0.0, 1e-3, 1.0, 3e4], rows) * rng.choice([-1, 1], rows)
+        curv = rng.choice([0.0, 1e6], rows) * rng.choice([-1, 1], rows)
+        offs = offsets(ball_phase, d_g, period)
+        out = np.empty(kernel.MAX_BREAKS)
+        n = kernel._breaks(h, nb, ball_phase, phase, rate, curv, np.zeros(rows, np.int64), ball,
+                           d_g, period, width, offs, out)
+        want = exact_breaks(h, nb, ball_phase, phase, rate, curv, ball, d_g, period, width)
+        assert out[:n].tolist() == want
+        breaks_seen += n
+        tau = rng.choice([0.0, rng.uniform(0, h)])
+        bearing = rng.integers(0, 2, rows).astype(np.int64)
+        u = rng.uniform(1e-6, 5e-6, rows)
+        u_left, u_right = np.empty(nb), np.empty(nb)
+        kernel._set_drops(tau, nb, ball_phase, phase, rate, curv, bearing, ball, d_g, period,
+                          width, u, offs, u_left, u_right)
+        want = np.zeros((2, nb))
+        for k in range(rows):
+            base = phase[k] + tau * (rate[k] + 0.5 * curv[k] * tau)
+            for i in range(nb):
+                if ball[k] >= 0 and ball[k] != i:
+                    continue
+                rho = base + d_g[k] * ball_phase[i]
+                if rho - period[k] * math.floor(rho / period[k]) <= width[k]:
+                    want[bearing[k], i] = max(want[bearing[k], i], u[k])
+        assert np.array_equal(u_left, want[0]) and np.array_equal(u_right, want[1])
+        in_window += np.count_nonzero(want)
+    assert breaks_seen > 1000 and in_window > 1000
 
 
 def test_the_short_angle_step_is_cos_and_sin_to_rounding():
@@ -176,7 +265,7 @@ def test_each_segment_gets_the_drops_of_the_windows_open_at_its_middle():
         tau = rng.uniform(0, 1 / FS)
         u_left, u_right = np.full(nb, 9.0), np.full(nb, 9.0)
         kernel._set_drops(tau, nb, ball_phase, phase, rate, curv, bearing, ball, g, period,
-                          width, u, u_left, u_right)
+                          width, u, offsets(ball_phase, g, period), u_left, u_right)
         want = np.zeros((2, nb))
         for k in range(rows):
             for i in range(nb):
@@ -251,7 +340,7 @@ def run_kernel(session, w0, a, n):
                    np.full(n, a * session._cage_ratio), session.model.params,
                    session.model.ball_count, session.model.ball_cos, session.model.ball_sin,
                    *t.columns, session.config.sampling.max_step, out,
-                   session._no_balls, session._no_depths)
+                   session._no_balls, session._no_hits, session._no_depths)
     return start, angles, phase, out
 
 
@@ -368,5 +457,5 @@ def test_a_phase_that_lands_a_rounding_below_zero_wraps_to_zero_not_to_the_perio
                        np.zeros(1), session.model.params, session.model.ball_count,
                        session.model.ball_cos, session.model.ball_sin, *t.columns,
                        cfg.sampling.max_step, np.empty((1, kernel.N_OUT)),
-                       session._no_balls, session._no_depths)
+                       session._no_balls, session._no_hits, session._no_depths)
         assert 0.0 <= phase[0] < t.period[0]

@@ -144,3 +144,36 @@ def test_with_the_path_the_accelerometer_reads_the_housing_not_the_journal():
     assert abs(np.mean(housing[:, 1])) < 0.05 * np.std(housing[:, 1]) + 1e-3
     off = Session(paper_config()).advance()
     assert np.array_equal(off["right/accel"], off["right/accel_true"])
+
+
+def test_the_kernel_writes_ball_rows_only_where_it_flags_a_hit_and_the_path_reads_only_those():
+    """The kernel flags each sample with any drop and writes only those samples' rows; the
+    path, given the flags, skips the others, and gives what it gives reading every row."""
+    cfg = paper_config(**{"fault.type": "outer", "path.enabled": True})
+    session = Session(cfg)
+    n, fs = 9600, float(session.sim_rate)
+    t = session._table
+    w = np.full(n, session.speed)
+    wc = w * session._cage_ratio
+    out = np.empty((n, kernel.N_OUT))
+    balls = np.full((n, kernel.N_BALL_ROWS, session.model.ball_count), np.nan)
+    hits = np.full(n, -1, dtype=np.int64)
+    kernel.advance(session.state.copy(), session.angles.copy(), session._phase.copy(), fs, w,
+                   np.zeros(n), wc, np.zeros(n), session.model.params,
+                   session.model.ball_count, session.model.ball_cos, session.model.ball_sin,
+                   *t.columns, cfg.sampling.max_step, out, balls, hits, session._no_depths)
+    assert set(np.unique(hits)) == {0, 1}
+    hit = hits == 1
+    # Outer race: one ball at a time over the defect, 0.04 of the time or so, in passages.
+    assert 0.005 < hit.mean() < 0.2
+    assert np.all(np.isfinite(balls[hit])) and np.all(np.isnan(balls[~hit]))
+    assert np.all(np.any(balls[hit] != 0.0, axis=(1, 2)))
+    assert np.all(balls[hit][:, kernel.BALL_ROWS["drop_outer_right"]].max(axis=1) > 0)
+    full = np.where(hit[:, None, None], balls, 0.0)
+    force = np.random.default_rng(3).normal(size=(n, 4))
+    flagged = path(sensor_radius=0.1, wave_speed=600.0).transmit_all(out, balls, force, hits)
+    every_row = path(sensor_radius=0.1, wave_speed=600.0).transmit_all(out, full, force)
+    assert np.array_equal(flagged, every_row)
+    without_defects = path(sensor_radius=0.1, wave_speed=600.0).transmit_all(
+        out, np.zeros_like(full), force)
+    assert not np.allclose(flagged, without_defects)      # the hits do reach the sensor

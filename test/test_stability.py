@@ -31,7 +31,7 @@ def run_kernel(session, h_max, samples=2400):
                    np.zeros(n), w, np.zeros(n), session.model.params, session.model.ball_count,
                    session.model.ball_cos, session.model.ball_sin, *t.columns, h_max,
                    np.empty((n, kernel.N_OUT)), session._no_balls,
-                   session._no_depths)
+                   session._no_hits, session._no_depths)
     return float(np.max(np.abs(y[:6]))) if np.all(np.isfinite(y)) else np.inf
 
 

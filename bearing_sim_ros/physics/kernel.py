@@ -160,21 +160,73 @@ def _trig_at(tau, phi0, cph0, sph0, w0, a0, phic0, cc0, sc0, wc0, ac0, co, so, c
 
 
 @inline_jit
+def _offsets(ball_phase, d_g, d_p, offs):
+    """``offs[k, i]``: ball i's offset ``d_g[k] ball_phase[i]`` modulo row k's period (rad).
+
+    With it, a ball's window phase modulo the period is the row's plus the offset,
+    less a period where the sum passes it: good to rounding (some 1e-15 rad), which
+    is all ``_near_edge`` needs to rule a window edge out.
+    """
+    for k in range(d_g.size):
+        period = d_p[k]
+        for i in range(ball_phase.size):
+            x = d_g[k] * ball_phase[i]
+            offs[k, i] = x - period * math.floor(x / period)
+
+
+@inline_jit
+def _fold(m, period):
+    """``m`` (a little outside [0, 2 period) at most) brought into [0, period)."""
+    while m >= period:
+        m -= period
+    while m < 0.0:
+        m += period
+    return m
+
+
+@inline_jit
+def _edge_distance(m, width, period):
+    """Distance (rad) round the circle of ``period`` from ``m`` to the nearer window edge."""
+    a = abs(m)
+    a = min(a, period - a)
+    b = abs(m - width)
+    b = min(b, period - b)
+    return min(a, b)
+
+
+@inline_jit
+def _slack(d_g, period):
+    """A margin (rad) far above the rounding of a phase made as ``_offsets`` makes it and of
+    the exact reduction (both some 1e-15 of the phase's size), far below any step."""
+    return 1e-11 * (period + abs(d_g) * TWO_PI + 1.0)
+
+
+@inline_jit
 def _set_drops(tau, nb, ball_phase, phase, rate, curv, d_bearing, d_ball, d_g, d_p, d_w, d_u,
-               u_left, u_right):
-    """Fill per-ball compression drops (m) valid on a segment containing ``tau``."""
+               offs, u_left, u_right):
+    """Fill per-ball compression drops (m) valid on a segment containing ``tau``.
+
+    A ball is in its window when its phase modulo the period is at most the width.
+    The phase from ``offs`` decides that where it lies clear of both edges (almost
+    always); within ``_slack`` of one, the exact reduction of the ball's own phase
+    does, so the answer is the exact one's either way.
+    """
     for i in range(nb):
         u_left[i] = 0.0
         u_right[i] = 0.0
     for k in range(d_bearing.size):
         base = phase[k] + tau * (rate[k] + 0.5 * curv[k] * tau)
         period = d_p[k]
+        width = d_w[k]
+        slack = _slack(d_g[k], period)
         for i in range(nb):
             if d_ball[k] >= 0 and d_ball[k] != i:
                 continue
-            rho = base + d_g[k] * ball_phase[i]
-            m = rho - period * math.floor(rho / period)
-            if m <= d_w[k]:
+            m = _fold(base + offs[k, i], period)
+            if _edge_distance(m, width, period) <= slack:
+                rho = base + d_g[k] * ball_phase[i]
+                m = rho - period * math.floor(rho / period)
+            if m <= width:
                 if d_bearing[k] == 0:
                     if d_u[k] > u_left[i]:
                         u_left[i] = d_u[k]
@@ -222,10 +274,13 @@ def _root(r0, r1, rb, ra, level):
 
 
 @inline_jit
-def _breaks(h, nb, ball_phase, phase, rate, curv, d_bearing, d_ball, d_g, d_p, d_w, out):
+def _breaks(h, nb, ball_phase, phase, rate, curv, d_bearing, d_ball, d_g, d_p, d_w, offs, out):
     """Times in (0, h) at which any defect window opens or closes; sorted into ``out``.
 
-    Row k's phase over the sample is ``phase[k] + rate[k] tau + curv[k] tau^2 / 2``.
+    Row k's phase over the sample is ``phase[k] + rate[k] tau + curv[k] tau^2 / 2``
+    (``phase[k]`` in [0, period)). A ball whose phase from ``offs`` lies farther
+    than its step (and a ``_slack``) from both edges crosses neither in this sample
+    and is passed over: most balls in most samples. The others are solved exactly.
     """
     n = 0
     for k in range(d_bearing.size):
@@ -237,8 +292,11 @@ def _breaks(h, nb, ball_phase, phase, rate, curv, d_bearing, d_ball, d_g, d_p, d
         step = h * (rb + 0.5 * ra * h)
         if step == 0.0:
             continue
+        reach = abs(step) + _slack(d_g[k], period)
         for i in range(nb):
             if d_ball[k] >= 0 and d_ball[k] != i:
+                continue
+            if _edge_distance(_fold(base + offs[k, i], period), width, period) > reach:
                 continue
             r0 = base + d_g[k] * ball_phase[i]
             r1 = r0 + step
@@ -270,7 +328,7 @@ def _breaks(h, nb, ball_phase, phase, rate, curv, d_bearing, d_ball, d_g, d_p, d
 
 @jit
 def advance(y, angles, phase, fs, w, acc, wc, accc, p, nb, co, so, d_bearing, d_ball, d_a, d_b,
-            d_g, d_p, d_w, d_u, h_max, out, balls, depth):
+            d_g, d_p, d_w, d_u, h_max, out, balls, hits, depth):
     """Advance ``len(w)`` output samples in place; write sample rows into ``out``.
 
     Args:
@@ -290,7 +348,10 @@ def advance(y, angles, phase, fs, w, acc, wc, accc, p, nb, co, so, d_bearing, d_
         h_max: largest internal step (s).
         out: (n, N_OUT) rows, the state at each sample start.
         balls: (n, N_BALL_ROWS, nb) per-ball rows at each sample start (see
-            ``BALL_ROWS``), or an array with no rows to skip them.
+            ``BALL_ROWS``), or an array with no rows to skip them; written only
+            for the samples where ``hits`` is 1 (where any is not 0).
+        hits: (n,) 1 where a sample's ball rows were written, else 0 (all its
+            rows are zero); with ``balls``, or an array with no rows.
         depth: (n, rows) share of each row's drop in effect over each sample
             (a ball spall partly off the rolling track, ``intermittency.py``),
             or an array with no rows for the full drops throughout.
@@ -313,6 +374,8 @@ def advance(y, angles, phase, fs, w, acc, wc, accc, p, nb, co, so, d_bearing, d_
     brk = np.empty(MAX_BREAKS)
     ball_phase = TWO_PI * np.arange(nb) / nb
     rows = d_bearing.size
+    offs = np.empty((rows, nb))
+    _offsets(ball_phase, d_g, d_p, offs)
     rate = np.empty(rows)
     curv = np.empty(rows)
     drop = d_u.copy()
@@ -335,7 +398,7 @@ def advance(y, angles, phase, fs, w, acc, wc, accc, p, nb, co, so, d_bearing, d_
             if gated:
                 drop[k] = d_u[k] * depth[j, k]
         nbrk = _breaks(h, nb, ball_phase, phase, rate, curv, d_bearing, d_ball, d_g, d_p, d_w,
-                       brk)
+                       offs, brk)
         t_a = 0.0
         first = True
         for b in range(nbrk + 1):
@@ -344,7 +407,7 @@ def advance(y, angles, phase, fs, w, acc, wc, accc, p, nb, co, so, d_bearing, d_
             if seg <= 0.0:
                 continue
             _set_drops(t_a + 0.5 * seg, nb, ball_phase, phase, rate, curv, d_bearing, d_ball, d_g,
-                       d_p, d_w, drop, u_l, u_r)
+                       d_p, d_w, drop, offs, u_l, u_r)
             m = int(math.ceil(seg / h_max - 1e-9))
             if m < 1:
                 m = 1
@@ -372,7 +435,7 @@ def advance(y, angles, phase, fs, w, acc, wc, accc, p, nb, co, so, d_bearing, d_
                     row[28] = sc0
                     if balls.shape[0] > 0:
                         # The same drops as u_l, u_r (same midpoint), split by race; where
-                        # no ball has any (most samples), only zeros to write.
+                        # no ball has any (most samples), only the flag to write.
                         hit = False
                         for i in range(nb):
                             if u_l[i] != 0.0 or u_r[i] != 0.0:
@@ -380,8 +443,7 @@ def advance(y, angles, phase, fs, w, acc, wc, accc, p, nb, co, so, d_bearing, d_
                         if hit:
                             _ball_rows(nb, t_a + 0.5 * seg, ball_phase, phase, rate, curv,
                                        d_bearing, d_ball, d_a, d_g, d_p, d_w, drop, balls[j])
-                        else:
-                            balls[j] = 0.0
+                        hits[j] = 1 if hit else 0
                     first = False
                 cph, sph, ww = _trig_at(t0 + 0.5 * dt, phi0, cph0, sph0, w0, a0, phic0, cc0, sc0,
                                          wc0, ac0, co, so, c, s, nb)

@@ -148,27 +148,19 @@ def _enter(cos_offset, far, levels):
     return far + (1.0 - far) * 0.5 * (1.0 + cos_offset), d
 
 
-@jit
-def _transmit(out, balls, sc, co, so, sensor_cos, sensor_sin, far, iface, kb, gamma, levels,
-              extra, sos, zi, pending, result):
-    """One bearing's housing acceleration (m/s^2) for a block, into ``result`` (m, 2).
+@inline_jit
+def _bearing_forces(out, balls, hits, fcol, xcol, row, co, so, sensor_cos, sensor_sin, far,
+                    iface, kb, gamma, levels, buf):
+    """One bearing's forces at the sensor, each added at its arrival sample into ``buf``.
 
-    ``sc``: its columns in ``out`` (force x, then its journal's x) and its first row in
-    ``balls``; ``gamma``: the radial clearance (m);
-    ``levels[L]``: the cosine below which the delay exceeds L samples (descending);
-    ``pending``: delayed force still to arrive (D, 2), carried; ``zi``: (modes, 2, 2).
+    ``hits[j]``: 0 where sample ``j``'s ball rows are all zero (and need not be read).
+
+    ``fcol``, ``xcol``: its force x and journal x columns in ``out``; ``row``: its
+    first row in ``balls``; ``gamma``: the radial clearance (m); ``levels[L]``: the
+    cosine below which the delay exceeds L samples (descending).
     """
-    m = out.shape[0]
-    d_max = pending.shape[0]
     nb = co.size
-    buf = np.zeros((m + d_max, 2))
-    for k in range(d_max):
-        buf[k, 0] += pending[k, 0]
-        buf[k, 1] += pending[k, 1]
-    fcol = sc[0]
-    xcol = sc[1]
-    row = sc[2]
-    for j in range(m):
+    for j in range(out.shape[0]):
         # The load zone: the balls' resultant on the ring is minus the journal's force.
         fx = -out[j, fcol]
         fy = -out[j, fcol + 1]
@@ -179,6 +171,8 @@ def _transmit(out, balls, sc, co, so, sensor_cos, sensor_sin, far, iface, kb, ga
             a_zone, d_zone = _enter((fx * sensor_cos + fy * sensor_sin) / mag, far, levels)
             buf[j + d_zone, 0] += a_zone * fx
             buf[j + d_zone, 1] += a_zone * fy
+        if hits[j] == 0:
+            continue
         cc = out[j, 27]
         cs = out[j, 28]
         for i in range(nb):
@@ -211,19 +205,68 @@ def _transmit(out, balls, sc, co, so, sensor_cos, sensor_sin, far, iface, kb, ga
             buf[j + d, 1] += a * change * si
             buf[j + d_zone, 0] -= a_zone * (f - f0) * ci
             buf[j + d_zone, 1] -= a_zone * (f - f0) * si
-    for k in range(d_max):
-        pending[k, 0] = buf[m + k, 0]
-        pending[k, 1] = buf[m + k, 1]
-    for j in range(m):
-        for c in range(2):
-            v = buf[j, c] + extra[j, c]
-            total = 0.0
-            for q in range(sos.shape[0]):
-                y = sos[q, 0] * v + zi[q, c, 0]
-                zi[q, c, 0] = sos[q, 1] * v - sos[q, 4] * y + zi[q, c, 1]
-                zi[q, c, 1] = sos[q, 2] * v - sos[q, 5] * y
-                total += y
-            result[j, c] = total
+
+
+@inline_jit
+def _modes(v, sos, z0, z1, z2, w0, w1, w2):
+    """One sample ``v`` (N) through the three modes (transposed direct form II): their
+    summed output (m/s^2) and the new states (z: first, w: second of each mode)."""
+    o0 = sos[0, 0] * v + z0
+    o1 = sos[1, 0] * v + z1
+    o2 = sos[2, 0] * v + z2
+    z0 = sos[0, 1] * v - sos[0, 4] * o0 + w0
+    z1 = sos[1, 1] * v - sos[1, 4] * o1 + w1
+    z2 = sos[2, 1] * v - sos[2, 4] * o2 + w2
+    w0 = sos[0, 2] * v - sos[0, 5] * o0
+    w1 = sos[1, 2] * v - sos[1, 5] * o1
+    w2 = sos[2, 2] * v - sos[2, 5] * o2
+    return ((0.0 + o0) + o1) + o2, z0, z1, z2, w0, w1, w2
+
+
+@jit
+def _transmit(out, balls, hits, columns, co, so, sensor_cos, sensor_sin, far, iface, kb, gamma,
+              levels, extra, sos, zi, pending, result):
+    """Both bearings' housing acceleration (m/s^2) for a block, into ``result`` (m, 4).
+
+    ``balls``, ``hits``: the kernel's per-ball rows and which samples have any;
+    ``columns`` (bearings, 3): each bearing's force x and journal x columns in ``out``
+    and its first row in ``balls``; ``extra`` (m, 4): force (N) entering at the
+    sensors themselves; ``sos`` (N_MODES, 6): the modes' biquads, an absent mode's
+    all zeros; ``zi`` (bearings, 2 axes, N_MODES, 2) and ``pending`` (bearings, D, 2),
+    the delayed force still to arrive, are carried from block to block.
+
+    The modes run over the block with their states in registers, all six of a
+    bearing (two axes, three modes) side by side. An absent mode's zeros add
+    nothing to the sum, which therefore is the sum of the present modes' outputs,
+    in mode order, to the last bit.
+    """
+    m = out.shape[0]
+    d_max = pending.shape[1]
+    buf = np.empty((m + d_max, 2))
+    for b in range(columns.shape[0]):
+        buf[:] = 0.0
+        for k in range(d_max):
+            buf[k, 0] += pending[b, k, 0]
+            buf[k, 1] += pending[b, k, 1]
+        _bearing_forces(out, balls, hits, columns[b, 0], columns[b, 1], columns[b, 2], co, so,
+                        sensor_cos, sensor_sin, far, iface, kb, gamma, levels, buf)
+        for k in range(d_max):
+            pending[b, k, 0] = buf[m + k, 0]
+            pending[b, k, 1] = buf[m + k, 1]
+        x0, x1, x2, x3, x4, x5 = (zi[b, 0, 0, 0], zi[b, 0, 1, 0], zi[b, 0, 2, 0],
+                                  zi[b, 0, 0, 1], zi[b, 0, 1, 1], zi[b, 0, 2, 1])
+        y0, y1, y2, y3, y4, y5 = (zi[b, 1, 0, 0], zi[b, 1, 1, 0], zi[b, 1, 2, 0],
+                                  zi[b, 1, 0, 1], zi[b, 1, 1, 1], zi[b, 1, 2, 1])
+        cx = 2 * b
+        for j in range(m):
+            v = buf[j, 0] + extra[j, cx]
+            result[j, cx], x0, x1, x2, x3, x4, x5 = _modes(v, sos, x0, x1, x2, x3, x4, x5)
+            v = buf[j, 1] + extra[j, cx + 1]
+            result[j, cx + 1], y0, y1, y2, y3, y4, y5 = _modes(v, sos, y0, y1, y2, y3, y4, y5)
+        zi[b, 0, 0, 0], zi[b, 0, 1, 0], zi[b, 0, 2, 0] = x0, x1, x2
+        zi[b, 0, 0, 1], zi[b, 0, 1, 1], zi[b, 0, 2, 1] = x3, x4, x5
+        zi[b, 1, 0, 0], zi[b, 1, 1, 0], zi[b, 1, 2, 0] = y0, y1, y2
+        zi[b, 1, 0, 1], zi[b, 1, 1, 1], zi[b, 1, 2, 1] = y3, y4, y5
 
 
 class TransmissionPath:
@@ -253,11 +296,17 @@ class TransmissionPath:
         self.levels = self._levels()
         d_max = delay_samples(-1.0, self.race_radius, params.sensor_radius, params.wave_speed,
                               self.rate)
-        self.sos = mode_sections(params.modes(), self.rate)
-        self._columns = {name: np.array(cols, dtype=np.int64)
-                         for name, cols in self.COLUMNS.items()}
-        self.state = {name: (np.zeros((d_max, 2)), np.zeros((self.sos.shape[0], 2, 2)))
-                      for name in self.COLUMNS}
+        # The present modes' biquads, then all-zero rows for the absent ones (they add
+        # exact zeros: _transmit runs three modes whatever the count).
+        self.sos = np.zeros((N_MODES, 6))
+        present = mode_sections(params.modes(), self.rate)
+        self.sos[:present.shape[0]] = present
+        self._columns = np.array([self.COLUMNS[name] for name in ("left", "right")],
+                                 dtype=np.int64)
+        #: Carried from block to block: the delayed force still to arrive (bearing, sample,
+        #: axis) and the modes' states (bearing, axis, mode, 2).
+        self.pending = np.zeros((2, d_max, 2))
+        self.zi = np.zeros((2, 2, N_MODES, 2))
 
     def _levels(self) -> np.ndarray:
         """``levels[L]``: the cosine below which the delay is more than L samples.
@@ -272,26 +321,22 @@ class TransmissionPath:
         return np.array([(r * r + s * s - ((level + 0.5) * a) ** 2) / (2.0 * r * s)
                          for level in range(far)], dtype=np.float64)
 
-    def transmit_all(self, out: np.ndarray, balls: np.ndarray, extra: np.ndarray) -> np.ndarray:
-        """Housing acceleration (m, 4) at the left and then the right sensor (x, y each)."""
-        m = out.shape[0]
-        result = np.empty((m, 4))
-        for i, name in enumerate(("left", "right")):
-            result[:, 2 * i:2 * i + 2] = self.transmit(name, out, balls, extra[:, 2 * i:2 * i + 2])
-        return result
+    def transmit_all(self, out: np.ndarray, balls: np.ndarray, extra: np.ndarray,
+                     hits: np.ndarray | None = None) -> np.ndarray:
+        """Housing acceleration (m, 4) in m/s^2 at the left and then the right sensor (x, y
+        each) for one block.
 
-    def transmit(self, bearing: str, out: np.ndarray, balls: np.ndarray,
-                 extra: np.ndarray) -> np.ndarray:
-        """Housing acceleration (m, 2) in m/s^2 at ``bearing``'s sensor for one block.
-
-        ``out`` and ``balls`` are the kernel's rows; ``extra`` (m, 2) is force (N)
-        that enters at the sensor itself (the machine's background).
+        ``out`` and ``balls`` are the kernel's rows, ``hits`` its flags of the samples
+        whose ball rows were written (None: every row is read, and those with any
+        drop count); ``extra`` (m, 4) is force (N) that enters at each sensor itself
+        (the machine's background).
         """
-        pending, zi = self.state[bearing]
-        result = np.empty((out.shape[0], 2))
+        if hits is None:
+            hits = np.any(balls != 0.0, axis=(1, 2)).astype(np.int64)
+        result = np.empty((out.shape[0], 4))
         p = self.params
-        _transmit(out, balls, self._columns[bearing], self.co,
-                  self.so, self.sensor_cos, self.sensor_sin, p.far_side_gain, p.interface_gain,
-                  self.kb, self.gamma, self.levels, np.ascontiguousarray(extra, dtype=np.float64),
-                  self.sos, zi, pending, result)
+        _transmit(out, balls, hits, self._columns, self.co, self.so, self.sensor_cos,
+                  self.sensor_sin, p.far_side_gain, p.interface_gain, self.kb, self.gamma,
+                  self.levels, np.ascontiguousarray(extra, dtype=np.float64), self.sos, self.zi,
+                  self.pending, result)
         return result
