@@ -2,6 +2,8 @@
 
     .venv/bin/python benchmarks/bench_offline.py [--seconds 10]
     .venv/bin/python benchmarks/bench_offline.py --against REV [--rounds 3] [--realism] [--jit]
+    .venv/bin/python benchmarks/bench_offline.py --against REV --interleave --rounds 40 --seconds 1 [--realism]
+    .venv/bin/python benchmarks/bench_offline.py --profile [--realism]
 
 Prints:
   * real-time factor of the paper case (48 kHz, all channels, one core);
@@ -20,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import shutil
 import statistics
 import subprocess
 import sys
@@ -65,21 +68,33 @@ def session_rtf(cfg, seconds: float) -> float:
 
 
 def profile(cfg, seconds: float) -> dict:
-    """Where a session's time goes: the kernel (per RK4 right-hand side) and the rest."""
+    """Where a session's time goes: the kernel (per RK4 right-hand side), each realism
+    part that is on, the accelerometer chain, and the rest of the session (s)."""
     from bearing_sim_ros import simulation
+    from bearing_sim_ros.physics import background, path, sensor
 
-    real = simulation.kernel.advance
-    spent = [0.0]
+    parts = {"kernel": (simulation.kernel, "advance"),
+             "path": (path, "_transmit"),
+             "lines and running noise": (background.Background, "lines"),
+             "random force and impacts": (background.Background, "forces"),
+             "accelerometer chain": (sensor.SensorChain, "measure")}
+    spent = dict.fromkeys(parts, 0.0)
+    originals = {name: getattr(owner, attr) for name, (owner, attr) in parts.items()}
 
-    def timed(*args):
-        t0 = time.perf_counter()
-        steps = real(*args)
-        spent[0] += time.perf_counter() - t0
-        return steps
+    def timed(name):
+        real = originals[name]
+
+        def wrapper(*args, **kw):
+            t0 = time.perf_counter()
+            result = real(*args, **kw)
+            spent[name] += time.perf_counter() - t0
+            return result
+        return wrapper
 
     session = Session(cfg)
     session.advance()
-    simulation.kernel.advance = timed
+    for name, (owner, attr) in parts.items():
+        setattr(owner, attr, timed(name))
     try:
         steps0 = session.steps
         start = time.perf_counter()
@@ -87,10 +102,14 @@ def profile(cfg, seconds: float) -> dict:
             pass
         total = time.perf_counter() - start
     finally:
-        simulation.kernel.advance = real
+        for name, (owner, attr) in parts.items():
+            setattr(owner, attr, originals[name])
     steps = session.steps - steps0
-    return {"total": total, "kernel": spent[0], "steps": steps,
-            "rhs_ns": 1e9 * spent[0] / (4 * steps), "outside": 1.0 - spent[0] / total,
+    shares = {name: t / total for name, t in spent.items() if t > 0}
+    shares["rest of the session"] = 1.0 - sum(shares.values())
+    return {"total": total, "kernel": spent["kernel"], "steps": steps,
+            "rhs_ns": 1e9 * spent["kernel"] / (4 * steps),
+            "outside": 1.0 - spent["kernel"] / total, "shares": shares,
             "steps_per_sample": steps / (seconds * cfg.sampling.rate)}
 
 
@@ -252,11 +271,70 @@ def against(rev: str, rounds: int, seconds: float, realism: bool = False) -> Non
               f"-> {new['first'] / old['first']:.2f} of it")
 
 
+INTERLEAVED = """
+import os, statistics, sys, time
+os.sched_setaffinity(0, {{sorted(os.sched_getaffinity(0))[0]}})
+import importlib
+ours, theirs = (importlib.import_module(name) for name in ("bearing_sim_ros", {pkg!r}))
+from bearing_sim_ros.config import load_config
+from bearing_sim_ros.simulation import Session
+other_config = importlib.import_module({pkg!r} + ".config")
+other_sim = importlib.import_module({pkg!r} + ".simulation")
+sessions = {{"this tree": Session(load_config({config!r}, {overrides!r})),
+            {label!r}: other_sim.Session(other_config.load_config({other_cfg!r}))}}
+for s in sessions.values():
+    s.advance()
+    for _ in s.run(0.2):
+        pass
+times = {{name: [] for name in sessions}}
+for r in range({rounds}):
+    order = list(sessions) if r % 2 == 0 else list(sessions)[::-1]
+    for name in order:
+        t = time.perf_counter()
+        for _ in sessions[name].run({seconds}):
+            pass
+        times[name].append(time.perf_counter() - t)
+pairs = [b / a for a, b in zip(times["this tree"], times[{label!r}])]
+print(statistics.median(pairs), min(pairs), max(pairs),
+      {seconds} / min(times["this tree"]), {seconds} / min(times[{label!r}]))
+"""
+
+
+def interleaved(rev: str, rounds: int, seconds: float, realism: bool) -> None:
+    """This tree and ``rev`` in one process, on the JIT, alternating short runs.
+
+    This VM's speed jumps between about 17x and 28x from one second to the next
+    (a process pinned to one core sees it switch mid-run), which swamps a
+    comparison of whole processes taken one after the other. Here both trees'
+    sessions live in one process (``rev``'s package copied in under another
+    name), and runs of ``seconds`` alternate, so each ratio compares two runs a
+    moment apart.
+    """
+    with revision_tree(rev) as (other, label), tempfile.TemporaryDirectory() as tmp:
+        pkg = f"bearing_sim_ros_{label}"
+        shutil.copytree(other / "bearing_sim_ros", Path(tmp) / pkg,
+                        ignore=shutil.ignore_patterns("*.so", "__pycache__"))
+        script = INTERLEAVED.format(pkg=pkg, label=label, rounds=rounds, seconds=seconds,
+                                    config=str(PAPER),
+                                    overrides=realism_overrides() if realism else {},
+                                    other_cfg=str(other / "config" / "paper_jis6306.yaml"))
+        env = dict(os.environ, PYTHONPATH=f"{ROOT}{os.pathsep}{tmp}", BEARING_SIM_NO_AOT="1")
+        out = subprocess.run([sys.executable, "-c", script], cwd=tmp, env=env, check=True,
+                             capture_output=True, text=True).stdout.split()
+        med, lo, hi, best, best_other = map(float, out[-5:])
+        print(f"{rounds} alternating runs of {seconds:g} s each, one process, one pinned core, "
+              "both on the JIT:")
+        print(f"  session: median {med:.2f}x of {label} per pair (pairs from {lo:.2f} to "
+              f"{hi:.2f}); best runs {best:.1f}x vs {best_other:.1f}x real time")
+
+
 def print_profile(cfg, seconds: float) -> None:
     p = profile(cfg, seconds)
     print(f"  profile          : {p['rhs_ns']:.0f} ns per right-hand side (4 per RK4 step, "
           f"{p['steps_per_sample']:.2f} steps per sample, defect-window breaks included); "
           f"{100 * p['outside']:.1f} % of the session's time outside the kernel")
+    print("  by part          : " + ", ".join(f"{name} {100 * share:.1f} %"
+                                               for name, share in p["shares"].items()))
 
 
 def main() -> None:
@@ -269,15 +347,25 @@ def main() -> None:
                         "the ratios; nothing else")
     parser.add_argument("--rounds", type=int, default=3, help="alternating rounds for --against")
     parser.add_argument("--profile", action="store_true", help="only the kernel profile")
+    parser.add_argument("--interleave", action="store_true", help="with --against: both "
+                        "trees' sessions in one process on the JIT, short runs alternating "
+                        "(the session figure only; steadier on a VM whose speed jumps)")
     parser.add_argument("--jit", action="store_true", help="with --against: both trees on "
                         "the JIT alone (BEARING_SIM_NO_AOT=1); by default each builds and "
                         "runs its ahead-of-time twins, as make does")
-    parser.add_argument("--realism", action="store_true", help="with --against: this tree "
+    parser.add_argument("--realism", action="store_true", help="with --against or --profile: "
+                        "this tree "
                         "with every realism mechanism on")
     args = parser.parse_args()
     if args.profile:
         pin_one_core()
-        print_profile(load_config(PAPER), args.seconds)
+        print_profile(load_config(PAPER, realism_overrides() if args.realism else None),
+                      args.seconds)
+        return
+    if args.against and args.interleave:
+        what = " (this tree with every realism mechanism on)" if args.realism else ""
+        print(f"this tree against {args.against}: paper case, 48 kHz{what}")
+        interleaved(args.against, args.rounds, args.seconds, args.realism)
         return
     if args.against:
         what = " (this tree with every realism mechanism on)" if args.realism else ""
