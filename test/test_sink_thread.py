@@ -236,3 +236,136 @@ def test_naming_the_os_thread_shows_in_proc_and_is_harmless_where_it_cannot(monk
             raise problem
         monkeypatch.setattr(ctypes, "CDLL", broken)
         sink_thread.name_os_thread("x")                 # nothing raised
+
+
+def documented(text, pattern):
+    """The number a docstring gives for a default (``pattern`` holds one group)."""
+    import re
+    return float(re.search(pattern, " ".join(text.split())).group(1))
+
+
+def test_the_caller_waits_the_documented_stall_for_room():
+    stall = documented(ThreadedSink.__init__.__doc__ or ThreadedSink.__doc__,
+                       r"before :class:`SinkStalled` \(default (\d+(?:\.\d+)?) s\)")
+    assert stall == 5.0
+    gate = threading.Event()
+    inner = Calls(gate=gate)
+    sink = ThreadedSink(inner, max_blocks=1)
+    asked = []
+    real_put = sink._queue.put
+
+    def put(item, block=True, timeout=None):
+        if block:                                    # the wait for room, not put_nowait
+            asked.append(timeout)
+            threading.Timer(0.05, gate.set).start()
+        return real_put(item, block, timeout)
+    sink._queue.put = put
+    sink.write(0, None)
+    end = time.monotonic() + bound(10)
+    while inner.thread is None and time.monotonic() < end:     # the writer holds block 0
+        time.sleep(0.002)
+    sink.write(1, None)                                          # fills the queue
+    sink.write(2, None)                                          # finds it full: waits
+    assert asked == [stall] and sink.waits == 1                  # one wait, counted once
+    sink.close()
+    assert [c[1] for c in inner.calls] == [0, 1, 2]
+
+
+class FakeClock:
+    """time.monotonic that moves 1 s on every reading; time.sleep that only counts."""
+
+    def __init__(self):
+        self.now, self.sleeps = 1000.0, []
+
+    def monotonic(self):
+        self.now += 1.0
+        return self.now
+
+    def sleep(self, s):
+        self.sleeps.append(s)
+
+
+def test_drain_gives_up_after_the_documented_timeout_or_when_the_writer_is_gone(monkeypatch):
+    from bearing_sim_ros.io import sink_thread
+
+    timeout = documented(ThreadedSink.drain.__doc__, r"most ``timeout`` s \(default (\d+) s\)")
+    assert timeout == 10.0
+    gate = threading.Event()
+    sink = ThreadedSink(Calls(gate=gate))
+    sink.write(0, None)                                # the writer is held by the gate
+    clock = FakeClock()
+    monkeypatch.setattr(sink_thread, "time", clock)
+    sink.drain()
+    # Readings at +1 ... +9 s are before the deadline (+10 s): nine polls, each short.
+    assert len(clock.sleeps) == timeout - 1 and max(clock.sleeps) <= 0.01
+    gate.set()
+    monkeypatch.undo()
+    sink.close()
+    # A writer thread that is gone: drain returns at once, without polling.
+    dead = ThreadedSink(Calls(gate=threading.Event()))
+    dead.write(0, None)
+    dead._queue.put(sink_thread._STOP)
+    dead._queue.unfinished_tasks += 1                  # a call still counted as pending
+    dead._thread.join(0.01)
+    dead.inner.gate.set()
+    dead._thread.join(bound(10))
+    assert not dead._thread.is_alive()
+    clock = FakeClock()
+    monkeypatch.setattr(sink_thread, "time", clock)
+    dead.drain()
+    assert clock.sleeps == []
+
+
+def test_close_waits_the_documented_time_for_the_writer_once_and_refuses_later_calls():
+    timeout = documented(ThreadedSink.close.__doc__, r"most ``timeout`` s \(default (\d+) s\)")
+    assert timeout == 60.0
+    inner = Calls()
+    sink = ThreadedSink(inner)
+    joined = []
+    real_join = sink._thread.join
+    sink._thread.join = lambda t=None: (joined.append(t), real_join(t))
+    sink.close()
+    assert joined == [timeout] and inner.closed
+    inner.closed = False
+    sink.close()                                       # a second close does nothing
+    assert not inner.closed and joined == [timeout]
+    with pytest.raises(RuntimeError, match="Calls is closed"):
+        sink.write(1, None)
+
+
+def test_one_write_reaches_the_writer_without_a_drain_and_options_are_keywords():
+    inner = Calls()
+    sink = ThreadedSink(inner)                         # batch 1: every block at once
+    sink.write(0, None)
+    end = time.monotonic() + bound(10)
+    while not inner.calls and time.monotonic() < end:
+        time.sleep(0.002)
+    assert inner.calls == [("write", 0)]
+    sink.close()
+    with pytest.raises(TypeError):
+        ThreadedSink(Calls(), 4)                       # max_blocks and the rest by name only
+
+
+def test_batches_go_over_whole_and_a_failure_stops_the_rest_of_its_batch():
+    inner = Calls(fail_at=2)
+    sink = ThreadedSink(inner, batch=5)
+    sizes = []
+    real = sink._queue.put_nowait
+    sink._queue.put_nowait = lambda item: (sizes.append(len(item)), real(item))
+    for k in range(5):
+        sink.write(k, None)                            # one hand-over of five writes
+    with pytest.raises(OSError, match="No space"):
+        sink.drain()
+    assert sizes == [5]
+    assert [c[1] for c in inner.calls] == [0, 1]       # 3 and 4 came in the same batch
+    sink.close()
+    ok = Calls()
+    sink = ThreadedSink(ok, batch=5)
+    sizes = []
+    real = sink._queue.put_nowait
+    sink._queue.put_nowait = lambda item: (sizes.append(len(item)), real(item))
+    for k in range(12):
+        sink.write(k, None)
+    assert sizes == [5, 5]                             # whole batches, two blocks held
+    sink.close()
+    assert sizes == [5, 5, 2] and [c[1] for c in ok.calls] == list(range(12))

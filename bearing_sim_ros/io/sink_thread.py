@@ -55,7 +55,8 @@ class ThreadedSink:
         sink: an object with ``write(block, messages)`` and ``close()``, and
             optionally ``set_truth(truth)`` and ``on_event(event)``.
         max_blocks: blocks the queue holds; 20 is 0.4 s at the default 50 blocks/s.
-        stall: seconds the caller waits for room before :class:`SinkStalled`.
+        stall: seconds the caller waits for room before :class:`SinkStalled`
+            (default 5 s).
         name: the thread's name.
         batch: blocks handed over at once. The writer thread then wakes once per
             ``batch`` blocks rather than twice per block, and each wake-up costs a
@@ -108,7 +109,8 @@ class ThreadedSink:
         return self._queue.qsize()
 
     def drain(self, timeout: float = 10.0) -> None:
-        """Wait until every call so far has run (and raise what one of them raised)."""
+        """Wait until every call so far has run (and raise what one of them raised), for at
+        most ``timeout`` s (default 10 s), or until the writer thread is gone."""
         self._hand_over()
         deadline = time.monotonic() + timeout
         while self._queue.unfinished_tasks and time.monotonic() < deadline:
@@ -118,7 +120,9 @@ class ThreadedSink:
         self._raise()
 
     def close(self, timeout: float = 60.0) -> None:
-        """Run what is queued, then close the sink (in this thread, after the writer ends).
+        """Run what is queued, then close the sink (in this thread, after the writer ends),
+        waiting at most ``timeout`` s (default 60 s) for the writer. A second call does
+        nothing.
 
         Raises:
             SinkStalled: the writer thread is still busy after ``timeout`` s; the
