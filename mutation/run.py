@@ -486,7 +486,9 @@ def write_report() -> None:
     for r in records:
         s = summarize(r, equivalents)
         c = s["counts"]
-        ok = "met" if s["rate"] >= r["target"] else "**not met**"
+        # A partial run has not shown the target met, whatever its rate so far.
+        ok = ("**not shown**: partial" if r.get("not_run") else
+              "met" if s["rate"] >= r["target"] else "**not met**")
         mark = " (survivors re-run)" if r.get("retested") else ""
         if r.get("not_run"):
             mark += f" (**partial**: {r['not_run']} mutants not run)"

@@ -101,3 +101,85 @@ def test_a_dataset_never_puts_one_installation_in_two_splits(tmp_path):
     narrow = wide.replace("integers: [0, 1000000000]", "choice: [1, 2]")
     with pytest.raises(DesignError, match="installation.seed: installation [12] is in split"):
         loads_design(narrow, tmp_path / "n.yaml")
+
+
+def test_each_value_is_scaled_by_the_factor_the_installation_reports():
+    """What apply() changes is the configured value times the factor in ``factors`` (which
+    the ground truth carries), capped where documented, for every key of the table."""
+    plain = load_config(REALISTIC)
+    sim = plain.sampling.rate * plain.sampling.oversample
+    base = plain.with_overrides({"fault.type": "ball", "fault.ball_axis_wander": 0.1,
+                                 "path.far_side_gain": 0.95, "path.interface_gain": 0.9,
+                                 "path.mode1_frequency": 0.43 * sim,
+                                 "background.impact_rate": 9000.0,
+                                 "sensor.mount_frequency": 0.43 * sim})
+    capped = {"far": 0, "iface": 0, "mode": 0, "impacts": 0, "mount": 0}
+    for seed in range(40):
+        cfg = base.with_overrides({"installation.seed": seed})
+        inst = Installation(cfg)
+        f, got = inst.factors, inst.apply(cfg)
+        p, b = cfg.path, cfg.background
+        assert got.path.far_side_gain == min(1.0, p.far_side_gain * f["far_side_gain"])
+        assert got.path.interface_gain == min(1.0, p.interface_gain * f["interface_gain"])
+        capped["far"] += got.path.far_side_gain == 1.0
+        capped["iface"] += got.path.interface_gain == 1.0
+        for k in (1, 2, 3):
+            want = getattr(p, f"mode{k}_frequency") * f["mode_frequencies"][k - 1]
+            assert getattr(got.path, f"mode{k}_frequency") == min(want, 0.44 * sim)
+            assert getattr(got.path, f"mode{k}_gain") == \
+                getattr(p, f"mode{k}_gain") * f["mode_gains"][k - 1]
+        capped["mode"] += got.path.mode1_frequency == 0.44 * sim
+        for i, name in enumerate(("unbalance_level", "misalignment_level", "electrical_level",
+                                  "slot_level", "slot_sideband_level")):
+            assert getattr(got.background, name) == getattr(b, name) * f["background_lines"][i]
+        assert got.background.random_force_stddev == b.random_force_stddev * f["random_force"]
+        assert got.background.running_noise_level == b.running_noise_level * f["random_force"]
+        assert got.background.impact_rate == min(b.impact_rate * f["impact_rate"], 1e4)
+        capped["impacts"] += got.background.impact_rate == 1e4
+        assert got.sensor.mount_frequency == min(cfg.sensor.mount_frequency
+                                                 * f["mount_frequency"], 0.44 * sim)
+        capped["mount"] += got.sensor.mount_frequency == 0.44 * sim
+        assert got.fault.ball_track_offset == cfg.fault.ball_track_offset + f["ball_track_offset"]
+    assert all(n > 0 for n in capped.values()), capped       # every cap was reached
+    # Draws that reach the documented ends, for the keys the range test leaves out.
+    draws = [Installation(base.with_overrides({"installation.seed": s})).factors
+             for s in range(300)]
+    for name, ratio in (("interface_gain", 2 ** 0.5), ("random_force", 2.0)):
+        values = np.array([d[name] for d in draws])
+        assert 1 / ratio - 1e-12 <= values.min() < 1 / ratio * 1.05
+        assert ratio * 0.95 < values.max() <= ratio + 1e-12
+    lines = np.array([d["background_lines"] for d in draws])
+    assert 0.5 - 1e-12 <= lines.min() < 0.55 and 1.9 < lines.max() <= 2.0 + 1e-12
+
+
+def test_a_rigid_mount_and_a_spall_that_does_not_wander_stay_as_configured():
+    base = load_config(REALISTIC, {"fault.type": "ball", "fault.ball_axis_wander": 0.0,
+                                   "fault.ball_track_offset": 0.02, "sensor.mount_frequency": 0.0,
+                                   "installation.seed": 4})
+    got = Installation(base).apply(base)
+    assert got.sensor.mount_frequency == 0.0
+    assert got.fault.ball_track_offset == 0.02
+    low = base.with_overrides({"sensor.mount_frequency": 0.5})      # a soft mount is scaled
+    assert Installation(low).apply(low).sensor.mount_frequency == \
+        0.5 * Installation(low).factors["mount_frequency"]
+
+
+def test_the_installation_keys_and_their_documented_bounds():
+    import dataclasses
+
+    from bearing_sim_ros.config import ConfigError, parameter_table
+    from bearing_sim_ros.physics.installation import InstallationParams
+
+    rows = {r["key"]: r for r in parameter_table()}
+    assert rows["installation.seed"]["default"] == "-1"
+    assert rows["installation.variability"]["default"] == "1"
+    assert InstallationParams().seed == -1 and not Installation(load_config(None)).active
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        InstallationParams().seed = 3
+    for key, ok, bad in (("installation.seed", (-1, 2 ** 63 - 1), (-2, 2 ** 63)),
+                         ("installation.variability", (0.0, 3.0), (-0.1, 3.5))):
+        for value in ok:
+            assert load_config(None, {key: value}).flat()[key] == value
+        for value in bad:
+            with pytest.raises(ConfigError, match=key):
+                load_config(None, {key: value})
