@@ -9,7 +9,7 @@ import tracemalloc
 import numpy as np
 import pytest
 
-from bearing_sim_ros.io.recorder import BagRecorder, RecorderError
+from bearing_sim_ros.io.recorder import BagRecorder
 from bearing_sim_ros.io.sink_thread import SinkStalled, ThreadedSink
 
 from bag_helpers import wait_for_bag, block_arrays, rosbags_messages
@@ -275,10 +275,11 @@ class FakeClock:
     """time.monotonic that moves 1 s on every reading; time.sleep that only counts."""
 
     def __init__(self):
-        self.now, self.sleeps = 1000.0, []
+        self.now, self.sleeps, self.readings = 1000.0, [], 0
 
     def monotonic(self):
         self.now += 1.0
+        self.readings += 1
         return self.now
 
     def sleep(self, s):
@@ -313,7 +314,7 @@ def test_drain_gives_up_after_the_documented_timeout_or_when_the_writer_is_gone(
     clock = FakeClock()
     monkeypatch.setattr(sink_thread, "time", clock)
     dead.drain()
-    assert clock.sleeps == []
+    assert clock.sleeps == [] and clock.readings == 2      # the deadline, one look: gone
 
 
 def test_close_waits_the_documented_time_for_the_writer_once_and_refuses_later_calls():
