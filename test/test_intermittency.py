@@ -103,3 +103,31 @@ def test_the_drop_follows_the_chord_the_contact_crosses():
     assert share[0] == share[1] == 1.0                  # the centre within the band
     assert 0.0 < share[2] < 1.0 and share[4] == 0.0     # part of it, then off the track
     assert share[3] == pytest.approx(1 / 8)             # the last sliver still strikes
+
+
+def test_the_process_carries_on_across_calls_and_depths_follow_the_latitudes():
+    """Latitudes drawn in pieces are those drawn at once, to rounding (the state ends where
+    the last call did), and each row's depth is drop_share of its own latitude and size."""
+    fs = 48000.0
+    rows = [("a", 5e-4, 3e-4), ("b", 9e-4, 2e-4)]
+
+    def contact(seed):
+        return BallContact(rows, 5e-4, 7.94e-3, 0.02, 0.1, 0.002, fs,
+                           np.random.default_rng(seed))
+    whole = contact(3).latitudes(1000)
+    piece = contact(3)
+    parts = np.vstack([piece.latitudes(1), piece.latitudes(299), piece.latitudes(700)])
+    # To rounding: the state is kept as the latitude, the filter runs on its deviation.
+    assert np.allclose(whole, parts, rtol=0, atol=1e-13)
+    lat, dep = contact(5).latitudes(2000), contact(5).depths(2000)
+    for k, (_, l, h) in enumerate(rows):
+        assert np.array_equal(dep[:, k], drop_share(lat[:, k], 5e-4, l, h, 7.94e-3))
+    assert 0 < np.mean(dep == 0) < 1 and 0 < np.mean(dep == 1) < 1   # on and off the track
+
+
+def test_the_share_and_the_band_at_their_edges():
+    assert on_track_share(0.1, 0.1, 0.0) == 1.0          # a frozen spall on the edge strikes
+    assert on_track_share(0.1, -0.1, 0.0) == 1.0
+    assert on_track_share(0.1, 0.1 + 1e-12, 0.0) == 0.0
+    # A spall as wide as the ball: the band reaches the poles, whatever the track.
+    assert track_half_angle(2e-3, 8e-3, 7.94e-3) == pytest.approx(math.pi / 2)

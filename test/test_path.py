@@ -177,3 +177,74 @@ def test_the_kernel_writes_ball_rows_only_where_it_flags_a_hit_and_the_path_read
     without_defects = path(sensor_radius=0.1, wave_speed=600.0).transmit_all(
         out, np.zeros_like(full), force)
     assert not np.allclose(flagged, without_defects)      # the hits do reach the sensor
+
+
+THREE_MODES = dict(enabled=True, mode1_frequency=2000.0, mode1_damping=0.05, mode1_gain=0.1,
+                   mode2_frequency=5000.0, mode2_damping=0.03, mode2_gain=0.2,
+                   mode3_frequency=9000.0, mode3_damping=0.02, mode3_gain=0.3)
+
+
+def test_three_modes_on_both_sensors_and_axes_sum_their_own_responses_across_blocks():
+    """With all three modes on, each sensor's axis is the sum of the three single-mode
+    responses, and cutting the run into blocks changes nothing: every mode's state of
+    every axis of both bearings carries over."""
+    m = 3000
+    rng = np.random.default_rng(9)
+    out, balls = blank(m)
+    force = rng.normal(size=(m, 4))
+    full = TransmissionPath(PathParams(**THREE_MODES), BearingParams(), FS)
+    whole = full.transmit_all(out, balls, force)
+    split = TransmissionPath(PathParams(**THREE_MODES), BearingParams(), FS)
+    parts = np.vstack([split.transmit_all(out[a:b], balls[a:b], force[a:b])
+                       for a, b in ((0, 1), (1, 500), (500, 1701), (1701, m))])
+    assert np.array_equal(whole, parts)
+    single = np.zeros_like(whole)
+    for k in (1, 2, 3):
+        only = {**THREE_MODES, **{f"mode{j}_gain": 0.0 for j in (1, 2, 3) if j != k}}
+        single += TransmissionPath(PathParams(**only), BearingParams(), FS).transmit_all(
+            out, balls, force)
+    assert np.allclose(whole, single, rtol=1e-12, atol=1e-12 * np.abs(whole).max())
+    assert np.all(np.std(whole, axis=0) > 0)
+
+
+def test_a_defect_on_any_ball_enters_where_the_cage_puts_that_ball():
+    """Ball 3 of 8 over the defect, the cage at 0.4 rad: the force enters at 0.4 + 3 (2 pi
+    / 8), with that angle's gain and delay, as the same force entered at the sensor."""
+    nb, ball, cage = 8, 3, 0.4
+    angle = cage + 2 * math.pi * ball / nb
+    m = 400
+    out, balls = blank(m, nb)
+    out[:, kernel.OUT["cage_cos"]], out[:, kernel.OUT["cage_sin"]] = math.cos(cage), \
+        math.sin(cage)
+    out[:, kernel.OUT["x_right"]] = (5e-6 + 8e-6) * math.cos(angle)
+    out[:, kernel.OUT["y_right"]] = (5e-6 + 8e-6) * math.sin(angle)
+    balls[50, kernel.BALL_ROWS["drop_outer_right"], ball] = 2e-6
+    tp = path(sensor_radius=0.1, wave_speed=600.0)
+    got = tp.transmit_all(out, balls, np.zeros((m, 4)))
+    kb = BearingParams().contact_stiffness
+    change = kb * ((6e-6) ** 1.5 - (8e-6) ** 1.5)
+    delay = delay_samples(math.cos(angle - math.pi / 2), tp.race_radius, 0.1, 600.0, FS)
+    force = np.zeros((m, 4))
+    force[50 + delay, 2:4] = location_gain(angle, math.pi / 2, 0.3) * change * \
+        np.array([math.cos(angle), math.sin(angle)])
+    expected = path(sensor_radius=0.1, wave_speed=600.0).transmit_all(*blank(m, nb), force)
+    assert np.allclose(got, expected, rtol=1e-12, atol=1e-12 * np.abs(expected).max())
+
+
+@pytest.mark.parametrize("key, inside, outside", [
+    ("far_side_gain", 1.0, 1.0 + 1e-9),         # the far side cannot beat the near side
+    ("interface_gain", 1.0, 1.0 + 1e-9),        # a contact cannot amplify a force
+    ("mode1_damping", 1 - 1e-9, 1.0),           # underdamped modes: they ring
+    ("mode2_damping", 1 - 1e-9, 1.0),
+    ("mode3_damping", 1 - 1e-9, 1.0),
+    ("mode1_frequency", 1e-9, 0.0),
+    ("mode2_frequency", 1e-9, 0.0),
+    ("mode3_frequency", 1e-9, 0.0),
+    ("mode1_gain", 100.0, 100.0 + 1e-9),
+])
+def test_the_path_keys_stop_at_their_physical_bounds(key, inside, outside):
+    from bearing_sim_ros.physics.params import ParameterError
+
+    PathParams(**{key: inside})
+    with pytest.raises(ParameterError, match=f"path.{key}"):
+        PathParams(**{key: outside})
