@@ -131,3 +131,14 @@ def test_the_share_and_the_band_at_their_edges():
     assert on_track_share(0.1, 0.1 + 1e-12, 0.0) == 0.0
     # A spall as wide as the ball: the band reaches the poles, whatever the track.
     assert track_half_angle(2e-3, 8e-3, 7.94e-3) == pytest.approx(math.pi / 2)
+
+
+def test_a_process_starts_from_its_stationary_distribution_and_may_hold_no_rows():
+    starts = np.array([BallContact([("a", 5e-4, 3e-4)], 5e-4, 7.94e-3, 0.05, 0.1, 0.002,
+                                   48000.0, np.random.default_rng(seed)).latitude[0]
+                       for seed in range(600)])
+    assert np.mean(starts) == pytest.approx(0.05, abs=0.012)
+    assert np.std(starts) == pytest.approx(0.1, rel=0.1)
+    assert np.max(np.abs(starts - 0.05)) < 0.5           # Gaussian tails, nothing wild
+    empty = BallContact([], 5e-4, 7.94e-3, 0.0, 0.1, 0.002, 48000.0, np.random.default_rng(1))
+    assert empty.latitudes(5).shape == (5, 0) and empty.depths(5).shape == (5, 0)
