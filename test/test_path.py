@@ -91,8 +91,11 @@ def test_a_defect_force_arrives_with_the_gain_and_delay_of_where_it_happens(angl
     assert np.allclose(got, expected, rtol=1e-12, atol=1e-12 * np.abs(expected).max())
     first = np.flatnonzero(np.abs(got[:, 2:]).max(axis=1) > 0)[0]
     assert first == 50 + delay
-    assert delay == round(math.dist((tp.race_radius * math.cos(angle),
-                                     tp.race_radius * math.sin(angle)), (0.0, 0.1)) / 600.0 * FS)
+    b = BearingParams()
+    race = 0.5 * (b.pitch_diameter + b.ball_diameter * math.cos(b.contact_angle))
+    assert tp.race_radius == race
+    assert delay == round(math.dist((race * math.cos(angle), race * math.sin(angle)),
+                                    (0.0, 0.1)) / 600.0 * FS)
 
 
 def test_an_inner_race_or_ball_defect_crosses_the_rolling_element_at_the_interface_gain():
@@ -248,3 +251,79 @@ def test_the_path_keys_stop_at_their_physical_bounds(key, inside, outside):
     PathParams(**{key: inside})
     with pytest.raises(ParameterError, match=f"path.{key}"):
         PathParams(**{key: outside})
+
+
+def test_the_outer_raceway_radius_counts_the_contact_angle():
+    b = BearingParams(contact_angle=0.3)
+    tp = TransmissionPath(PathParams(**ONE_MODE), b, FS)
+    assert tp.race_radius == pytest.approx(0.5 * (b.pitch_diameter + b.ball_diameter
+                                                  * math.cos(0.3)), rel=1e-15)
+
+
+def test_a_nearby_sensor_on_a_fast_housing_hears_a_defect_at_once():
+    """No delay where the wave crosses in under half a sample: the defect's force arrives
+    in the sample it happens."""
+    tp = path(sensor_radius=0.03, wave_speed=1e4)
+    assert delay_samples(1.0, tp.race_radius, 0.03, 1e4, FS) == 0
+    got = defect_ball(tp, math.pi / 2, 50, 2e-6, "drop_outer_right")
+    assert np.flatnonzero(np.abs(got[:, 2:]).max(axis=1) > 0)[0] == 50
+
+
+def test_a_left_bearing_defect_reaches_the_left_sensor_only():
+    m, nb = 300, 8
+    out, balls = blank(m, nb)
+    angle = math.pi / 2
+    out[:, kernel.OUT["cage_cos"]], out[:, kernel.OUT["cage_sin"]] = math.cos(angle), 1.0
+    out[:, kernel.OUT["x_left"]] = 0.0
+    out[:, kernel.OUT["y_left"]] = 5e-6 + 8e-6
+    balls[40, kernel.BALL_ROWS["drop_outer_left"], 0] = 2e-6
+    got = path().transmit_all(out, balls, np.zeros((m, 4)))
+    assert np.abs(got[:, :2]).max() > 0 and np.all(got[:, 2:] == 0)
+    right = np.zeros_like(balls)
+    right[40, kernel.BALL_ROWS["drop_outer_right"], 0] = 2e-6
+    out[:, kernel.OUT["y_right"]] = 5e-6 + 8e-6
+    out[:, kernel.OUT["y_left"]] = 0.0
+    mirrored = path().transmit_all(out, right, np.zeros((m, 4)))
+    assert np.array_equal(got[:, :2], mirrored[:, 2:])      # the same path, the other side
+
+
+def test_a_defect_under_load_moves_its_force_from_the_load_zone_to_its_own_ball():
+    """With the journal loaded, the kernel's bearing force already holds the defect ball's
+    change, entered at the resultant's gain and delay. The path takes it out there and puts
+    it in at the ball's own angle, gain and delay (and across the rolling element for an
+    inner-race drop)."""
+    m, nb = 400, 8
+    tp_kw = dict(sensor_radius=0.1, wave_speed=600.0)
+    angle = 4.4                                    # the ball over the defect, and the load
+    zone = 4.0                                     # the resultant on the ring points here
+    out, balls = blank(m, nb)
+    c, s = math.cos(angle), math.sin(angle)
+    out[:, kernel.OUT["cage_cos"]], out[:, kernel.OUT["cage_sin"]] = c, s
+    out[:, kernel.OUT["x_right"]] = (5e-6 + 8e-6) * c
+    out[:, kernel.OUT["y_right"]] = (5e-6 + 8e-6) * s
+    out[:, kernel.OUT["fx_right"]] = -300.0 * math.cos(zone)
+    out[:, kernel.OUT["fy_right"]] = -300.0 * math.sin(zone)
+    balls[60, kernel.BALL_ROWS["drop_rolling_right"], 0] = 2e-6
+    tp = path(**tp_kw)
+    got = tp.transmit_all(out, balls, np.zeros((m, 4)))
+    kb = BearingParams().contact_stiffness
+    f0, f = kb * (8e-6) ** 1.5, kb * (6e-6) ** 1.5
+    iface = PathParams(**ONE_MODE).interface_gain
+    a_zone = location_gain(zone, math.pi / 2, 0.3)
+    d_zone = delay_samples(math.cos(zone - math.pi / 2), tp.race_radius, 0.1, 600.0, FS)
+    a_ball = location_gain(angle, math.pi / 2, 0.3)
+    d_ball = delay_samples(math.cos(angle - math.pi / 2), tp.race_radius, 0.1, 600.0, FS)
+    assert d_zone != d_ball
+    force = np.zeros((m, 4))
+    force[d_zone:, 2:4] += a_zone * 300.0 * np.array([math.cos(zone), math.sin(zone)])
+    force[60 + d_ball, 2:4] += a_ball * iface * (f - f0) * np.array([c, s])
+    force[60 + d_zone, 2:4] -= a_zone * (f - f0) * np.array([c, s])
+    expected = path(**tp_kw).transmit_all(*blank(m, nb), force)
+    assert np.allclose(got, expected, rtol=1e-12, atol=1e-12 * np.abs(expected).max())
+
+
+def test_path_parameters_cannot_be_changed_in_place():
+    import dataclasses
+
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        PathParams().enabled = True
