@@ -195,6 +195,8 @@ def test_three_modes_on_both_sensors_and_axes_sum_their_own_responses_across_blo
     rng = np.random.default_rng(9)
     out, balls = blank(m)
     force = rng.normal(size=(m, 4))
+    assert PathParams(**THREE_MODES).modes() == [(2000.0, 0.05, 0.1), (5000.0, 0.03, 0.2),
+                                                 (9000.0, 0.02, 0.3)]
     full = TransmissionPath(PathParams(**THREE_MODES), BearingParams(), FS)
     whole = full.transmit_all(out, balls, force)
     split = TransmissionPath(PathParams(**THREE_MODES), BearingParams(), FS)
@@ -244,6 +246,11 @@ def test_a_defect_on_any_ball_enters_where_the_cage_puts_that_ball():
     ("mode2_frequency", 1e-9, 0.0),
     ("mode3_frequency", 1e-9, 0.0),
     ("mode1_gain", 100.0, 100.0 + 1e-9),
+    ("mode1_gain", 0.0, -1e-9),                 # a mode is off at 0, never negative
+    ("mode1_damping", 1e-9, 0.0),
+    ("sensor_radius", 1e-9, 0.0),
+    ("sensor_angle", -2 * math.pi, -2 * math.pi - 1e-9),
+    ("sensor_angle", 2 * math.pi, 2 * math.pi + 1e-9),
 ])
 def test_the_path_keys_stop_at_their_physical_bounds(key, inside, outside):
     from bearing_sim_ros.physics.params import ParameterError
