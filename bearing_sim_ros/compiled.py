@@ -57,7 +57,7 @@ ENTRY_POINTS = {
     },
     "bearing_sim_ros.physics.background": {
         "_lines": "void(i8, f8[:, ::1], f8, f8[:, :, ::1], f8[:, ::1], i8, f8[:, :, ::1], "
-                  "f8[::1], f8[:, ::1], f8, f8[:, ::1], f8[:, ::1], f8, f8, f8[:, ::1])",
+                  "f8[::1], f8[:, ::1], f8, f8[:, ::1], f8[:, ::1], f8, f8[:, ::1])",
     },
     "bearing_sim_ros.io.filters": {
         "_sosfilt": "void(f8[:, ::1], f8[:, ::1], f8[:, :, ::1], f8[:, ::1])",

@@ -152,7 +152,7 @@ def _add_line(acc, amplitude, pc, ps):
 
 @jit
 def _lines(start, out, ref_speed, harmonics, half, slot_count, slot, freqs, timed, rate,
-           phasors, running, phi, gain, result):
+           phasors, running, phi, result):
     """Shaft-locked, slot and electrical lines, and the running noise, into ``result``.
 
     Each amplitude array ends in (sensors, 4): x re, x im, y re, y im; ``result``
@@ -160,9 +160,8 @@ def _lines(start, out, ref_speed, harmonics, half, slot_count, slot, freqs, time
     the sample it belongs to and its step's cos, sin; taken as they are when they
     belong to ``start`` (the previous block ended there), else set up from the
     last anchor; left at the sample after the block. ``running`` (n + 1, 2 sensors):
-    the running noise's state in row 0 and its standard normal draws below, each
-    scaled by ``gain`` as it drives the state (None-like: no rows), row 0 replaced
-    by the state after the block.
+    the running noise's state in row 0 and its driving noise below (None-like: no
+    rows), replaced by the state after the block.
 
     Each stage runs over the whole block, sample by sample in its inner loop, so
     the compiler does many samples at once; a sample's own arithmetic, and the order
@@ -211,58 +210,32 @@ def _lines(start, out, ref_speed, harmonics, half, slot_count, slot, freqs, time
         a = acc[c]
         for j in range(n):
             a[j] *= scale[j]
-    # The time phasors of every sample: rotated, or exactly at an anchor. The four
-    # rotations are independent; run side by side, each waits less on its own last step.
+    # The time phasors of every sample: rotated, or exactly at an anchor.
     tc = np.empty((4, n))
     ts = np.empty((4, n))
     if has_slot or has_timed:
-        pc4 = np.empty(4)
-        ps4 = np.empty(4)
-        stc = np.empty(4)
-        sts = np.empty(4)
         for q in range(4):
             if phasors[q, 2] == start:
-                pc4[q], ps4[q], stc[q], sts[q] = (phasors[q, 0], phasors[q, 1], phasors[q, 3],
-                                                  phasors[q, 4])
+                c0, s0, step_c, step_s = (phasors[q, 0], phasors[q, 1], phasors[q, 3],
+                                          phasors[q, 4])
             else:
-                pc4[q], ps4[q], stc[q], sts[q] = _time_phasor(start, freqs[q], rate)
-        c0, c1, c2, c3 = pc4[0], pc4[1], pc4[2], pc4[3]
-        s0, s1, s2, s3 = ps4[0], ps4[1], ps4[2], ps4[3]
-        to_anchor = ANCHOR - start % ANCHOR     # samples until the next anchor
-        j = 0
-        while j < n:
-            stop = min(n, j + to_anchor)
-            k0, k1, k2, k3 = stc[0], stc[1], stc[2], stc[3]
-            e0, e1, e2, e3 = sts[0], sts[1], sts[2], sts[3]
-            for i in range(j, stop):
-                tc[0, i] = c0
-                ts[0, i] = s0
-                tc[1, i] = c1
-                ts[1, i] = s1
-                tc[2, i] = c2
-                ts[2, i] = s2
-                tc[3, i] = c3
-                ts[3, i] = s3
-                c0, s0 = c0 * k0 - s0 * e0, s0 * k0 + c0 * e0
-                c1, s1 = c1 * k1 - s1 * e1, s1 * k1 + c1 * e1
-                c2, s2 = c2 * k2 - s2 * e2, s2 * k2 + c2 * e2
-                c3, s3 = c3 * k3 - s3 * e3, s3 * k3 + c3 * e3
-            to_anchor -= stop - j
-            j = stop
-            if to_anchor == 0:
-                # At an anchor, each phasor exactly (its rotated value is dropped).
-                to_anchor = ANCHOR
-                c0, s0, stc[0], sts[0] = _time_phasor(start + j, freqs[0], rate)
-                c1, s1, stc[1], sts[1] = _time_phasor(start + j, freqs[1], rate)
-                c2, s2, stc[2], sts[2] = _time_phasor(start + j, freqs[2], rate)
-                c3, s3, stc[3], sts[3] = _time_phasor(start + j, freqs[3], rate)
-        pc4[0], pc4[1], pc4[2], pc4[3] = c0, c1, c2, c3
-        ps4[0], ps4[1], ps4[2], ps4[3] = s0, s1, s2, s3
-        for q in range(4):
-            phasors[q, 0] = pc4[q]
-            phasors[q, 1] = ps4[q]
-            phasors[q, 3] = stc[q]
-            phasors[q, 4] = sts[q]
+                c0, s0, step_c, step_s = _time_phasor(start, freqs[q], rate)
+            to_anchor = ANCHOR - start % ANCHOR     # samples until the next anchor
+            for j in range(n):
+                tc[q, j] = c0
+                ts[q, j] = s0
+                to_anchor -= 1
+                if to_anchor == 0:
+                    to_anchor = ANCHOR
+                    c0, s0, step_c, step_s = _time_phasor(start + j + 1, freqs[q], rate)
+                else:
+                    cq = c0
+                    c0 = cq * step_c - s0 * step_s
+                    s0 = s0 * step_c + cq * step_s
+            phasors[q, 0] = c0
+            phasors[q, 1] = s0
+            phasors[q, 3] = step_c
+            phasors[q, 4] = step_s
             phasors[q, 2] = start + n
     if has_slot:
         # e^{i N phi} by squaring, then times each sideband's time phasor.
@@ -291,20 +264,6 @@ def _lines(start, out, ref_speed, harmonics, half, slot_count, slot, freqs, time
             _add_line(acc, slot[q], cq, sq)
     if has_timed:
         _add_line(acc, timed, tc[0], ts[0])
-    if running.shape[0] > 0 and channels == 4:
-        # Two sensors, as the rig has: the four noise states in registers, side by side.
-        r0, r1, r2, r3 = running[0, 0], running[0, 1], running[0, 2], running[0, 3]
-        for j in range(n):
-            result[j, 0] = (result[j, 0] + acc[0, j]) + r0
-            result[j, 1] = (result[j, 1] + acc[1, j]) + r1
-            result[j, 2] = (result[j, 2] + acc[2, j]) + r2
-            result[j, 3] = (result[j, 3] + acc[3, j]) + r3
-            r0 = phi * r0 + running[j + 1, 0] * gain
-            r1 = phi * r1 + running[j + 1, 1] * gain
-            r2 = phi * r2 + running[j + 1, 2] * gain
-            r3 = phi * r3 + running[j + 1, 3] * gain
-        running[0, 0], running[0, 1], running[0, 2], running[0, 3] = r0, r1, r2, r3
-        return
     for j in range(n):
         for c in range(channels):
             result[j, c] += acc[c, j]
@@ -312,7 +271,7 @@ def _lines(start, out, ref_speed, harmonics, half, slot_count, slot, freqs, time
         for j in range(n):
             for c in range(channels):
                 result[j, c] += running[0, c]
-                running[0, c] = phi * running[0, c] + running[j + 1, c] * gain
+                running[0, c] = phi * running[0, c] + running[j + 1, c]
 
 
 class Background:
@@ -384,11 +343,12 @@ class Background:
             running = np.empty((n + 1, 2 * self.sensors))
             running[0] = self._running
             self._running_rng.standard_normal(out=running[1:])
+            running[1:] *= self._running_gain
         else:
             running = self._no_running
         _lines(start, out, p.reference_speed, self._harmonics, self._half, p.slot_count,
                self._slot, self._timed_freqs, self._timed, self.rate, self._phasors, running,
-               self._phi, self._running_gain, result)
+               self._phi, result)
         if p.running_noise_level > 0:
             self._running = running[0].copy()
         return result
