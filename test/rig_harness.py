@@ -53,11 +53,16 @@ class Recorder:
 
     def __init__(self, node: Node, prefix: str = "/bearing_sim", qos=DEEP):
         self.messages = collections.defaultdict(list)
+        self.arrivals = collections.defaultdict(list)    # monotonic s, per message
         topics = {f"{prefix}/{t}": ty for t, ty in messages.TOPICS.items()}
         topics.update(messages.GLOBAL_TOPICS)
         for topic, kind in topics.items():
             node.create_subscription(MSG_CLASSES[kind], topic,
-                                     lambda m, t=topic: self.messages[t].append(m), qos)
+                                     lambda m, t=topic: self._keep(t, m), qos)
+
+    def _keep(self, topic, message):
+        self.arrivals[topic].append(time.monotonic())
+        self.messages[topic].append(message)
 
     def __getitem__(self, topic):
         return self.messages[topic]

@@ -268,7 +268,7 @@ def test_each_block_goes_out_once_due_never_before_even_while_the_executor_is_id
     with in_process_rig(real_time_factor=1.0) as (rig, probe, rec, spin):
         rig.sinks.append(handed)
         spin(lambda: len(handed.times) >= 5)
-        n0 = len(handed.times)
+        n0, slept = len(handed.times), time.monotonic()
         time.sleep(1.0)                          # no spinning at all
         during = handed.times[n0:]
         # Due times as the node defines them (design.md: a block is late by the time its
@@ -276,10 +276,13 @@ def test_each_block_goes_out_once_due_never_before_even_while_the_executor_is_id
         times = list(handed.times)
         due = [rig._due_wall(end) for _, end in times]
     n_after = rig.blocks_published
-    # Never ahead of real time (51 blocks at most in the second), and streaming all the
-    # while: 45 or more on the development VM; a slower or loaded machine may fall
-    # behind by its slowness (how far is bench_node.py's to measure, not a test's).
-    assert 45 / slowness() <= len(during) <= 51, len(during)
+    # Never ahead of real time: 51 blocks at most in the second, besides those that were
+    # already due when it began (a machine slow at the start catches up by bursts, up to
+    # MAX_LAG). Streaming all the while: 45 or more on the development VM; a slower or
+    # loaded machine may fall behind by its slowness (how far is bench_node.py's to
+    # measure, not a test's).
+    backlog = sum(rig._due_wall(end) <= slept for _, end in during)
+    assert 45 / slowness() <= len(during) <= 51 + backlog, (len(during), backlog)
     late = np.array([t for t, _ in times]) - np.array(due)
     assert late.min() >= 0.0                     # never before it is due
     # Within a block period (20 ms) at the median: a wake-up per block, on time. How late a

@@ -23,15 +23,20 @@ def probe():
 def test_executable_streams_in_namespace_and_exits_cleanly(probe, sig):
     node, spin = probe
     rec = Recorder(node, prefix="/rig2/bearing_sim")
+    accel = "/rig2/bearing_sim/right/accel"
+    spawned = time.monotonic()
     proc = start_node("--params-file", str(PAPER), "-r", "__ns:=/rig2", "-p",
                       "publish_clock:=true")
     try:
-        spin(lambda: len(rec["/rig2/bearing_sim/right/accel"]) >= 100
+        spin(lambda: len(rec[accel]) >= 100
              and rec["/rig2/bearing_sim/ground_truth"] and rec["/diagnostics"])
         wall = time.monotonic()
-        first = decode(rec["/rig2/bearing_sim/right/accel"][-1]).t0
-        spin(lambda: decode(rec["/rig2/bearing_sim/right/accel"][-1]).t0 >= first + 2.0)
-        rate = 2.0 / (time.monotonic() - wall)
+        first = decode(rec[accel][-1]).t0
+        # 2 s of simulated time and 3 s of wall time: a rig that ran free (20x real time
+        # or more here) would be a minute ahead of the bound below by then.
+        spin(lambda: decode(rec[accel][-1]).t0 >= first + 2.0
+             and time.monotonic() >= wall + 3.0)
+        rate = (decode(rec[accel][-1]).t0 - first) / (time.monotonic() - wall)
     finally:
         code, out = stop(proc, sig)
     assert code == 0, out
@@ -39,11 +44,24 @@ def test_executable_streams_in_namespace_and_exits_cleanly(probe, sig):
                   "right/displacement", "left/imu", "right/imu", "shaft/joint_state"):
         assert rec[f"/rig2/bearing_sim/{topic}"], topic
     assert rec["/clock"]
-    seqs = [decode(m).seq for m in rec["/rig2/bearing_sim/right/accel"]]
+    blocks = [decode(m) for m in rec[accel]]
+    seqs = [b.seq for b in blocks]
     assert seqs == list(range(seqs[0], seqs[0] + len(seqs)))
-    # Paced in real time: never ahead of it. How far a busy machine falls behind is the
-    # benchmarks' to measure (bench_node.py), so the lower bound only scales with it.
-    assert 0.5 / slowness() < rate < 1.2
+    # Paced in real time: never ahead of it. A block is published once its last sample
+    # is due, and the pacing is anchored after this process spawned the node, so every
+    # block's end (simulated time since the first sample) came no later than the wall
+    # time since the spawn at its arrival. This holds however late this process reads
+    # its messages: a reader that falls behind and then drains a backlog sees blocks
+    # arrive faster than real time, which is why a rate measured here bounds nothing
+    # from above. (Each block against its due time is test_node.py's, in process.)
+    period = blocks[0].samples.shape[0] / blocks[0].sample_rate
+    start = blocks[0].t0 - blocks[0].seq * period
+    ahead = [b.t0 + period - start - (arrived - spawned)
+             for b, arrived in zip(blocks, rec.arrivals[accel])]
+    assert max(ahead) <= 1e-6, max(ahead)
+    # How far a busy machine falls behind is the benchmarks' to measure (bench_node.py),
+    # so the lower bound only scales with it.
+    assert rate > 0.5 / slowness(), rate
     assert "Traceback" not in out
 
 
