@@ -130,6 +130,19 @@ def blackhole():
     return port, [srv, *fill]
 
 
+class _Stamps:
+    """A sink that notes the wall time (monotonic s) at which each block is handed to it."""
+
+    def __init__(self, times):
+        self.times = times
+
+    def write(self, block, out_messages):
+        self.times.append(time.monotonic())
+
+    def close(self):
+        pass
+
+
 def test_connecting_to_an_unresponsive_viewer_never_stalls_the_rig():
     """While rerun connect waits out its 1 s timeout, blocks go out on time: no overruns."""
     port, sockets = blackhole()
@@ -142,7 +155,10 @@ def test_connecting_to_an_unresponsive_viewer_never_stalls_the_rig():
             base_overruns, base_start = rig.overruns, time.monotonic()
             spin(lambda: time.monotonic() > base_start + 1.0, timeout=bound(10))
             base_rate = (rig.overruns - base_overruns) / (time.monotonic() - base_start)
+            # The pacing thread's own hand-over times: how late this thread reads its
+            # messages is the executor's, not the rig's.
             arrivals = []
+            rig.sinks.append(_Stamps(arrivals))
             n0 = len(accel)
             overruns = rig.overruns
             started = time.monotonic()
@@ -153,7 +169,6 @@ def test_connecting_to_an_unresponsive_viewer_never_stalls_the_rig():
             while rig.viewer_error == "" and time.monotonic() - started < 10:
                 before = len(accel)
                 spin(lambda: len(accel) > before, timeout=bound(5))
-                arrivals.append(time.monotonic())
             assert "no rerun viewer" in rig.viewer_error and "timed out" in rig.viewer_error
             waited = time.monotonic() - started
             assert waited >= 0.9                       # the connect really hung for its timeout
