@@ -59,7 +59,7 @@ ENTRY_POINTS = {
         "_lines": "void(i8, f8[:, ::1], f8, f8[:, :, ::1], f8[:, ::1], i8, f8[:, :, ::1], "
                   "f8[::1], f8[:, ::1], f8, f8[:, ::1], f8[:, ::1], f8, f8[:, ::1])",
     },
-    "bearing_sim_ros.io.filters": {
+    "bearing_sim_ros.physics.filters": {
         "_sosfilt": "void(f8[:, ::1], f8[:, ::1], f8[:, :, ::1], f8[:, ::1])",
     },
 }

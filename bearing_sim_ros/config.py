@@ -129,15 +129,36 @@ class Config:
         """The configuration in ROS params-file form (loads back to an equal Config).
 
         Written by libyaml's emitter where PyYAML has it (the same text as the pure-Python
-        one on every preset, a quarter of its time: a dataset writes one per run)."""
-        return yaml.dump({"/**": {"ros__parameters": self.nested()}}, Dumper=_DUMPER,
-                         sort_keys=False)
+        one on every preset, a quarter of its time: a dataset writes one per run). Each
+        group's lines are emitted once per distinct set of values and kept (the text of
+        one entry of the params mapping does not depend on its neighbours), so the runs
+        of a design pay only for the groups their overrides change."""
+        return _HEAD + "".join(_entry_yaml(name, value)
+                               for name, value in self.nested().items())
 
     def with_overrides(self, overrides: Mapping[str, Any]) -> Config:
-        """A new Config with dotted keys replaced (validated)."""
+        """A new Config with dotted keys replaced (validated).
+
+        Only the changed keys are coerced and checked (this Config's values already
+        were), in the order :func:`from_flat` meets them, so a bad value gets the same
+        message; the groups they change are built again with their own checks, and the
+        cross-key checks run on the whole, so the result equals ``from_flat`` of the
+        merged keys."""
         flat = self.flat()
-        flat.update(with_kind_defaults(flat, _check_keys(overrides)))
-        return from_flat(flat)
+        changes = with_kind_defaults(flat, _check_keys(overrides))
+        groups: dict[str, dict] = {}
+        for key in flat:
+            if key not in changes:
+                continue
+            meta = KNOWN_KEYS[key]
+            value = coerce(key, changes[key], meta)
+            check(key, value, meta)
+            group, name = key.split(".", 1) if "." in key else ("rig", key)
+            groups.setdefault(group, {})[name] = value
+        built = {name: getattr(self, name) for name in (*GROUPS, "rig")}
+        for name, values in groups.items():
+            built[name] = built[name].replace(**values)
+        return Config(**built)
 
 
 def _known_keys() -> dict[str, dict]:
@@ -155,6 +176,33 @@ KNOWN_KEYS = _known_keys()
 #: The YAML emitter of ``Config.to_yaml``: libyaml's when PyYAML was built with it.
 _DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper) if yaml.__with_libyaml__ \
     else yaml.SafeDumper
+
+#: The first lines of ``Config.to_yaml``: the node entry holding the parameters.
+_HEAD = '/**:\n  ros__parameters:\n'
+
+#: One entry of the params mapping (a group, or a top-level rig key) -> its YAML lines.
+_ENTRY_TEXT: dict[tuple, str] = {}
+
+
+def _entry_yaml(name: str, value: Any) -> str:
+    """The lines ``to_yaml`` writes for ``name: value`` under ``ros__parameters``.
+
+    Kept by name and the ``repr`` of the values, which tells apart what compares equal
+    but is written differently (``1``, ``1.0`` and ``True``; ``0.0`` and ``-0.0``)."""
+    items = tuple(value.items()) if isinstance(value, dict) else value
+    key = (name, repr(items))
+    text = _ENTRY_TEXT.get(key)
+    if text is None:
+        whole = yaml.dump({"/**": {"ros__parameters": {name: value}}}, Dumper=_DUMPER,
+                          sort_keys=False)
+        if not whole.startswith(_HEAD):
+            raise AssertionError(f"unexpected YAML head: {whole[:40]!r}")
+        text = whole[len(_HEAD):]
+        if len(_ENTRY_TEXT) > 4096:      # a long design's draws: bounded, not a leak
+            _ENTRY_TEXT.clear()
+        _ENTRY_TEXT[key] = text
+    return text
+
 
 #: Multiples of pi a default or a bound is written as (numerator, denominator).
 _PI_FORMS = [(n, d) for d in (1, 2, 4) for n in range(-8, 9) if n]

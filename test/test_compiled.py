@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from bearing_sim_ros.io import filters
+from bearing_sim_ros.physics import filters
 from bearing_sim_ros import aot, compiled
 from bearing_sim_ros.physics import background, kernel, path
 from bearing_sim_ros.simulation import Session, concatenate

@@ -167,3 +167,69 @@ def test_an_error_is_blamed_on_the_override_the_file_or_neither(tmp_path):
                               "background": {"random_force_stddev": 0.3}})
     with pytest.raises(ConfigError, match=r"^--set path.enabled=false: background."):
         load_config(forced, {"path.enabled": False})
+
+
+PRESETS = sorted((config_module.Path(__file__).resolve().parents[1] / "config").glob("*.yaml"))
+
+
+def _random_overrides(rng, base):
+    """Up to six keys of ``base`` changed to values a design could give them: numbers
+    scaled within their bounds, ints moved by one, booleans flipped, choices swapped; and
+    now and then a value that is refused, or equal but typed differently (1 for 1.0)."""
+    flat = base.flat()
+    keys = sorted(flat)
+    out = {}
+    for key in rng.choice(keys, size=rng.integers(1, 7), replace=False):
+        meta, value = config_module.KNOWN_KEYS[key], flat[key]
+        if meta["choices"]:
+            out[key] = str(rng.choice(list(meta["choices"])))
+        elif isinstance(value, bool):
+            out[key] = not value
+        elif isinstance(value, int):
+            out[key] = value + int(rng.integers(-1, 2))
+        elif isinstance(value, float):
+            pick = rng.integers(0, 5)
+            out[key] = (value * float(rng.uniform(0.5, 1.5)), -abs(value) - 1.0, float("nan"),
+                        int(value) if value == int(value) else value, -0.0)[pick]
+    return out
+
+
+def _reference(base, overrides):
+    """What ``with_overrides`` was before it checked only the changed keys: every key
+    coerced and checked again through from_flat."""
+    flat = base.flat()
+    flat.update(config_module.with_kind_defaults(flat, config_module._check_keys(overrides)))
+    return config_module.from_flat(flat)
+
+
+@pytest.mark.parametrize("preset", PRESETS, ids=lambda p: p.stem)
+def test_with_overrides_and_to_yaml_equal_the_plain_builds_on_random_overrides(preset):
+    """Both keep work between the runs of a design (only the changed keys are checked; a
+    group's YAML lines are emitted once per distinct value set). Neither may change a
+    result: the Config equals from_flat's of every merged key, a refused override gets
+    the same message, and the text equals one plain dump, for 150 random override sets
+    per preset, each emitted twice (fresh, then from what was kept)."""
+    import numpy as np
+
+    rng = np.random.default_rng(PRESETS.index(preset))
+    base = load_config(preset)
+    refused_count = 0
+    for _ in range(150):
+        overrides = _random_overrides(rng, base)
+        try:
+            expected = _reference(base, overrides)
+        except config_module.ParameterError as exc:
+            refused_count += 1
+            with pytest.raises(config_module.ParameterError) as got:
+                base.with_overrides(overrides)
+            assert (type(got.value), str(got.value)) == (type(exc), str(exc))
+            continue
+        cfg = base.with_overrides(overrides)
+        assert cfg == expected
+        assert cfg.flat() == expected.flat()
+        assert [type(v) for v in cfg.flat().values()] == [type(v) for v in expected.flat().values()]
+        plain = yaml.dump({"/**": {"ros__parameters": expected.nested()}},
+                          Dumper=config_module._DUMPER, sort_keys=False)
+        assert cfg.to_yaml() == plain
+        assert cfg.to_yaml() == plain
+    assert 10 <= refused_count <= 140          # both branches were taken, many times

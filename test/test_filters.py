@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from bearing_sim_ros.io.filters import sosfilt_block
+from bearing_sim_ros.physics.filters import sosfilt_block
 
 FILTERS = {
     "anti-alias 8th order": signal.butter(8, 2400, fs=48000, output="sos"),

@@ -18,6 +18,12 @@ flight, and never leaves a partial file under a run's name.
 The manifest (``manifest.csv`` and ``manifest.parquet``, one row per run, in
 run order) is written by the client at the end, and on an interrupt with the
 runs not done marked ``pending``.
+
+Batching. Dask spends some milliseconds of the same cores on every task, which
+is more than a short run costs, so runs go out in batches (:func:`batches`):
+consecutive runs until about a tenth of a second of work, and never so few
+batches that a worker would wait for the others. Each run of a batch writes its
+own file and sidecar as it ends, so resuming works run by run, as before.
 """
 
 from __future__ import annotations
@@ -30,8 +36,8 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from .design import Design
-from .runner import base_row, execute, resumable
+from .design import Design, RunSpec
+from .runner import base_row, execute_batch, resumable, simulated_rate
 from .writers import write_atomically
 
 __all__ = ["cluster", "run_design", "write_manifest", "Summary", "EngineError"]
@@ -40,6 +46,18 @@ log = logging.getLogger("bearing_sim_ros.datasets")
 
 #: How long a client waits for an existing scheduler to have a worker (s).
 WORKER_WAIT = 60.0
+
+#: A batch's work, in simulated samples: runs join a batch until their samples, plus
+#: FIXED_SAMPLES for each run's own costs, reach it. About 0.1 s on one core of the
+#: development VM; a run longer than that is a batch of its own.
+TASK_SAMPLES = 200_000
+
+#: A run's costs besides its samples (config, rest state, Rig, files), in samples: the
+#: intercept of a run's time against its length (bench_run_cost.py), about 1.5 ms.
+FIXED_SAMPLES = 3_000
+
+#: At least this many batches per worker, so that none waits idle while another works.
+BATCHES_PER_WORKER = 4
 
 #: Columns that lead the manifest, in this order; the rest follow sorted.
 LEADING = ("run_id", "file", "status", "error", "split", "seed", "sha256", "label")
@@ -81,6 +99,7 @@ def cluster(workers: int | None = None, scheduler: str | None = None):
 
     Yields (client, number of workers).
     """
+    import dask
     from distributed import Client, LocalCluster
 
     # The CLI logs at INFO; the cluster's own chatter (start, stop, every worker) is noise.
@@ -105,10 +124,28 @@ def cluster(workers: int | None = None, scheduler: str | None = None):
             client.close()
         return
     n = workers or os.cpu_count() or 1
-    with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
-                      dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR,
-                      worker_dashboard_address=None) as lc, Client(lc) as client:
+    with dask.config.set({"distributed.nanny.pre-spawn-environ": _worker_environ()}), \
+            LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
+                         dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR,
+                         worker_dashboard_address=None) as lc, Client(lc) as client:
         yield client, n
+
+
+def _worker_environ() -> dict:
+    """What the nanny sets in a local worker's environment before it starts it.
+
+    Dask's default, for workers whose memory grows, has ``MALLOC_TRIM_THRESHOLD_=65536``.
+    Setting it also fixes glibc's mmap threshold, which otherwise adapts, so every block's
+    arrays are mapped and unmapped afresh: a run took 1.3x its time in such a worker
+    (``benchmarks/bench_dataset.py --short``). A run's memory does not grow (its blocks are
+    written as they come), so the workers started here keep glibc's defaults; a value in
+    this process's environment still goes through to them.
+    """
+    import dask
+
+    environ = dict(dask.config.get("distributed.nanny.pre-spawn-environ", default={}))
+    environ["MALLOC_TRIM_THRESHOLD_"] = None           # None: not set (Dask's convention)
+    return environ
 
 
 def write_manifest(out: Path, rows: list[dict]) -> None:
@@ -142,6 +179,37 @@ def _clean(out: Path) -> None:
         p.unlink(missing_ok=True)
 
 
+def batches(todo: list[RunSpec], workers: int, rate=simulated_rate) -> list[list[RunSpec]]:
+    """``todo`` cut into consecutive batches, one Dask task each.
+
+    A batch ends when one more run would take its samples (``duration × rate(spec)``,
+    plus :data:`FIXED_SAMPLES`) past :data:`TASK_SAMPLES`, or its runs past the count
+    that leaves :data:`BATCHES_PER_WORKER` batches for each of ``workers``.
+
+    >>> from types import SimpleNamespace as Spec
+    >>> at_12k = lambda spec: 12000.0
+    >>> [len(b) for b in batches([Spec(duration=0.2)] * 1000, 2, at_12k)]
+    ... # 2400 + 3000 samples a run: 37 runs make 199,800
+    [37, 37, 37, 37, 37, 37, 37, 37, 37, 37, 37, 37, 37, 37, 37, 37, 37, 37, 37, 37, 37, 37, 37, 37, 37, 37, 37, 1]
+    >>> [len(b) for b in batches([Spec(duration=0.2)] * 20, 2, at_12k)]
+    [3, 3, 3, 3, 3, 3, 2]
+    >>> [len(b) for b in batches([Spec(duration=d) for d in (0.2, 30.0, 0.2, 0.2)], 1, at_12k)]
+    [1, 1, 1, 1]
+    """
+    most = max(1, -(-len(todo) // (BATCHES_PER_WORKER * max(1, workers))))
+    out, current, load = [], [], 0.0
+    for spec in todo:
+        cost = FIXED_SAMPLES + spec.duration * rate(spec)
+        if current and (len(current) >= most or load + cost > TASK_SAMPLES):
+            out.append(current)
+            current, load = [], 0.0
+        current.append(spec)
+        load += cost
+    if current:
+        out.append(current)
+    return out
+
+
 def run_design(design: Design, out_dir, *, workers: int | None = None,
                scheduler: str | None = None, progress: bool = True) -> Summary:
     """Make every run of ``design`` in ``out_dir`` that is not already there; write the manifest."""
@@ -169,19 +237,21 @@ def run_design(design: Design, out_dir, *, workers: int | None = None,
             with cluster(workers, scheduler) as (client, n_workers):
                 from distributed import as_completed
 
-                futures = client.map(execute, todo, out_dir=str(out), pure=False,
-                                     key=[f"bearing-sim-run-{s.run_id}-{s.digest()[:12]}"
-                                          for s in todo])
+                tasks = batches(todo, n_workers)
+                futures = client.map(execute_batch, tasks, out_dir=str(out), pure=False,
+                                     key=[f"bearing-sim-runs-{b[0].run_id}-{len(b)}-"
+                                          f"{b[0].digest()[:12]}" for b in tasks])
                 with tqdm(total=len(design.runs), initial=skipped, unit="run",
                           disable=not progress, dynamic_ncols=True) as bar:
                     for future in as_completed(futures):
-                        row = future.result()
-                        rows[row["run_id"]] = row
-                        if row["status"] == "ok":
-                            simulated += row["duration_s"]
+                        done = future.result()
+                        for row in done:
+                            rows[row["run_id"]] = row
+                            if row["status"] == "ok":
+                                simulated += row["duration_s"]
                         elapsed = time.perf_counter() - started
                         bar.set_postfix_str(f"{simulated / max(elapsed, 1e-9):.1f} sim s/s")
-                        bar.update(1)
+                        bar.update(len(done))
     finally:
         # A run a worker finished after the client stopped listening is on disk all the
         # same: its verified sidecar row stands; the rest are pending.

@@ -27,7 +27,7 @@ from .design import RunSpec
 from ..simulation import CHANNEL_COLUMNS
 from .writers import G, ChannelSpool, NpzWriter, write_atomically, write_mat
 
-__all__ = ["execute", "sha256_of", "TRUTH_COLUMNS"]
+__all__ = ["execute", "execute_batch", "sha256_of", "simulated_rate", "TRUTH_COLUMNS"]
 
 #: Characteristic frequencies at the run's speed, as manifest columns.
 TRUTH_COLUMNS = {"f_r_hz": "shaft", "ftf_hz": "ftf", "bpfo_hz": "bpfo", "bpfi_hz": "bpfi",
@@ -59,6 +59,27 @@ def _base(text: str):
     from ..config import loads
 
     return loads(text, source="base")
+
+
+def simulated_rate(spec: RunSpec) -> float:
+    """The rate ``spec``'s run is simulated at (``sampling.rate × sampling.oversample``,
+    Hz), which with its duration says what it costs; 48 kHz if its base does not parse
+    (the run will fail, and say why, on its worker)."""
+    try:
+        sampling = _base(spec.base_yaml).sampling
+    except ValueError:
+        return 48000.0
+    rate = spec.overrides.get("sampling.rate", sampling.rate)
+    over = spec.overrides.get("sampling.oversample", sampling.oversample)
+    try:
+        return max(0.0, float(rate) * float(over))
+    except (TypeError, ValueError):
+        return 48000.0
+
+
+def execute_batch(specs: list[RunSpec], out_dir: str) -> list[dict]:
+    """:func:`execute` each of ``specs`` in turn (one Dask task); their manifest rows."""
+    return [execute(spec, out_dir) for spec in specs]
 
 
 def execute(spec: RunSpec, out_dir: str) -> dict:

@@ -101,7 +101,7 @@ class Decimator:
 
     def process(self, start: int, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(global sample indices kept, filtered values there) for samples from ``start``."""
-        from .filters import sosfilt_block  # lazily: numba loads with the kernel, not here
+        from ..physics.filters import sosfilt_block  # lazily: numba loads with the kernel, not here
         y = sosfilt_block(self.sos, x, self.zi)          # self.zi carries on in place
         first = (-start) % self.factor
         return start + np.arange(first, x.shape[0], self.factor), y[first::self.factor]

@@ -14,6 +14,7 @@ import math
 
 import numpy as np
 
+from .filters import sosfilt_block
 from .params import SensorParams
 
 __all__ = ["Accelerometer", "MountResonance", "Daq", "SensorChain", "streams"]
@@ -97,9 +98,7 @@ class MountResonance:
         self.zi = np.zeros((self.sos.shape[0], 2, channels))
 
     def apply(self, x: np.ndarray) -> np.ndarray:
-        from scipy import signal  # lazily: only the rigs that filter pay
-        y, self.zi = signal.sosfilt(self.sos, x, axis=0, zi=self.zi)
-        return y
+        return sosfilt_block(self.sos, x, self.zi)
 
 
 @functools.lru_cache(maxsize=64)
@@ -150,9 +149,7 @@ class Daq:
         """Anti-alias and keep every factor-th sample (x starts at an output sample)."""
         if self.factor == 1:
             return x
-        from scipy import signal  # lazily: only the rigs that filter pay
-        y, self.zi = signal.sosfilt(self.sos, x, axis=0, zi=self.zi)
-        return y[:: self.factor]
+        return sosfilt_block(self.sos, x, self.zi)[:: self.factor]
 
     def convert(self, x: np.ndarray) -> np.ndarray:
         """Clip to the full scale and quantise (mid-tread)."""

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..physics.kernel import jit
+from .kernel import jit
 
 __all__ = ["sosfilt_block"]
 
