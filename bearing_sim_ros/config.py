@@ -133,8 +133,8 @@ class Config:
         group's lines are emitted once per distinct set of values and kept (the text of
         one entry of the params mapping does not depend on its neighbours), so the runs
         of a design pay only for the groups their overrides change."""
-        return _HEAD + "".join(_entry_yaml(name, value)
-                               for name, value in self.nested().items())
+        return _HEAD + "".join([*(_group_yaml(name, getattr(self, name)) for name in GROUPS),
+                                _group_yaml("", self.rig)])
 
     def with_overrides(self, overrides: Mapping[str, Any]) -> Config:
         """A new Config with dotted keys replaced (validated).
@@ -144,10 +144,9 @@ class Config:
         message; the groups they change are built again with their own checks, and the
         cross-key checks run on the whole, so the result equals ``from_flat`` of the
         merged keys."""
-        flat = self.flat()
-        changes = with_kind_defaults(flat, _check_keys(overrides))
+        changes = with_kind_defaults({"fault.type": self.fault.type}, _check_keys(overrides))
         groups: dict[str, dict] = {}
-        for key in flat:
+        for key in KNOWN_KEYS:                 # flat()'s order, which from_flat follows
             if key not in changes:
                 continue
             meta = KNOWN_KEYS[key]
@@ -157,7 +156,7 @@ class Config:
             groups.setdefault(group, {})[name] = value
         built = {name: getattr(self, name) for name in (*GROUPS, "rig")}
         for name, values in groups.items():
-            built[name] = built[name].replace(**values)
+            built[name] = built[name]._with_checked(values)
         return Config(**built)
 
 
@@ -180,27 +179,49 @@ _DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper) if yaml.__with_libyaml__
 #: The first lines of ``Config.to_yaml``: the node entry holding the parameters.
 _HEAD = '/**:\n  ros__parameters:\n'
 
-#: One entry of the params mapping (a group, or a top-level rig key) -> its YAML lines.
+#: (group, key, repr of the value) -> the YAML lines of that key under its group.
 _ENTRY_TEXT: dict[tuple, str] = {}
 
 
-def _entry_yaml(name: str, value: Any) -> str:
-    """The lines ``to_yaml`` writes for ``name: value`` under ``ros__parameters``.
+#: id of a parameter group -> (the group, its YAML lines). Groups are frozen, and the
+#: Configs of a design share every group their overrides leave alone.
+_GROUP_TEXT: dict[int, tuple[Any, str]] = {}
 
-    Kept by name and the ``repr`` of the values, which tells apart what compares equal
+
+def _group_yaml(name: str, group) -> str:
+    """The lines ``to_yaml`` writes for the group ``name`` ("" for the rig keys)."""
+    hit = _GROUP_TEXT.get(id(group))
+    if hit is not None and hit[0] is group:
+        return hit[1]
+    text = (f"    {name}:\n" if name else "") + "".join(
+        _entry_yaml(name, f.name, getattr(group, f.name)) for f in dataclasses.fields(group))
+    if len(_GROUP_TEXT) > 1024:
+        _GROUP_TEXT.clear()
+    _GROUP_TEXT[id(group)] = (group, text)
+    return text
+
+
+def _entry_yaml(group: str, key: str, value: Any) -> str:
+    """The lines ``to_yaml`` writes for ``key: value`` in ``group`` ("" for a top-level
+    rig key), under ``ros__parameters``: what one plain dump of the whole would write
+    there, since in block style an entry's text does not depend on its neighbours
+    (test_config_checks compares the two on every preset and many random overrides).
+
+    Kept by key and the ``repr`` of the value, which tells apart what compares equal
     but is written differently (``1``, ``1.0`` and ``True``; ``0.0`` and ``-0.0``)."""
-    items = tuple(value.items()) if isinstance(value, dict) else value
-    key = (name, repr(items))
-    text = _ENTRY_TEXT.get(key)
+    cache_key = (group, key, repr(value))
+    text = _ENTRY_TEXT.get(cache_key)
     if text is None:
-        whole = yaml.dump({"/**": {"ros__parameters": {name: value}}}, Dumper=_DUMPER,
+        params = {group: {key: value}} if group else {key: value}
+        whole = yaml.dump({"/**": {"ros__parameters": params}}, Dumper=_DUMPER,
                           sort_keys=False)
-        if not whole.startswith(_HEAD):
-            raise AssertionError(f"unexpected YAML head: {whole[:40]!r}")
-        text = whole[len(_HEAD):]
-        if len(_ENTRY_TEXT) > 4096:      # a long design's draws: bounded, not a leak
+        head = _HEAD + (f"    {group}:\n" if group else "")
+        if not whole.startswith(head):
+            raise ConfigError(f"{group}.{key}: unexpected YAML {whole[:60]!r}")
+        text = whole[len(head):]
+        if len(_ENTRY_TEXT) > 8192:      # a long design's random draws: bounded
             _ENTRY_TEXT.clear()
-        _ENTRY_TEXT[key] = text
+        _ENTRY_TEXT[cache_key] = text
     return text
 
 

@@ -7,8 +7,11 @@ Each tree (REV from its own git worktree) runs ``--runs`` runs of a CWRU-like de
 (``--seconds`` s each, 12 kHz, the right accelerometer, NPZ) through the worker's
 ``datasets.runner.execute`` in a fresh Python pinned to one core, after one warm-up
 run (the kernel's cache, the imports). The two trees alternate for ``--rounds``
-rounds. At 0.02 s a run is one block: its time is the fixed cost (config, rest
-state, stability check, Rig, sensor chain, writing the file and its sidecar).
+rounds. At 0.02 s a run is one block (50 blocks a second): its time is the fixed
+cost (config, rest state, stability check, Rig, sensor chain, writing the file and
+its sidecar) plus one block. Each round also times runs ten times as long, and
+the line through the two (time against blocks) gives the fixed cost alone, its
+intercept, and a block's cost, its slope.
 Figures on a shared machine vary from run to run; compare the ratio.
 """
 
@@ -67,24 +70,34 @@ def per_run(tree: Path, runs: int, seconds: float) -> float:
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--against", default="8fe09c1", metavar="REV")
+    p.add_argument("--against", default="8d5a535", metavar="REV")
     p.add_argument("--runs", type=int, default=20)
     p.add_argument("--rounds", type=int, default=5)
     p.add_argument("--seconds", type=float, default=0.02)
     a = p.parse_args()
+    long = 10 * a.seconds
+    blocks = (round(a.seconds * 50), round(long * 50))
     with revision_tree(a.against) as (other, label):
         trees = {"this tree": ROOT, label: other}
         times = {name: [] for name in trees}
+        fixed = {name: [] for name in trees}
         for r in range(a.rounds):
             for name, tree in trees.items():
-                times[name].append(per_run(tree, a.runs, a.seconds))
-                print(f"  round {r + 1} {name:>9}: {1e3 * times[name][-1]:6.1f} ms a run",
-                      flush=True)
+                short, longer = per_run(tree, a.runs, a.seconds), per_run(tree, a.runs, long)
+                slope = (longer - short) / (blocks[1] - blocks[0])
+                times[name].append(short)
+                fixed[name].append(short - slope * blocks[0])
+                print(f"  round {r + 1} {name:>9}: {1e3 * short:6.2f} ms a run of {a.seconds:g} s,"
+                      f" {1e3 * longer:6.2f} ms of {long:g} s: fixed {1e3 * fixed[name][-1]:.2f}"
+                      f" ms, {1e3 * slope:.3f} ms a block", flush=True)
     new, old = (statistics.median(times[n]) for n in trees)
-    print(f"{a.runs} runs of {a.seconds:g} s (CWRU-like, 12 kHz, NPZ) through execute(), one "
-          f"core, median of {a.rounds} alternating rounds:")
-    print(f"  per run: {1e3 * new:.1f} ms against {1e3 * old:.1f} ms for {label} -> "
-          f"{new / old:.2f} of it")
+    fnew, fold = (statistics.median(fixed[n]) for n in trees)
+    print(f"{a.runs} runs of {a.seconds:g} s and of {long:g} s (CWRU-like, 12 kHz, NPZ) through "
+          f"execute(), one core, median of {a.rounds} alternating rounds:")
+    print(f"  per run of {a.seconds:g} s: {1e3 * new:.2f} ms against {1e3 * old:.2f} ms for "
+          f"{label} -> {new / old:.2f} of it")
+    print(f"  fixed cost (intercept): {1e3 * fnew:.2f} ms against {1e3 * fold:.2f} ms -> "
+          f"{fnew / fold:.2f} of it")
 
 
 if __name__ == "__main__":

@@ -140,6 +140,13 @@ def test_the_cluster_is_on_loopback_with_one_thread_per_worker(caplog):
                    for a, w in workers.items())
         dashboard = client.dashboard_link or ""
         assert dashboard == "" or "127.0.0.1" in dashboard
+        # Dask's own pre-spawn settings, less the malloc trim threshold (a run took 1.3x
+        # its time under it), unless this process's environment sets one.
+        env = client.run(lambda: {k: os.environ.get(k) for k in
+                                  ("MALLOC_TRIM_THRESHOLD_", "OMP_NUM_THREADS")})
+        assert list(env.values()) == [{"MALLOC_TRIM_THRESHOLD_":
+                                       os.environ.get("MALLOC_TRIM_THRESHOLD_"),
+                                       "OMP_NUM_THREADS": "1"}]
     chatter = [r for r in caplog.records if r.name.split(".")[0] in ("distributed", "bokeh",
                                                                       "tornado")
                and r.levelno < logging.WARNING]
@@ -190,3 +197,45 @@ def test_only_the_interrupted_waits_cancellation_is_kept_out_of_the_log():
     assert _quiet_interrupted_wait(record("Exception in callback %r", "functools.partial("
                                           "<function Worker.heartbeat at 0x1>)"))
     assert _quiet_interrupted_wait(record("Uncaught exception GET /status"))
+
+
+def test_batches_keep_every_run_once_in_order_within_their_bounds():
+    """Over random designs: the batches, joined, are the runs in order; none exceeds the
+    run count that leaves BATCHES_PER_WORKER for each worker; and a batch of two or more
+    stays within TASK_SAMPLES, while the run that would have taken it over starts the
+    next one."""
+    import numpy as np
+    from types import SimpleNamespace
+
+    rng = np.random.default_rng(7)
+    for _ in range(200):
+        runs = [SimpleNamespace(duration=float(d))
+                for d in rng.choice([0.01, 0.2, 1.0, 5.0], size=rng.integers(1, 300))]
+        workers = int(rng.integers(1, 5))
+        rate = float(rng.choice([12000.0, 48000.0, 192000.0]))
+        cut = engine_module.batches(runs, workers, lambda spec: rate)
+        assert [r for b in cut for r in b] == runs
+        most = -(-len(runs) // (engine_module.BATCHES_PER_WORKER * workers))
+        cost = [[engine_module.FIXED_SAMPLES + r.duration * rate for r in b] for b in cut]
+        for k, (b, c) in enumerate(zip(cut, cost)):
+            assert 1 <= len(b) <= most
+            assert len(b) == 1 or sum(c) <= engine_module.TASK_SAMPLES
+            if k + 1 < len(cut) and len(b) < most:      # ended by the next run's cost
+                assert sum(c) + cost[k + 1][0] > engine_module.TASK_SAMPLES
+
+
+def test_batched_and_one_run_a_task_designs_write_the_same_files(tmp_path, monkeypatch):
+    """Batching is only how runs travel to the workers: every file and row is the same as
+    with one run a task (TASK_SAMPLES = 0)."""
+    text = (f"base: {ROOT}/config/cwru_6205_de_12k.yaml\nduration: 0.05\nformat: npz\n"
+            "channels: [right/accel]\nrepeats: 3\n"
+            "grid:\n  fault.type: [none, inner, outer, ball]\n")
+    design = loads_design(text, tmp_path / "design.yaml")
+    assert len(engine_module.batches(list(design.runs), 1)) < len(design.runs) == 12
+    run_design(design, tmp_path / "batched", workers=1, progress=False)
+    monkeypatch.setattr(engine_module, "TASK_SAMPLES", 0)
+    assert len(engine_module.batches(list(design.runs), 1)) == 12
+    run_design(design, tmp_path / "single", workers=1, progress=False)
+    rows = [pq.read_table(tmp_path / d / "manifest.parquet").to_pylist()
+            for d in ("batched", "single")]
+    assert rows[0] == rows[1] and {r["status"] for r in rows[0]} == {"ok"}

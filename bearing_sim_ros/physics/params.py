@@ -146,6 +146,16 @@ class Validated:
         """A copy with some fields changed (validated again)."""
         return dataclasses.replace(self, **changes)
 
+    def _with_checked(self, changes: dict):
+        """A copy with ``changes``, whose values the caller has coerced and checked
+        (``Config.with_overrides``); only the relations between fields are checked
+        again. Equal to :meth:`replace` with the same values."""
+        new = object.__new__(type(self))
+        new.__dict__.update(self.__dict__)
+        new.__dict__.update(changes)
+        new._check_relations()
+        return new
+
 
 @dataclass(frozen=True)
 class RotorParams(Validated):
