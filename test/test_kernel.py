@@ -136,7 +136,8 @@ def check_breaks(rng):
     # than any break) past the ones found must not leak into the sort.
     out = np.full(kernel.MAX_BREAKS, 1.0)
     n = kernel._breaks(h, nb, ball_phase, phase, rate, curv, np.zeros(rows, np.int64), d_ball,
-                       d_g, period, width, offsets(ball_phase, d_g, period), out)
+                       d_g, period, width, offsets(ball_phase, d_g, period), out,
+                       *unknown(rows, nb))
     expected = []
     for k in range(rows):
         for i in range(nb):
@@ -149,6 +150,12 @@ def check_breaks(rng):
     assert out[:n] == pytest.approx(expected, rel=1e-9, abs=1e-18)
     assert np.all(np.diff(out[:n]) >= 0)
     return n
+
+
+def unknown(rows, nb):
+    """``_breaks``' distance budgets and window sides, as at a block's first sample: none
+    known yet, so every ball is reduced afresh."""
+    return np.full((rows, nb), -1.0), np.zeros((rows, nb), dtype=np.bool_)
 
 
 def exact_breaks(h, nb, ball_phase, phase, rate, curv, d_ball, d_g, period, width):
@@ -210,7 +217,7 @@ def test_balls_passed_over_near_an_edge_change_nothing():
         offs = offsets(ball_phase, d_g, period)
         out = np.empty(kernel.MAX_BREAKS)
         n = kernel._breaks(h, nb, ball_phase, phase, rate, curv, np.zeros(rows, np.int64), ball,
-                           d_g, period, width, offs, out)
+                           d_g, period, width, offs, out, *unknown(rows, nb))
         want = exact_breaks(h, nb, ball_phase, phase, rate, curv, ball, d_g, period, width)
         assert out[:n].tolist() == want
         breaks_seen += n
@@ -219,7 +226,7 @@ def test_balls_passed_over_near_an_edge_change_nothing():
         u = rng.uniform(1e-6, 5e-6, rows)
         u_left, u_right = np.empty(nb), np.empty(nb)
         kernel._set_drops(tau, nb, ball_phase, phase, rate, curv, bearing, ball, d_g, period,
-                          width, u, offs, u_left, u_right)
+                          width, u, offs, u_left, u_right, *unknown(rows, nb))
         want = np.zeros((2, nb))
         for k in range(rows):
             base = phase[k] + tau * (rate[k] + 0.5 * curv[k] * tau)
@@ -232,6 +239,78 @@ def test_balls_passed_over_near_an_edge_change_nothing():
         assert np.array_equal(u_left, want[0]) and np.array_equal(u_right, want[1])
         in_window += np.count_nonzero(want)
     assert breaks_seen > 1000 and in_window > 1000
+
+
+def test_distance_budgets_carried_from_sample_to_sample_change_nothing():
+    """``_breaks`` carries, per ball, a lower bound of its distance to a window edge from
+    one sample to the next, and passes the ball over while the bound exceeds the
+    sample's reach; ``_set_drops`` then takes the window side it noted. Over 12,000
+    samples of rows whose speed ramps up from standstill, down to it and up again
+    (dozens of revolutions, hundreds of window passages per row), with the phases
+    advanced and wrapped as ``advance`` does and the bounds reset every
+    ``BUDGET_SAMPLES``: every sample's breaks, and the drops at every segment's middle,
+    equal the exact reduction of every ball's own phase, bit for bit; and the bounds
+    are carried for most balls in most samples (the shortcut is taken)."""
+    rng = np.random.default_rng(34)
+    nb, h, samples = 9, 1.0 / FS, 12000
+    ball_phase = 2 * math.pi * np.arange(nb) / nb
+    rows = 3
+    period = np.array([2 * math.pi, math.pi, 2 * math.pi / 9])
+    width = rng.uniform(0.01, 0.3, rows) * period
+    d_g = np.array([1.0, 0.0, -2.6])
+    ball = np.array([-1, -1, 4], dtype=np.int64)
+    bearing = np.array([0, 1, 0], dtype=np.int64)
+    u = rng.uniform(1e-6, 5e-6, rows)
+    top = rng.uniform(300.0, 3000.0, rows) * np.array([1, -1, 1])    # rad/s at full speed
+    phase = rng.uniform(0, 1, rows) * period
+    offs = offsets(ball_phase, d_g, period)
+    budget, inside = unknown(rows, nb)
+    out = np.empty(kernel.MAX_BREAKS)
+    u_left, u_right = np.empty(nb), np.empty(nb)
+    carried = checked = breaks_seen = 0
+    third = samples // 3
+    for j in range(samples):
+        # Speed 0 -> 1 -> 0 -> 1 over the three thirds, with its slope within the sample.
+        t = (j % third) / third
+        up = (j // third) != 1
+        speed, slope = (t, 1.0) if up else (1.0 - t, -1.0)
+        rate = top * speed
+        curv = top * slope / (third * h)
+        if j % kernel.BUDGET_SAMPLES == 0:
+            budget[:] = -1.0
+        carried += np.count_nonzero(budget > 0)
+        checked += rows * nb
+        n = kernel._breaks(h, nb, ball_phase, phase, rate, curv, bearing, ball, d_g, period,
+                           width, offs, out, budget, inside)
+        assert out[:n].tolist() == exact_breaks(h, nb, ball_phase, phase, rate, curv, ball,
+                                                d_g, period, width), j
+        breaks_seen += n
+        edges = [0.0, *out[:n], h]
+        for a, b in zip(edges, edges[1:]):
+            if b <= a:
+                continue
+            tau = a + 0.5 * (b - a)
+            kernel._set_drops(tau, nb, ball_phase, phase, rate, curv, bearing, ball, d_g,
+                              period, width, u, offs, u_left, u_right, budget, inside)
+            want = np.zeros((2, nb))
+            for k in range(rows):
+                base = phase[k] + tau * (rate[k] + 0.5 * curv[k] * tau)
+                for i in range(nb):
+                    if ball[k] >= 0 and ball[k] != i:
+                        continue
+                    rho = base + d_g[k] * ball_phase[i]
+                    if rho - period[k] * math.floor(rho / period[k]) <= width[k]:
+                        want[bearing[k], i] = max(want[bearing[k], i], u[k])
+            assert np.array_equal(u_left, want[0]) and np.array_equal(u_right, want[1]), j
+        for k in range(rows):                 # as advance moves and wraps them
+            r1 = phase[k] + h * (rate[k] + 0.5 * curv[k] * h)
+            while r1 < 0.0:
+                r1 += period[k]
+            while r1 >= period[k]:
+                r1 -= period[k]
+            phase[k] = r1
+    assert breaks_seen > 1500
+    assert carried > 0.5 * checked, carried / checked
 
 
 def test_the_short_angle_step_is_cos_and_sin_to_rounding():
@@ -265,7 +344,8 @@ def test_each_segment_gets_the_drops_of_the_windows_open_at_its_middle():
         tau = rng.uniform(0, 1 / FS)
         u_left, u_right = np.full(nb, 9.0), np.full(nb, 9.0)
         kernel._set_drops(tau, nb, ball_phase, phase, rate, curv, bearing, ball, g, period,
-                          width, u, offsets(ball_phase, g, period), u_left, u_right)
+                          width, u, offsets(ball_phase, g, period), u_left, u_right,
+                          *unknown(rows, nb))
         want = np.zeros((2, nb))
         for k in range(rows):
             for i in range(nb):

@@ -57,6 +57,8 @@ inline_jit = lazy_njit(cache=True, error_model="numpy", inline="always")
 
 TWO_PI = 2.0 * math.pi
 MAX_BREAKS = 512
+# Samples between fresh distances in _breaks (its budgets start again from -1).
+BUDGET_SAMPLES = 64
 
 # Layout of the packed parameter vector.
 P = dict(m_right=0, m_left=1, m_disk=2, k=3, c_bearing=4, c_disk=5, e=6, g=7, gamma=8,
@@ -203,13 +205,14 @@ def _slack(d_g, period):
 
 @inline_jit
 def _set_drops(tau, nb, ball_phase, phase, rate, curv, d_bearing, d_ball, d_g, d_p, d_w, d_u,
-               offs, u_left, u_right):
+               offs, u_left, u_right, budget, inside):
     """Fill per-ball compression drops (m) valid on a segment containing ``tau``.
 
     A ball is in its window when its phase modulo the period is at most the width.
-    The phase from ``offs`` decides that where it lies clear of both edges (almost
-    always); within ``_slack`` of one, the exact reduction of the ball's own phase
-    does, so the answer is the exact one's either way.
+    For a ball ``_breaks`` passed over in this sample (``budget > 0``), ``inside``
+    says so. Otherwise the phase from ``offs`` decides where it lies clear of both
+    edges (almost always); within ``_slack`` of one, the exact reduction of the
+    ball's own phase does, so the answer is the exact one's either way.
     """
     for i in range(nb):
         u_left[i] = 0.0
@@ -222,11 +225,15 @@ def _set_drops(tau, nb, ball_phase, phase, rate, curv, d_bearing, d_ball, d_g, d
         for i in range(nb):
             if d_ball[k] >= 0 and d_ball[k] != i:
                 continue
-            m = _fold(base + offs[k, i], period)
-            if _edge_distance(m, width, period) <= slack:
-                rho = base + d_g[k] * ball_phase[i]
-                m = rho - period * math.floor(rho / period)
-            if m <= width:
+            if budget[k, i] > 0.0:
+                hit = inside[k, i]
+            else:
+                m = _fold(base + offs[k, i], period)
+                if _edge_distance(m, width, period) <= slack:
+                    rho = base + d_g[k] * ball_phase[i]
+                    m = rho - period * math.floor(rho / period)
+                hit = m <= width
+            if hit:
                 if d_bearing[k] == 0:
                     if d_u[k] > u_left[i]:
                         u_left[i] = d_u[k]
@@ -274,13 +281,24 @@ def _root(r0, r1, rb, ra, level):
 
 
 @inline_jit
-def _breaks(h, nb, ball_phase, phase, rate, curv, d_bearing, d_ball, d_g, d_p, d_w, offs, out):
+def _breaks(h, nb, ball_phase, phase, rate, curv, d_bearing, d_ball, d_g, d_p, d_w, offs, out,
+            budget, inside):
     """Times in (0, h) at which any defect window opens or closes; sorted into ``out``.
 
     Row k's phase over the sample is ``phase[k] + rate[k] tau + curv[k] tau^2 / 2``
     (``phase[k]`` in [0, period)). A ball whose phase from ``offs`` lies farther
     than its step (and a ``_slack``) from both edges crosses neither in this sample
     and is passed over: most balls in most samples. The others are solved exactly.
+
+    ``budget[k, i]`` carries a lower bound of that distance from sample to sample:
+    the distance last computed, less every step since (a phase moves by its step in
+    a sample, so its distance to an edge shrinks by that much at most). While it
+    exceeds the sample's reach the ball is passed over without the reduction. The
+    caller sets it to -1 (unknown) at least every ``BUDGET_SAMPLES`` samples, so
+    the rounding a bound gathers stays some 1e-13 of the phase, under the slack.
+    After the call, ``budget[k, i] > 0`` says the ball was passed over in this
+    sample: it stays on one side of both edges throughout, the side ``inside[k, i]``
+    (in the window or not) noted when its distance was computed.
     """
     n = 0
     for k in range(d_bearing.size):
@@ -291,13 +309,23 @@ def _breaks(h, nb, ball_phase, phase, rate, curv, d_bearing, d_ball, d_g, d_p, d
         base = phase[k]
         step = h * (rb + 0.5 * ra * h)
         if step == 0.0:
+            for i in range(nb):
+                budget[k, i] = -1.0             # _set_drops reduces them itself
             continue
         reach = abs(step) + _slack(d_g[k], period)
         for i in range(nb):
             if d_ball[k] >= 0 and d_ball[k] != i:
                 continue
-            if _edge_distance(_fold(base + offs[k, i], period), width, period) > reach:
+            if budget[k, i] > reach:
+                budget[k, i] -= abs(step)
                 continue
+            m = _fold(base + offs[k, i], period)
+            distance = _edge_distance(m, width, period)
+            if distance > reach:
+                budget[k, i] = distance - abs(step)
+                inside[k, i] = m <= width
+                continue
+            budget[k, i] = -1.0
             r0 = base + d_g[k] * ball_phase[i]
             r1 = r0 + step
             lo = min(r0, r1)
@@ -376,6 +404,8 @@ def advance(y, angles, phase, fs, w, acc, wc, accc, p, nb, co, so, d_bearing, d_
     rows = d_bearing.size
     offs = np.empty((rows, nb))
     _offsets(ball_phase, d_g, d_p, offs)
+    budget = np.empty((rows, nb))
+    inside = np.zeros((rows, nb), dtype=np.bool_)
     rate = np.empty(rows)
     curv = np.empty(rows)
     drop = d_u.copy()
@@ -397,8 +427,12 @@ def advance(y, angles, phase, fs, w, acc, wc, accc, p, nb, co, so, d_bearing, d_
             curv[k] = d_a[k] * a0 + d_b[k] * ac0
             if gated:
                 drop[k] = d_u[k] * depth[j, k]
+        if j % BUDGET_SAMPLES == 0:
+            for k in range(rows):
+                for i in range(nb):
+                    budget[k, i] = -1.0
         nbrk = _breaks(h, nb, ball_phase, phase, rate, curv, d_bearing, d_ball, d_g, d_p, d_w,
-                       offs, brk)
+                       offs, brk, budget, inside)
         t_a = 0.0
         first = True
         for b in range(nbrk + 1):
@@ -407,7 +441,7 @@ def advance(y, angles, phase, fs, w, acc, wc, accc, p, nb, co, so, d_bearing, d_
             if seg <= 0.0:
                 continue
             _set_drops(t_a + 0.5 * seg, nb, ball_phase, phase, rate, curv, d_bearing, d_ball, d_g,
-                       d_p, d_w, drop, offs, u_l, u_r)
+                       d_p, d_w, drop, offs, u_l, u_r, budget, inside)
             m = int(math.ceil(seg / h_max - 1e-9))
             if m < 1:
                 m = 1
