@@ -28,12 +28,15 @@ def ramp_rows(fs, seconds, w0, w1):
     return t, angle, speed, out
 
 
-def test_every_line_is_where_its_order_and_level_put_it_through_a_speed_ramp():
+@pytest.mark.parametrize("lines", [LINES, dict(LINES, electrical_level=0.0)],
+                         ids=["all", "slot-without-electrical"])
+def test_every_line_is_where_its_order_and_level_put_it_through_a_speed_ramp(lines):
     """Each shaft line is level (w / w_ref)^2 cos(order phi + psi), each motor line keeps
-    time, exactly (to rounding) over a ramp from 150 to 250 rad/s, in blocks of any size."""
+    time, exactly (to rounding) over a ramp from 150 to 250 rad/s, in blocks of any size;
+    also with the slot lines but no electrical line (they share the time phasors)."""
     fs = 48000.0
     t, phi, w, out = ramp_rows(fs, 2.0, 150.0, 250.0)
-    p = BackgroundParams(**LINES)
+    p = BackgroundParams(**lines)
     bg = Background(p, fs)
     got = np.vstack([bg.lines(a, out[a:a + 777]) for a in range(0, t.size, 777)])
     # The same phases the background drew, in its order (left x, y; right x, y).
@@ -119,3 +122,51 @@ def test_lines_reach_the_accelerometer_and_the_clean_rig_is_unchanged():
     assert np.std(diff[:, 0]) == pytest.approx(5.0 * (300 / 188.5) ** 2 / math.sqrt(2),
                                                rel=0.05)
     assert np.array_equal(loud["right/accel_true"], clean["right/accel_true"])
+
+
+def test_the_shaft_lines_are_the_documented_orders_and_levels():
+    """1x unbalance, 2x misalignment, 1/2x subharmonic, and looseness at every order from
+    1 to looseness_harmonics with level / k; lines of level 0 are left out."""
+    p = BackgroundParams(unbalance_level=0.8, misalignment_level=0.5, looseness_level=0.3,
+                         looseness_harmonics=5, looseness_subharmonic=0.2)
+    assert p.shaft_lines() == [(1.0, 0.8), (2.0, 0.5), (0.5, 0.2)] + [
+        (float(k), 0.3 / k) for k in range(1, 6)]
+    assert BackgroundParams(misalignment_level=0.5).shaft_lines() == [(2.0, 0.5)]
+
+
+@pytest.mark.parametrize("key", ["unbalance_level", "misalignment_level", "looseness_level",
+                                 "looseness_subharmonic", "electrical_level", "slot_level",
+                                 "slot_sideband_level", "running_noise_level"])
+def test_any_one_line_or_the_running_noise_makes_lines(key):
+    assert not BackgroundParams().has_lines
+    assert BackgroundParams(**{key: 1e-3}).has_lines
+
+
+def test_a_time_phasor_rotated_from_its_anchor_is_the_exact_one():
+    """cos and sin of 2 pi f n / fs, rotated sample by sample from the last anchor
+    (every ANCHOR samples), agree with the direct values to 1e-12 anywhere between."""
+    from bearing_sim_ros.physics import background
+
+    for n in (0, 1, 7, background.ANCHOR - 1, background.ANCHOR + 1, 3 * background.ANCHOR
+              + 2001):
+        for freq in (120.0, 2 * 28 * 31.4, -120.0):
+            c, s, step_c, step_s = background._time_phasor(n, freq, 48000.0)
+            angle = 2 * math.pi * freq * n / 48000.0
+            assert abs(c - math.cos(angle)) < 1e-12 and abs(s - math.sin(angle)) < 1e-12
+            assert (step_c, step_s) == pytest.approx(
+                (math.cos(2 * math.pi * freq / 48000.0), math.sin(2 * math.pi * freq / 48000.0)),
+                abs=1e-15)
+
+
+def test_the_random_force_has_its_rms_on_every_axis_and_impacts_strike_in_both():
+    """The random housing force: zero mean, RMS random_force_stddev on each of the four
+    axes. An impact adds size (cos a, sin a) at one sample of one sensor: as many impact
+    samples have an x part as a y part."""
+    fs = 48000.0
+    forces = Background(BackgroundParams(random_force_stddev=2.0), fs).forces(0, 200000)
+    assert forces.mean(axis=0) == pytest.approx(np.zeros(4), abs=0.03)
+    assert forces.std(axis=0) == pytest.approx(np.full(4, 2.0), rel=0.02)
+    hits = Background(BackgroundParams(impact_rate=200.0, impact_force=50.0), fs).forces(0, 96000)
+    x, y = hits[:, 0::2], hits[:, 1::2]
+    assert np.count_nonzero(x) == np.count_nonzero(y) > 300
+    assert np.all((x != 0) == (y != 0))

@@ -127,3 +127,18 @@ def test_the_table_checks_something_in_every_numeric_group():
     assert groups == {"rotor", "bearing", "fault", "speed", "sampling", "sensor", "path",
                       "background", "installation", "geometry"}
     assert len(BOUNDS) >= 70
+
+
+def test_the_table_is_the_one_on_record():
+    """Every key, default, unit, range and meaning as last documented on purpose.
+
+    The table above is generated from the code, so it follows any change to a bound or a
+    default, deliberate or not. This record does not: a change to the documented contract
+    (a range a user's config relies on) must be made here too. To accept one, regenerate
+    the record with
+    ``.venv/bin/python -c "from bearing_sim_ros.config import parameter_table_markdown as t;
+    print(t())" > test/parameter_table.md`` and say why in the commit."""
+    record = (ROOT / "test" / "parameter_table.md").read_text().rstrip("\n").splitlines()
+    current = parameter_table_markdown().splitlines()
+    changed = [f"- {a}\n+ {b}" for a, b in zip(record, current) if a != b]
+    assert len(record) == len(current) and not changed, "\n".join(changed[:10])
