@@ -29,7 +29,7 @@ import zlib
 
 import yaml
 from mcap.records import Channel, Chunk, DataEnd, Footer, Message, Metadata, Schema
-from mcap.reader import make_reader
+from mcap.reader import SeekingReader
 from mcap.stream_reader import CRCValidationError, StreamReader, breakup_chunk
 
 __all__ = ["Bag", "BagError", "BagMessage", "Pacer", "open_bag", "MAX_CHUNK_BYTES",
@@ -107,28 +107,45 @@ class Bag:
         for path in self.files:
             try:
                 with open(path, "rb") as fh:
-                    summary = make_reader(fh, record_size_limit=MAX_RECORD_BYTES).get_summary()
+                    summary = SeekingReader(fh, record_size_limit=MAX_RECORD_BYTES).get_summary()
             except Exception:  # noqa: BLE001 - a damaged summary: read the records instead
                 summary = None
             if summary is not None:
                 for ch in summary.channels.values():
                     found[ch.topic] = summary.schemas[ch.schema_id].name
                 continue
-            schemas = {}
-            with open(path, "rb") as fh:
-                try:
-                    for i, rec in enumerate(StreamReader(
-                            fh, emit_chunks=True, record_size_limit=MAX_RECORD_BYTES).records):
-                        if isinstance(rec, Schema):
-                            schemas[rec.id] = rec.name
-                        elif isinstance(rec, Channel):
-                            found[rec.topic] = schemas.get(rec.schema_id, "")
-                        elif isinstance(rec, Chunk):
-                            break               # the rig writes schemas and channels first
-                        if i > 5000:
-                            break
-                except Exception:  # noqa: BLE001 - damaged: what was found stands
-                    pass
+            found.update(self._topics_from_records(path))
+        return found
+
+    @staticmethod
+    def _topics_from_records(path: Path, most: int = 5000) -> dict[str, str]:
+        """topic -> type from the schema and channel records of ``path``, those inside its
+        chunks included (the writer puts them in the chunk that first needs them), over
+        its first ``most`` top-level records: for a file whose summary is missing or
+        damaged. Damage ends the search; what was found stands."""
+        schemas: dict[int, str] = {}
+        found: dict[str, str] = {}
+
+        def note(rec) -> None:
+            if isinstance(rec, Schema):
+                schemas[rec.id] = rec.name
+            elif isinstance(rec, Channel):
+                found[rec.topic] = schemas.get(rec.schema_id, "")
+
+        with open(path, "rb") as fh:
+            try:
+                for i, rec in enumerate(StreamReader(
+                        fh, emit_chunks=True, record_size_limit=MAX_RECORD_BYTES).records):
+                    if i >= most:
+                        break
+                    if not isinstance(rec, Chunk):
+                        note(rec)
+                    elif (rec.compression in COMPRESSIONS
+                          and rec.uncompressed_size <= MAX_CHUNK_BYTES):
+                        for inner in breakup_chunk(rec, validate_crc=True):
+                            note(inner)
+            except Exception:  # noqa: BLE001 - damaged: what was found stands
+                pass
         return found
 
     def messages(self, topics=None) -> Iterator[BagMessage]:
