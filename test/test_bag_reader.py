@@ -9,6 +9,7 @@ import zlib
 from pathlib import Path
 from types import SimpleNamespace
 
+import pytest
 from mcap.writer import CompressionType, Writer
 
 from bearing_sim_ros.io import bag as bagmod
@@ -207,3 +208,126 @@ def test_the_size_limits_are_the_documented_ones():
     assert bagmod.MAX_METADATA_BYTES == mib << 20
     gib, extra = map(int, re.search(r"the (\d+) GiB \+ (\d+) MiB chunk", text).groups())
     assert bagmod.MAX_CHUNK_BYTES == (gib << 30) + (extra << 20)
+
+
+# -- opening: which files, and what metadata.yaml may name -----------------------------------
+
+
+def test_a_directory_without_metadata_yaml_is_its_mcap_files_in_order_each_checked(tmp_path):
+
+    from bearing_sim_ros.io.bag import BagError, open_bag
+
+    d = tmp_path / "d"
+    d.mkdir()
+    with pytest.raises(BagError, match="not a bag directory"):
+        open_bag(d)
+    for name in ("b.mcap", "a.mcap"):
+        small_mcap(d / name)
+    assert [f.name for f in open_bag(d).files] == ["a.mcap", "b.mcap"]
+    (d / "c.mcap").write_bytes(b"not an mcap")
+    with pytest.raises(BagError, match=r"c.mcap' is not an MCAP file \(bad magic\)"):
+        open_bag(d)
+
+
+@pytest.mark.parametrize("names, why", [
+    ("[]", "relative_file_paths is not a list of files"),
+    ("x.mcap", "relative_file_paths is not a list of files"),
+    ("[../x.mcap]", "entry '../x.mcap' is not a file name inside the bag"),
+    ("[sub/x.mcap]", "entry 'sub/x.mcap' is not a file name inside the bag"),
+    ("['a\\\\b.mcap']", "is not a file name inside the bag"),
+    ("['..']", "entry '..' is not a file name inside the bag"),
+    ("['']", "entry '' is not a file name inside the bag"),
+    ("[5]", "entry '5' is not a file name inside the bag"),
+    ("[ok.mcap, ../x.mcap]", "entry '../x.mcap' is not a file name inside the bag"),
+    ("['" + "n" * 100 + "/x']", "entry '" + "n" * 80 + "' is not a file"),
+])
+def test_metadata_yaml_may_name_only_files_inside_the_bag(tmp_path, names, why):
+
+    from bearing_sim_ros.io.bag import BagError, open_bag
+
+    small_mcap(tmp_path / "ok.mcap")
+    (tmp_path / "metadata.yaml").write_text(
+        "rosbag2_bagfile_information:\n  storage_identifier: mcap\n"
+        f"  relative_file_paths: {names}\n")
+    with pytest.raises(BagError) as got:
+        open_bag(tmp_path)
+    assert why in str(got.value) and "not a rosbag2 metadata file" in str(got.value)
+
+
+def test_every_file_metadata_yaml_names_is_checked(tmp_path):
+
+    from bearing_sim_ros.io.bag import BagError, open_bag
+
+    small_mcap(tmp_path / "a.mcap")
+    (tmp_path / "b.mcap").write_bytes(b"junk" * 4)
+    (tmp_path / "metadata.yaml").write_text(
+        "rosbag2_bagfile_information:\n  storage_identifier: mcap\n"
+        "  relative_file_paths: [a.mcap, b.mcap]\n")
+    with pytest.raises(BagError, match="b.mcap' is not an MCAP file"):
+        open_bag(tmp_path)
+    (tmp_path / "metadata.yaml").write_text(
+        "rosbag2_bagfile_information:\n  storage_identifier: mcap\n"
+        "  relative_file_paths: [a.mcap, gone.mcap]\n")
+    with pytest.raises(BagError, match="gone.mcap': No such file or directory"):
+        open_bag(tmp_path)
+
+
+# -- reading: where a damaged file ends, and whose events count -----------------------------
+
+
+def test_a_file_damaged_after_some_messages_keeps_them_and_says_how_many(tmp_path):
+    good = small_mcap(tmp_path / "g.mcap", per_topic=40)
+    data = good.read_bytes()
+    # Damage the opcode of the record after the first chunk: everything before is read.
+    from test_integrity import records
+
+    chunks = [(at, c, ln) for at, op, c, ln in records(data) if op == 0x06]
+    at, c, ln = chunks[1]
+    bad = bytearray(data)
+    bad[at + 1:at + 9] = (1 << 62).to_bytes(8, "little")          # an absurd length
+    (tmp_path / "d.mcap").write_bytes(bytes(bad))
+    b = bag_of(tmp_path / "d.mcap")
+    n = b.scan()
+    assert 0 < n < 40
+    assert re.fullmatch(rf"d\.mcap is damaged after {n} messages \(.{{1,200}}\); the messages "
+                        r"before are intact", b.cut)
+    assert n == sum(b._counts.values())
+
+
+def test_events_count_from_the_first_file_only_and_the_config_from_the_first_found(tmp_path):
+    from mcap.writer import Writer as W
+
+    def with_meta(path, config, event):
+        with open(path, "wb") as f:
+            w = W(f, chunk_size=300, compression=CompressionType.NONE)
+            w.start(profile="ros2", library="test")
+            w.add_metadata("bearing_sim", {"config": config})
+            w.add_metadata("bearing_sim.event", {"at": event})
+            w.finish()
+        return path
+
+    a, b = with_meta(tmp_path / "a.mcap", "first", "1"), with_meta(tmp_path / "b.mcap",
+                                                                    "second", "2")
+    bag = Bag(path=tmp_path, files=[a, b], yaml_info={})
+    bag.scan()
+    assert bag.metadata == {"config": "first"}
+    assert bag.events == [{"at": "1"}]
+
+
+# -- log times a replay must not wait for ----------------------------------------------------
+
+
+def test_the_pacer_names_the_first_three_bad_log_times_and_counts_them_all():
+    from bearing_sim_ros.io.bag import BagMessage, Pacer
+
+    p = Pacer(time_range=(1_000_000_000, 9_000_000_000))
+    times = [2_000_000_000, 500_000_000, 1_500_000_000, 9_500_000_000, 6_000_000_000,
+             9_600_000_000]
+    verdicts = [p.good(BagMessage("/x", "t", t, b"")) for t in times]
+    assert verdicts == [True, False, False, False, True, False]
+    assert p.anomalies == 4 and p.examples == [
+        "/x at log time 0.500000 s: outside the recorded range 1.000..9.000 s",
+        "/x at log time 1.500000 s: earlier than the message before (2.000 s)",
+        "/x at log time 9.500000 s: outside the recorded range 1.000..9.000 s"]
+    assert p.report() == ("4 messages with damaged log times were sent without waiting (e.g. "
+                          + "; ".join(p.examples) + ")")
