@@ -28,8 +28,9 @@ def ramp_rows(fs, seconds, w0, w1):
     return t, angle, speed, out
 
 
-@pytest.mark.parametrize("lines", [LINES, dict(LINES, electrical_level=0.0)],
-                         ids=["all", "slot-without-electrical"])
+@pytest.mark.parametrize("lines", [LINES, dict(LINES, electrical_level=0.0),
+                                   dict(LINES, slot_level=0.0, slot_sideband_level=0.0)],
+                         ids=["all", "slot-without-electrical", "electrical-without-slot"])
 def test_every_line_is_where_its_order_and_level_put_it_through_a_speed_ramp(lines):
     """Each shaft line is level (w / w_ref)^2 cos(order phi + psi), each motor line keeps
     time, exactly (to rounding) over a ramp from 150 to 250 rad/s, in blocks of any size;
@@ -170,3 +171,49 @@ def test_the_random_force_has_its_rms_on_every_axis_and_impacts_strike_in_both()
     x, y = hits[:, 0::2], hits[:, 1::2]
     assert np.count_nonzero(x) == np.count_nonzero(y) > 300
     assert np.all((x != 0) == (y != 0))
+
+
+def test_the_running_noise_is_its_ar1_recursion_exactly_across_blocks():
+    """x[0] = level w0; x[k+1] = phi x[k] + level sqrt(1 - phi^2) w[k+1], with the w from the
+    running noise's own stream (the fourth child of the seed), one row of four per
+    sample: the same numbers to the last bit in blocks of 700 and 300 samples."""
+    fs = 48000.0
+    p = BackgroundParams(running_noise_level=0.7, running_noise_corner=500.0, seed=11)
+    bg = Background(p, fs)
+    out = np.zeros((1000, 29))
+    got = np.vstack([bg.lines(0, out[:700]), bg.lines(700, out[700:])])
+    rng = np.random.default_rng(np.random.SeedSequence(11).spawn(4)[3])
+    phi = math.exp(-2 * math.pi * 500.0 / fs)
+    gain = 0.7 * math.sqrt(1.0 - phi ** 2)
+    x = 0.7 * rng.standard_normal(4)
+    want = np.empty((1000, 4))
+    for block in (700, 300):
+        w = rng.standard_normal((block, 4)) * gain
+        start = 0 if block == 700 else 700
+        for j in range(block):
+            want[start + j] = x
+            x = phi * x + w[j]
+    assert np.array_equal(got, want)
+
+
+def test_housing_forces_exist_when_either_source_is_on():
+    assert not BackgroundParams().has_forces
+    assert BackgroundParams(random_force_stddev=1e-3).has_forces
+    assert BackgroundParams(impact_rate=0.5, impact_force=0.5).has_forces
+    assert not BackgroundParams(impact_rate=0.5).has_forces          # impacts of size 0
+    assert not BackgroundParams(impact_force=0.5).has_forces         # at no rate
+    with pytest.raises(AttributeError):
+        BackgroundParams().seed = 1                                  # frozen, like a Config
+
+
+def test_impacts_of_any_size_strike_in_every_direction():
+    """Small impacts (mean 0.5 N) come too, and their directions cover the circle."""
+    fs = 48000.0
+    f = Background(BackgroundParams(impact_rate=400.0, impact_force=0.5, seed=5), fs).forces(
+        0, 48000)
+    x, y = f[:, 0::2].ravel(), f[:, 1::2].ravel()
+    hit = (x != 0) | (y != 0)
+    assert hit.sum() > 300
+    angles = np.arctan2(y[hit], x[hit])
+    assert np.histogram(angles, bins=4, range=(-math.pi, math.pi))[0].min() > 50
+    assert np.mean(np.hypot(x[hit], y[hit])) == pytest.approx(0.5, rel=0.15)
