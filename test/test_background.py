@@ -217,3 +217,27 @@ def test_impacts_of_any_size_strike_in_every_direction():
     angles = np.arctan2(y[hit], x[hit])
     assert np.histogram(angles, bins=4, range=(-math.pi, math.pi))[0].min() > 50
     assert np.mean(np.hypot(x[hit], y[hit])) == pytest.approx(0.5, rel=0.15)
+
+
+def test_a_time_line_is_exact_at_every_anchor_within_one_block():
+    """Between anchors a time phasor is rotated sample by sample; at every ANCHOR-th sample
+    it is set from cos and sin of its phase again, so the electrical line there is
+    a cos(2 pi frac(j f / fs)) - b sin(...) to the last bit, even inside one long block."""
+    from bearing_sim_ros.physics import background
+
+    fs, anchor = 48000.0, background.ANCHOR
+    p = BackgroundParams(electrical_level=0.4, line_frequency=50.0, seed=2)
+    n = 2 * anchor + 10
+    got = Background(p, fs).lines(0, np.zeros((n, 29)))
+    psi = np.random.default_rng(np.random.SeedSequence(2).spawn(4)[0]).uniform(
+        0, 2 * math.pi, (2, 2))       # the first line drawn: no shaft lines come before it
+    a, b = 0.4 * np.cos(psi[0, 0]), 0.4 * np.sin(psi[0, 0])
+    for j in (0, anchor, 2 * anchor):
+        x = j * (100.0 / fs)
+        cycles = x - math.floor(x)
+        c, s = math.cos(2.0 * math.pi * cycles), math.sin(2.0 * math.pi * cycles)
+        assert got[j, 0] == a * c - b * s, j
+    # In between, rotated: within rounding of the exact value.
+    j = np.arange(n)
+    exact = a * np.cos(2 * math.pi * 100.0 * j / fs) - b * np.sin(2 * math.pi * 100.0 * j / fs)
+    assert np.max(np.abs(got[:, 0] - exact)) < 1e-12
