@@ -27,6 +27,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
+from bench_design import DESIGN  # noqa: E402 - the same CWRU-like design of short runs
 from revision import revision_tree  # noqa: E402 - benchmarks/revision.py
 
 RUNS = """
@@ -36,19 +37,7 @@ os.sched_setaffinity(0, {{sorted(os.sched_getaffinity(0))[0]}})
 from bearing_sim_ros.datasets.design import loads_design
 from bearing_sim_ros.datasets.runner import execute
 tree = Path({tree!r})
-design = loads_design('''
-base: {tree}/config/cwru_6205_de_12k.yaml
-duration: {seconds}
-format: npz
-channels: [right/accel]
-seed: 1
-repeats: {repeats}
-grid:
-  fault.type: [none, inner, outer, ball]
-  speed.initial: [188.18, 185.56, 183.26, 181.16, 180.0]
-random:
-  sensor.noise_stddev: {{uniform: [0.02, 0.2]}}
-''', tree / "designs" / "bench.yaml")
+design = loads_design({design!r}, tree / "designs" / "bench.yaml")
 runs = design.runs[:{runs}]
 with tempfile.TemporaryDirectory() as out:
     (Path(out) / "runs").mkdir()
@@ -62,7 +51,9 @@ with tempfile.TemporaryDirectory() as out:
 
 
 def per_run(tree: Path, runs: int, seconds: float) -> float:
-    code = RUNS.format(tree=str(tree), seconds=seconds, runs=runs, repeats=-(-runs // 20))
+    repeats = -(-runs // 20)
+    design = DESIGN.format(tree=tree, seconds=seconds, repeats=repeats)
+    code = RUNS.format(tree=str(tree), design=design, runs=runs)
     out = subprocess.run([sys.executable, "-c", code], cwd=tree, capture_output=True,
                          text=True, check=True, env=dict(os.environ, PYTHONPATH=str(tree)))
     return float(out.stdout.split()[-1])

@@ -187,6 +187,20 @@ def exact_breaks(h, nb, ball_phase, phase, rate, curv, d_ball, d_g, period, widt
     return sorted(found)
 
 
+def exact_drops(tau, nb, ball_phase, phase, rate, curv, bearing, ball, d_g, period, width, u):
+    """(2, nb) drops at ``tau`` by reducing every ball's own phase exactly (left, right)."""
+    want = np.zeros((2, nb))
+    for k in range(len(phase)):
+        base = phase[k] + tau * (rate[k] + 0.5 * curv[k] * tau)
+        for i in range(nb):
+            if ball[k] >= 0 and ball[k] != i:
+                continue
+            rho = base + d_g[k] * ball_phase[i]
+            if rho - period[k] * math.floor(rho / period[k]) <= width[k]:
+                want[bearing[k], i] = max(want[bearing[k], i], u[k])
+    return want
+
+
 def edge_phases(rng, rows, nb, ball_phase, d_g, period, width, ball):
     """Row phases that put one ball within 1e-16 ... 1e-6 rad of an edge, either side."""
     i = rng.integers(0, nb, rows)
@@ -227,15 +241,8 @@ def test_balls_passed_over_near_an_edge_change_nothing():
         u_left, u_right = np.empty(nb), np.empty(nb)
         kernel._set_drops(tau, nb, ball_phase, phase, rate, curv, bearing, ball, d_g, period,
                           width, u, offs, u_left, u_right, *unknown(rows, nb))
-        want = np.zeros((2, nb))
-        for k in range(rows):
-            base = phase[k] + tau * (rate[k] + 0.5 * curv[k] * tau)
-            for i in range(nb):
-                if ball[k] >= 0 and ball[k] != i:
-                    continue
-                rho = base + d_g[k] * ball_phase[i]
-                if rho - period[k] * math.floor(rho / period[k]) <= width[k]:
-                    want[bearing[k], i] = max(want[bearing[k], i], u[k])
+        want = exact_drops(tau, nb, ball_phase, phase, rate, curv, bearing, ball, d_g, period,
+                           width, u)
         assert np.array_equal(u_left, want[0]) and np.array_equal(u_right, want[1])
         in_window += np.count_nonzero(want)
     assert breaks_seen > 1000 and in_window > 1000
@@ -292,15 +299,8 @@ def test_distance_budgets_carried_from_sample_to_sample_change_nothing():
             tau = a + 0.5 * (b - a)
             kernel._set_drops(tau, nb, ball_phase, phase, rate, curv, bearing, ball, d_g,
                               period, width, u, offs, u_left, u_right, budget, inside)
-            want = np.zeros((2, nb))
-            for k in range(rows):
-                base = phase[k] + tau * (rate[k] + 0.5 * curv[k] * tau)
-                for i in range(nb):
-                    if ball[k] >= 0 and ball[k] != i:
-                        continue
-                    rho = base + d_g[k] * ball_phase[i]
-                    if rho - period[k] * math.floor(rho / period[k]) <= width[k]:
-                        want[bearing[k], i] = max(want[bearing[k], i], u[k])
+            want = exact_drops(tau, nb, ball_phase, phase, rate, curv, bearing, ball, d_g,
+                               period, width, u)
             assert np.array_equal(u_left, want[0]) and np.array_equal(u_right, want[1]), j
         for k in range(rows):                 # as advance moves and wraps them
             r1 = phase[k] + h * (rate[k] + 0.5 * curv[k] * h)
