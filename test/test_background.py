@@ -164,9 +164,9 @@ def test_the_random_force_has_its_rms_on_every_axis_and_impacts_strike_in_both()
     axes. An impact adds size (cos a, sin a) at one sample of one sensor: as many impact
     samples have an x part as a y part."""
     fs = 48000.0
-    forces = Background(BackgroundParams(random_force_stddev=2.0), fs).forces(0, 200000)
-    assert forces.mean(axis=0) == pytest.approx(np.zeros(4), abs=0.03)
-    assert forces.std(axis=0) == pytest.approx(np.full(4, 2.0), rel=0.02)
+    forces = Background(BackgroundParams(random_force_stddev=0.5), fs).forces(0, 200000)
+    assert forces.mean(axis=0) == pytest.approx(np.zeros(4), abs=0.01)
+    assert forces.std(axis=0) == pytest.approx(np.full(4, 0.5), rel=0.02)
     hits = Background(BackgroundParams(impact_rate=200.0, impact_force=50.0), fs).forces(0, 96000)
     x, y = hits[:, 0::2], hits[:, 1::2]
     assert np.count_nonzero(x) == np.count_nonzero(y) > 300
