@@ -331,3 +331,27 @@ def test_the_pacer_names_the_first_three_bad_log_times_and_counts_them_all():
         "/x at log time 9.500000 s: outside the recorded range 1.000..9.000 s"]
     assert p.report() == ("4 messages with damaged log times were sent without waiting (e.g. "
                           + "; ".join(p.examples) + ")")
+
+
+def test_a_message_read_is_plain_frozen_data():
+    from bearing_sim_ros.io.bag import BagMessage
+
+    m = BagMessage("/x", "std_msgs/msg/Float64", 5, b"\x00")
+    with pytest.raises(AttributeError):
+        m.log_time = 6
+    assert m == BagMessage("/x", "std_msgs/msg/Float64", 5, b"\x00")
+
+
+def test_a_file_that_ends_at_a_record_boundary_before_its_footer_is_cut(tmp_path):
+    """No DataEnd, no footer, but every record whole: every message is read, and the
+    reader's end of file is reported as the cut."""
+    from test_integrity import records
+
+    data = small_mcap(tmp_path / "w.mcap").read_bytes()
+    chunks = [at + 9 + ln for at, op, _, ln in records(data) if op == 0x06]
+    (tmp_path / "cut.mcap").write_bytes(data[:chunks[-1]])
+    b = bag_of(tmp_path / "cut.mcap")
+    n = b.scan()
+    assert n == 10
+    assert b.cut == ("cut.mcap is damaged after 10 messages (EndOfFile); the messages before "
+                     "are intact")
