@@ -182,7 +182,6 @@ _HEAD = '/**:\n  ros__parameters:\n'
 #: (group, key, repr of the value) -> the YAML lines of that key under its group.
 _ENTRY_TEXT: dict[tuple, str] = {}
 
-
 #: id of a parameter group -> (the group, its YAML lines). Groups are frozen, and the
 #: Configs of a design share every group their overrides leave alone.
 _GROUP_TEXT: dict[int, tuple[Any, str]] = {}

@@ -137,9 +137,10 @@ def _worker_environ() -> dict:
     Dask's default, for workers whose memory grows, has ``MALLOC_TRIM_THRESHOLD_=65536``.
     Setting it also fixes glibc's mmap threshold, which otherwise adapts, so every block's
     arrays are mapped and unmapped afresh: a run took 1.3x its time in such a worker
-    (``benchmarks/bench_dataset.py --short``). A run's memory does not grow (its blocks are
-    written as they come), so the workers started here keep glibc's defaults; a value in
-    this process's environment still goes through to them.
+    (against the client, in alternation; ``benchmarks/bench_design.py`` times a whole
+    design). A run's memory does not grow (its blocks are written as they come), so the
+    workers started here keep glibc's defaults; a value in this process's environment
+    still goes through to them.
     """
     import dask
 
