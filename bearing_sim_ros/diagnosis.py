@@ -208,7 +208,7 @@ class EnvelopeDetector:
         outer_min_sk: and the outer family needs a band at least this impulsive
             (spectral kurtosis): compliance makes lines, not impacts.
         band: a fixed demodulation band (Hz) instead of the kurtogram's.
-        min_speed: below this (rad/s) nothing is judged.
+        min_speed: below this (rad/s) nothing is judged (confidence 0).
         bands: the kurtogram's most impulsive distinct bands to judge, in
             turn, while each is impulsive but makes no case; the strongest
             case decides.

@@ -204,6 +204,10 @@ def test_a_chunk_declaring_the_largest_documented_size_is_read_and_one_byte_more
 
 def test_a_record_at_the_size_limit_is_read_and_one_byte_over_is_reported(tmp_path,
                                                                           monkeypatch):
+    # The documented bound is the constant the reader uses, and the chunk bound too.
+    text = " ".join((ROOT / "docs" / "security.md").read_text().split())
+    gib, mib = map(int, re.search(r"no record over (\d+) GiB \+ (\d+) MiB is read", text).groups())
+    assert bagmod.MAX_RECORD_BYTES == (gib << 30) + (mib << 20) == bagmod.MAX_CHUNK_BYTES
     path = tmp_path / "x.mcap"
     _small_mcap(path)
     data = path.read_bytes()
