@@ -276,3 +276,48 @@ def test_the_order_spectrum_measures_a_line_midway_between_bins_at_full_height()
     k = np.argmax(spec.amplitude)
     assert spec.freqs[k] == pytest.approx(order * f_r, rel=1e-12)
     assert spec.amplitude[k] == pytest.approx(0.3, rel=2e-3)
+
+
+def test_the_filter_checks_stop_after_max_checks_per_band_asked_for(monkeypatch):
+    # White noise: every band of N = 16 or 32 has a Parseval level above half of
+    # min_rms = 0.6 (0.5 and 0.35) and a filtered level below it, so each candidate
+    # costs a filter check and fails. 17 candidates, and the checks stop at 8 per band.
+    x = np.random.default_rng(6).normal(0.0, 1.0, 24000)
+    assert len(candidates(x, FS, levels=(16, 32))) == 17
+    checks = []
+    real = diagnosis._sos
+    monkeypatch.setattr(diagnosis, "_sos", lambda lo, hi, fs: checks.append(lo) or real(lo, hi,
+                                                                                         fs))
+    for count in (1, 2):
+        checks.clear()
+        assert kurtogram_bands(x, FS, levels=(16, 32), min_rms=0.6, count=count) == []
+        assert len(checks) == MAX_CHECKS * count
+    checks.clear()
+    assert kurtogram_bands(x, FS, levels=(16, 32), min_rms=0.0, count=3) != []
+    assert checks == []                                 # no floor, no filter
+
+
+def test_the_reported_kurtosis_is_pearson_s_three_for_gaussian_noise():
+    det = EnvelopeDetector(RATIOS, FS)
+    steady(det, 150.0, level=0.5)
+    v = det.evaluate()
+    assert v.notes[0].startswith("band ") and v.kind == "none"
+    assert v.kurtosis == pytest.approx(3.0, abs=0.15)
+    assert abs(v.spectral_kurtosis) < 0.5
+
+
+def test_the_detector_s_options_are_keywords():
+    with pytest.raises(TypeError):
+        EnvelopeDetector(RATIOS, FS, 2.0)
+    det = EnvelopeDetector(ratios=RATIOS, sample_rate=FS, window=2.0)
+    assert det.window == 2.0 and det.fs == FS
+
+
+@pytest.mark.parametrize("evidence", [0.0, 0.5])
+def test_a_case_exactly_at_the_threshold_stops_the_search(monkeypatch, evidence):
+    case = {"outer": -5.0, "inner": evidence, "ball": -8.0}
+    stronger = {"outer": -5.0, "inner": 9.0, "ball": -8.0}
+    det, judge = detector_with(monkeypatch, [b(6.0, 0), b(5.0, 1), b(4.0, 2)],
+                               [NO_CASE, case, stronger])
+    v = det.evaluate()
+    assert judge.calls == [0, 1] and v.kind == "inner"
