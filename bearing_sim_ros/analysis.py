@@ -105,7 +105,9 @@ def line_snr(spec: Spectrum, f0: float, tol: float = 2.0, half_width: float = 25
     """Line amplitude at ``f0`` over the local median floor, in dB."""
     f, a = spec.window(f0 - half_width, f0 + half_width)
     floor = np.median(a[np.abs(f - f0) > exclude])
-    return float(20.0 * math.log10(line_amplitude(spec, f0, tol) / max(floor, 1e-300)))
+    # A spectrum too coarse to have a bin within tol (a short window) has no line there.
+    line = line_amplitude(spec, f0, tol)
+    return float(20.0 * math.log10(max(line, 1e-300) / max(floor, 1e-300)))
 
 
 def _peak_near(r: np.ndarray, centre: float, half: float) -> float | None:

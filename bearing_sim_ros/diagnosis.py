@@ -60,7 +60,7 @@ from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy import signal, stats
+from scipy import signal, special, stats
 
 from . import analysis
 from .physics.kinematics import Frequencies, frequency_ratios
@@ -291,7 +291,7 @@ class EnvelopeDetector:
         x, theta = x[-need:], theta[-need:]
         t_end = self._blocks[-1][0] + self._blocks[-1][1].size / self.fs
         t_start = t_end - need / self.fs
-        speed = (theta[-1] - theta[0]) / (need / self.fs)
+        speed = (theta[-1] - theta[0]) / ((need - 1) / self.fs)     # first to last sample
         if speed < self.min_speed:
             return Verdict("none", 0.0, math.nan, {}, {}, speed, t_start, t_end,
                            notes=("shaft too slow to judge",))
@@ -322,7 +322,7 @@ class EnvelopeDetector:
         ranked = sorted(over, key=over.get, reverse=True)
         best, second = over[ranked[0]], over[ranked[1]]
         notes = (f"band {band.lo:.0f}-{band.hi:.0f} Hz (spectral kurtosis {band.kurtosis:.1f})",)
-        clear = 1.0 / (1.0 + math.exp(-best / 3.0))
+        clear = float(special.expit(best / 3.0))     # 1 / (1 + e^(-best/3)), never overflows
         if best < 0.0:
             return Verdict("none", 1.0 - clear, kurt, scores, snr, speed, t_start, t_end,
                            notes=notes, band=(band.lo, band.hi),

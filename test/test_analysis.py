@@ -93,6 +93,9 @@ def test_line_snr_is_over_the_median_within_the_half_width():
     a[f == 50.0] = 40.0
     a[(d > 0) & (d <= 3.0)] = 30.0         # the line's skirt: left out
     assert line_snr(Spectrum(f, a), 50.0) == pytest.approx(20 * math.log10(40.0), abs=1e-12)
+    # A spectrum with no bin within tol of the line (too coarse) gives no line, not an error.
+    coarse = Spectrum(np.arange(0.0, 100.0, 6.0), np.ones(17))
+    assert line_snr(coarse, 50.0, tol=1.0) == pytest.approx(-6000.0)
     # A floor of zeros does not divide by zero.
     assert line_snr(Spectrum(f, np.where(f == 50.0, 1.0, 0.0)), 50.0) == pytest.approx(6000.0)
 

@@ -159,7 +159,7 @@ def test_below_min_speed_a_window_is_not_judged():
         det = EnvelopeDetector(RATIOS, FS)
         steady(det, speed, level=0.5)
         v = det.evaluate()
-        assert v.speed == pytest.approx(speed, rel=1e-4)
+        assert v.speed == pytest.approx(speed, rel=1e-12)      # first to last sample
         assert (v.notes == ("shaft too slow to judge",)) is not judged
         if not judged:
             assert v.kind == "none" and v.confidence == 0.0 and v.scores == {}
@@ -174,16 +174,25 @@ def test_no_band_above_the_floor_is_healthy_with_confidence_one():
 
 
 def test_angles_and_window_times_follow_blocks_of_any_size():
-    # Blocks of uneven sizes, the next to last the smallest: every sample's angle is the
-    # constant speed times its time, to the last sample of the last block.
+    # Blocks of uneven sizes, the next to last the smallest, each at its own steady speed:
+    # every sample's angle is exact, to the last sample of the last block.
     need = 2000
     det = EnvelopeDetector(RATIOS, FS, window=need / FS)
     sizes = [700, 900, 300, 1100]
-    steady(det, 100.0, sizes=sizes)
+    speeds = [90.0, 100.0, 110.0, 120.0]
+    t0 = np.cumsum([0] + sizes[:-1]) / FS
+    a0 = np.cumsum([0.0] + [w * n / FS for w, n in zip(speeds[:-1], sizes[:-1])])
+    rng = np.random.default_rng(7)
+    for t, a, w, n in zip(t0, a0, speeds, sizes):
+        det.push(t, rng.normal(0.0, 0.5, n), a, w)
     assert det._samples == sum(sizes[1:]) and det._samples - 900 < need    # first dropped
     t = (700 + np.arange(det._samples)) / FS
-    np.testing.assert_allclose(det._angles(), 100.0 * t, rtol=0, atol=1e-12)
-    v = det.evaluate()
+    k = np.searchsorted(t0, t, side="right") - 1
+    want = a0[k] + np.take(speeds, k) * (t - t0[k])
+    np.testing.assert_allclose(det._angles(), want, rtol=0, atol=1e-12)
+    v = det.evaluate()                 # judged: x and theta are the last `need` samples
+    assert v.notes[0].startswith("band ")
+    assert v.speed == pytest.approx((want[-1] - want[-need]) / ((need - 1) / FS), rel=1e-12)
     assert v.t_end == pytest.approx(sum(sizes) / FS, abs=1e-12)
     assert v.t_start == pytest.approx((sum(sizes) - need) / FS, abs=1e-12)
 
@@ -321,3 +330,135 @@ def test_a_case_exactly_at_the_threshold_stops_the_search(monkeypatch, evidence)
                                [NO_CASE, case, stronger])
     v = det.evaluate()
     assert judge.calls == [0, 1] and v.kind == "inner"
+
+
+def test_the_filter_is_a_fourth_order_butterworth_band_pass():
+    sos = diagnosis._sos(2000.0, 6000.0, FS)
+    assert sos.shape == (4, 6)                           # 8 poles: 4th order, band-pass
+    w, h = signal.sosfreqz(sos, worN=[2000.0, 6000.0, 3464.1, 1000.0], fs=FS)
+    np.testing.assert_allclose(np.abs(h[:2]), 1 / math.sqrt(2), rtol=1e-6)   # -3 dB edges
+    assert abs(h[2]) == pytest.approx(1.0, abs=1e-6)
+    # An octave below the lower edge: about -35 dB.
+    assert -37.0 < 20 * math.log10(abs(h[3])) < -32.0      # order 3: -26 dB, order 5: -43
+
+
+def test_min_speed_decides_exactly_at_its_value():
+    det = EnvelopeDetector(RATIOS, FS)
+    steady(det, 30.0, level=0.5)
+    s = det.evaluate().speed
+    for limit, judged in ((s, True), (math.nextafter(s, math.inf), False)):
+        det = EnvelopeDetector(RATIOS, FS, min_speed=limit)
+        steady(det, 30.0, level=0.5)
+        assert (det.evaluate().notes == ("shaft too slow to judge",)) is not judged
+
+
+def test_a_gap_is_more_than_half_a_sample_and_restarts_the_window():
+    fs = 1024.0                                    # times exact in binary
+    for shift, gap in ((0.5 / fs, False), (0.5 / fs + 2.0 ** -30, True)):
+        det = EnvelopeDetector(RATIOS, fs, window=0.5)
+        det.push(0.0, np.zeros(256), 0.0, 100.0)
+        det.push(0.25 + shift, np.zeros(256), 25.0, 100.0)
+        assert det._samples == (256 if gap else 512)
+        assert det.ready is not gap
+    # After a restart a full window makes it ready again.
+    det.push(0.75, np.zeros(512), 75.0, 100.0)
+    assert det._samples == 512 and det.ready
+
+
+def test_the_band_search_is_asked_for_the_documented_band(monkeypatch):
+    asked = {}
+
+    def bands(x, fs, **kw):
+        asked.update(kw)
+        return []
+    monkeypatch.setattr(diagnosis, "kurtogram_bands", bands)
+    det = EnvelopeDetector(RATIOS, FS)
+    steady(det, 150.0)
+    det.evaluate()
+    f_r = det.evaluate().speed / (2 * math.pi)
+    r = RATIOS
+    top = max(3 * r.bpfo, r.bpfi + 1.0, r.two_bsf + r.ftf)   # the first three of each family
+    assert asked == {"min_bandwidth": pytest.approx(2.0 * top * f_r, rel=1e-12),
+                     "min_rms": 0.02, "count": 3}
+    assert 2 * r.bpfi > top                     # the fourth inner line is not part of it
+
+
+def test_the_most_impulsive_band_of_the_kurtogram_alone(monkeypatch):
+    # kurtogram() asks for one band: when its eight checks fail it falls back, even if a
+    # ninth would have passed.
+    x = np.random.default_rng(6).normal(0.0, 1.0, 24000)
+    x += 3.0 * np.sin(2 * math.pi * 20000.0 * np.arange(x.size) / FS)   # SK -1: last
+    assert kurtogram(x, FS, levels=(16, 32), min_rms=0.6) == Band(500.0, 0.45 * FS, 0.0, 0)
+    two = kurtogram_bands(x, FS, levels=(16, 32), min_rms=0.6, count=2)
+    assert two and two[0].lo < 20000.0 < two[0].hi
+
+
+def test_the_default_fmin_is_500_hz_inclusive():
+    x = np.random.default_rng(8).normal(size=4096)
+    # fs = 4000, N = 8: the band around 1 kHz spans exactly 500..1500 Hz.
+    assert [(b.lo, b.hi) for b in kurtogram_bands(x, 4000.0, levels=(8,), count=3)] == [
+        (500.0, 1500.0)]
+    # fs = 3996: it spans 499.5..1498.5 Hz, below the floor.
+    assert kurtogram_bands(x, 3996.0, levels=(8,), count=3) == []
+
+
+def test_levels_in_any_order_and_no_window_over_a_quarter_of_the_record():
+    x = np.random.default_rng(9).normal(size=256)
+    # 1024 is too long for 256 samples and 64 just fits; listed first, 1024 stops nothing.
+    got = kurtogram_bands(x, FS, levels=(1024, 64), count=50)
+    assert got and {b.nperseg for b in got} == {64}
+    assert kurtogram_bands(x[:255], FS, levels=(64,), count=50) == []
+
+
+def test_the_screen_lets_a_band_of_exactly_half_min_rms_through_to_the_filter(monkeypatch):
+    x = np.random.default_rng(10).normal(size=4096)
+    _, _, rms = spectral_kurtosis(x, FS, 8)
+    f = np.arange(rms.size) * FS / 8
+    inside = (f - FS / 8 >= 500.0) & (f + FS / 8 <= 0.45 * FS)
+    loudest = float(rms[inside].max())
+    checks = []
+    real = diagnosis._sos
+    monkeypatch.setattr(diagnosis, "_sos", lambda lo, hi, fs: checks.append(lo) or real(lo, hi,
+                                                                                         fs))
+    kurtogram_bands(x, FS, levels=(8,), min_rms=2.0 * loudest)
+    assert len(checks) == 1
+    checks.clear()
+    kurtogram_bands(x, FS, levels=(8,), min_rms=math.nextafter(2.0 * loudest, math.inf))
+    assert checks == []
+
+
+def test_without_impulses_the_outer_evidence_is_capped_below_its_threshold():
+    # An outer race train: lines at BPFO and its harmonics far above 20 dB.
+    f_r = 150.0 / (2 * math.pi)
+    n = 48000
+    t = np.arange(n) / FS
+    x = np.random.default_rng(11).normal(0.0, 0.05, n)
+    ring = np.exp(-np.arange(150) / 15.0) * np.sin(2 * math.pi * 6000.0 * np.arange(150) / FS)
+    for t0 in np.arange(0.0, 0.99, 1.0 / (RATIOS.bpfo * f_r)):
+        i = int(t0 * FS)
+        x[i:i + 150] += ring
+    det = EnvelopeDetector(RATIOS, FS)
+    theta = 150.0 * t
+    fams = diagnosis._families(RATIOS)
+    _, over, scores, _, _ = det._judge(x, theta, Band(4000.0, 8000.0, 2.0, 64), f_r, fams)
+    assert over["outer"] == scores["outer"] - 20.0 > 5.0
+    _, capped, _, _, _ = det._judge(x, theta, Band(4000.0, 8000.0, 1.99, 64), f_r, fams)
+    assert capped["outer"] == -1.0 and capped["inner"] == over["inner"]
+
+
+def test_the_envelope_mean_is_removed_before_its_spectrum():
+    # At the slowest judged speed FTF lies about 1.2 Hz from DC: a healthy window's FTF
+    # line is at the noise floor only if the envelope's mean is taken out first.
+    det = EnvelopeDetector(RATIOS, FS)
+    steady(det, 20.5, level=0.5)
+    v = det.evaluate()
+    assert v.notes[0].startswith("band ") and RATIOS.ftf * 20.5 / (2 * math.pi) < 1.5
+    assert abs(v.snr["ftf"]) < 12.0
+
+
+def test_verdicts_say_whether_they_are_faults_and_are_order_normalised(monkeypatch):
+    det, _ = detector_with(monkeypatch, [b(5.0)], [{"outer": -5.0, "inner": 3.0,
+                                                     "ball": -8.0}])
+    v = det.evaluate()
+    assert v.faulty and v.order_normalised is True
+    assert not diagnosis.Verdict("none", 1.0, 3.0, {}, {}, 100.0, 0.0, 1.0).faulty
