@@ -6,6 +6,8 @@ band-by-band judging, the confidence formula and the order spectrum's grid."""
 from __future__ import annotations
 
 import math
+import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -163,6 +165,8 @@ def test_below_min_speed_a_window_is_not_judged():
         assert (v.notes == ("shaft too slow to judge",)) is not judged
         if not judged:
             assert v.kind == "none" and v.confidence == 0.0 and v.scores == {}
+            assert v.band == (0.0, 0.0) and v.spectral_kurtosis == 0.0 and math.isnan(
+                v.kurtosis)
 
 
 def test_no_band_above_the_floor_is_healthy_with_confidence_one():
@@ -171,6 +175,7 @@ def test_no_band_above_the_floor_is_healthy_with_confidence_one():
     v = det.evaluate()
     assert (v.kind, v.confidence) == ("none", 1.0)
     assert v.notes == ("no band above 0.02 m/s^2: nothing a sensor could resolve",)
+    assert v.band == (0.0, 0.0) and v.spectral_kurtosis == 0.0 and v.snr == {}
 
 
 def test_angles_and_window_times_follow_blocks_of_any_size():
@@ -462,3 +467,59 @@ def test_verdicts_say_whether_they_are_faults_and_are_order_normalised(monkeypat
     v = det.evaluate()
     assert v.faulty and v.order_normalised is True
     assert not diagnosis.Verdict("none", 1.0, 3.0, {}, {}, 100.0, 0.0, 1.0).faulty
+
+
+def test_the_kurtogram_levels_are_the_documented_ones():
+    text = " ".join(Path(__file__).resolve().parents[1].joinpath("docs", "diagnosis.md")
+                    .read_text().split())
+    lo, hi = map(int, re.search(r"window lengths (\d+) … (\d+) samples", text).groups())
+    assert LEVELS == tuple(2 ** k for k in range(lo.bit_length() - 1, hi.bit_length()))
+    assert (LEVELS[0], LEVELS[-1]) == (lo, hi) == (8, 1024)
+
+
+def test_no_bandwidth_floor_by_default():
+    x = np.random.default_rng(12).normal(size=8192)
+    # At 400 Hz a window of 1024 makes bands 0.78 Hz wide: allowed unless asked otherwise.
+    assert kurtogram(x, 400.0, fmin=10.0, levels=(1024,)).nperseg == 1024
+    assert kurtogram_bands(x, 400.0, fmin=10.0, levels=(1024,)) != []
+    assert kurtogram_bands(x, 400.0, fmin=10.0, levels=(1024,), min_bandwidth=1.0) == []
+
+
+def test_the_band_search_options_are_keywords():
+    x = np.zeros(4096)
+    with pytest.raises(TypeError):
+        kurtogram_bands(x, FS, 1000.0)
+    with pytest.raises(TypeError):
+        kurtogram(x, FS, 1000.0)
+
+
+def test_the_order_tracked_envelope_spans_the_window_on_a_uniform_grid(monkeypatch):
+    seen = {}
+    real = diagnosis._spectrum
+
+    def spectrum(env, f_r, n, dtheta):
+        seen.update(env=env, n=n, dtheta=dtheta)
+        return real(env, f_r, n, dtheta)
+    monkeypatch.setattr(diagnosis, "_spectrum", spectrum)
+    det = EnvelopeDetector(RATIOS, FS)
+    steady(det, 150.0, level=0.5)
+    det.evaluate()
+    theta = det._angles()
+    assert seen["n"] == seen["env"].size == 48000
+    assert seen["dtheta"] == (theta[-1] - theta[0]) / (48000 - 1)
+    assert abs(seen["env"].mean()) < 1e-12 * np.abs(seen["env"]).max()
+
+
+def test_a_window_keeps_exactly_its_length_once_full():
+    det = EnvelopeDetector(RATIOS, FS)
+    steady(det, 150.0, seconds=1.01)              # 101 blocks of 480
+    assert det._samples == 48000 and len(det._blocks) == 100
+
+
+def test_bands_and_verdicts_are_frozen_values():
+    band = Band(1.0, 2.0, 3.0, 8)
+    v = diagnosis.Verdict("none", 1.0, 3.0, {}, {}, 100.0, 0.0, 1.0)
+    for obj, name in ((band, "lo"), (v, "kind")):
+        with pytest.raises(AttributeError):
+            setattr(obj, name, None)
+    assert {band: 1}[Band(1.0, 2.0, 3.0, 8)] == 1
