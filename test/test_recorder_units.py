@@ -1,0 +1,150 @@
+"""BagRecorder's and RecordingSink's own rules, each by itself: the provisional trailer,
+what every file's metadata record says, when metadata.yaml is rewritten, how often the
+free space is read, which paths may become a recording, and a failure while closing."""
+
+from __future__ import annotations
+
+import errno
+import re
+from pathlib import Path
+
+import pytest
+import yaml
+from mcap.reader import make_reader
+from mcap.records import DataEnd, Footer
+from mcap.stream_reader import StreamReader
+
+from bearing_sim_ros.io import recorder
+from bearing_sim_ros.io.recorder import (BagRecorder, RecorderError, RecordingSink,
+                                         check_record_path)
+
+ROOT = Path(__file__).resolve().parents[1]
+TYPE = "std_msgs/msg/Float64MultiArray"
+PAYLOAD = bytes(range(256)) * 8
+
+
+def test_the_provisional_trailer_declares_no_summary_and_no_crc():
+    records = list(StreamReader(__import__("io").BytesIO(recorder.MAGIC + recorder.TRAILER),
+                                skip_magic=False).records)
+    end, footer = [r for r in records if isinstance(r, (DataEnd, Footer))]
+    assert end.data_section_crc == 0                         # 0: not computed (spec)
+    assert (footer.summary_start, footer.summary_offset_start, footer.summary_crc) == (0, 0, 0)
+    assert recorder.TRAILER.endswith(recorder.MAGIC)
+
+
+def test_every_file_s_metadata_record_names_its_own_index(tmp_path):
+    rec = BagRecorder(tmp_path / "bag", {"config": "x", "seed": 7}, chunk_size=4096,
+                      max_bytes=16 * 1024)
+    for i in range(60):
+        rec.write("/a", TYPE, 1.0 + i * 0.01, PAYLOAD)
+    rec.close()
+    assert len(rec.files) >= 3
+    for k, f in enumerate(rec.files):
+        with open(tmp_path / "bag" / f.name, "rb") as fh:
+            meta = [m for m in make_reader(fh).iter_metadata() if m.name == "bearing_sim"]
+        assert [m.metadata for m in meta] == [{"config": "x", "seed": "7",
+                                               "file_index": str(k)}]
+
+
+class Clock:
+    def __init__(self):
+        self.t = 1000.0
+
+    def __call__(self):
+        return self.t
+
+
+def test_metadata_yaml_is_rewritten_at_most_once_a_period_between_new_topics(tmp_path,
+                                                                            monkeypatch):
+    text = " ".join((ROOT / "docs" / "recording.md").read_text().split())
+    period = float(re.search(r"at most once every (\d+(?:\.\d+)?) s of wall time", text)[1])
+    assert recorder.METADATA_PERIOD == period
+    clock = Clock()
+    monkeypatch.setattr(recorder.time, "monotonic", clock)
+    rec = BagRecorder(tmp_path / "bag", {"config": "x"}, chunk_size=4096)
+    path = tmp_path / "bag" / "metadata.yaml"
+
+    def count():
+        info = yaml.safe_load(path.read_text())["rosbag2_bagfile_information"]
+        return info["message_count"]
+
+    def write(n, topic="/a"):
+        for _ in range(n):
+            rec.write(topic, TYPE, 1.0, PAYLOAD)
+    write(3)                          # a new topic: rewritten at the first chunk's end
+    first = count()
+    assert first > 0
+    clock.t += period                 # exactly a period later: not yet
+    write(3)
+    assert count() == first
+    clock.t += 1e-6                   # just over: rewritten at the next chunk's end
+    write(3)
+    assert count() > first
+    now = count()
+    write(3, "/b")                    # a new topic: at once, whatever the clock
+    assert count() > now
+    rec.close()
+
+
+def test_free_space_is_read_every_check_every_blocks(tmp_path, monkeypatch):
+    reads = []
+    monkeypatch.setattr(recorder, "free_bytes", lambda p: reads.append(p) or 10 ** 12)
+    text = (ROOT / "docs" / "recording.md").read_text()
+    every = int(re.search(r"checked every (\d+) blocks", text)[1])
+    assert RecordingSink.CHECK_EVERY == every
+    rec = BagRecorder(tmp_path / "bag", {"config": "x"})
+    sink = RecordingSink(rec, min_free_bytes=1)
+    for _ in range(2 * every + 1):
+        sink.write(None, [])
+    assert len(reads) == 3 and sink.free == 10 ** 12
+    sink.close()
+
+
+def test_an_empty_directory_may_become_a_recording_and_nothing_else_that_exists(tmp_path):
+    (tmp_path / "empty").mkdir()
+    check_record_path(tmp_path / "empty")                       # allowed
+    check_record_path(tmp_path / "new")                         # allowed
+    (tmp_path / "file").write_text("x")
+    (tmp_path / "full").mkdir()
+    (tmp_path / "full" / "a").write_text("x")
+    for name in ("file", "full"):
+        with pytest.raises(RecorderError, match="it exists and is not an empty directory") as e:
+            check_record_path(tmp_path / name)
+        assert e.value.errno == errno.EEXIST
+    BagRecorder(tmp_path / "empty", {"config": "x"}).close()   # and records there
+    assert (tmp_path / "empty" / "metadata.yaml").exists()
+
+
+def test_a_failure_while_closing_after_a_write_error_still_reports_the_write_error(
+        tmp_path, monkeypatch):
+    rec = BagRecorder(tmp_path / "bag", {"config": "x"}, chunk_size=4096)
+    stream = rec.current.stream
+
+    def bad_close():
+        raise OSError(errno.EIO, "close failed")
+    monkeypatch.setattr(stream, "close", bad_close)
+    with pytest.raises(RecorderError, match="stopped: disk full; what was written before") as e:
+        rec._fail(OSError(errno.ENOSPC, "No space left on device"))
+    assert e.value.errno == errno.ENOSPC and rec.closed
+
+
+def test_the_static_frames_are_stamped_at_time_zero_by_default():
+    from conftest import paper_config
+    cfg = paper_config()
+    (topic, kind, data), = recorder.static_messages(cfg)
+    assert (topic, kind) == ("/tf_static", "tf2_msgs/msg/TFMessage")
+    assert data == recorder.static_messages(cfg, 0.0)[0][2] != recorder.static_messages(
+        cfg, 1.0)[0][2]
+
+
+class Msg:
+    def __init__(self, topic):
+        self.topic, self.type, self.time, self.cdr = topic, TYPE, 1.0, PAYLOAD
+
+
+def test_a_skipped_topic_leaves_the_others_of_its_block(tmp_path):
+    rec = BagRecorder(tmp_path / "bag", {"config": "x"})
+    sink = RecordingSink(rec, node="/rig/bearing_sim", skip={"/rig/bearing_sim/a"})
+    sink.write(None, [Msg("a"), Msg("b"), Msg("/c"), Msg("a")])
+    assert rec.counts == {"/rig/bearing_sim/b": 1, "/c": 1}
+    sink.close()
