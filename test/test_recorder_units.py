@@ -148,3 +148,28 @@ def test_a_skipped_topic_leaves_the_others_of_its_block(tmp_path):
     sink.write(None, [Msg("a"), Msg("b"), Msg("/c"), Msg("a")])
     assert rec.counts == {"/rig/bearing_sim/b": 1, "/c": 1}
     sink.close()
+
+
+def test_no_free_space_floor_unless_asked(tmp_path, monkeypatch):
+    monkeypatch.setattr(recorder, "free_bytes", lambda p: 0)
+    rec = BagRecorder(tmp_path / "bag", {"config": "x"})
+    sink = RecordingSink(rec)
+    sink.write(None, [Msg("a")])                    # a full disk, but no floor: written
+    assert sink.free == 0 and rec.counts == {"/bearing_sim/a": 1}
+    with pytest.raises(RecorderError, match="0.0 MB free on its disk, below "
+                                            r"record_min_free_bytes = 1 \(0.0 MB\)"):
+        RecordingSink(rec, min_free_bytes=1).write(None, [Msg("a")])
+    sink.close()
+
+
+def test_a_closed_recording_stays_closed(tmp_path):
+    rec = BagRecorder(tmp_path / "bag", {"config": "x"})
+    rec.write("/a", TYPE, 1.0, PAYLOAD)
+    rec.close()
+    rec.close()                                     # a second close does nothing
+    assert rec.closed
+    with pytest.raises(RecorderError, match="is closed") as e:
+        rec.write("/a", TYPE, 2.0, PAYLOAD)
+    assert e.value.errno == errno.EBADF
+    info = yaml.safe_load((tmp_path / "bag" / "metadata.yaml").read_text())
+    assert info["rosbag2_bagfile_information"]["message_count"] == 1
