@@ -173,3 +173,30 @@ def test_a_closed_recording_stays_closed(tmp_path):
     assert e.value.errno == errno.EBADF
     info = yaml.safe_load((tmp_path / "bag" / "metadata.yaml").read_text())
     assert info["rosbag2_bagfile_information"]["message_count"] == 1
+
+
+def test_a_recording_without_messages_lasts_zero(tmp_path):
+    rec = BagRecorder(tmp_path / "bag", {"config": "x"})
+    rec.close()
+    info = yaml.safe_load((tmp_path / "bag" / "metadata.yaml").read_text())[
+        "rosbag2_bagfile_information"]
+    assert info["duration"] == {"nanoseconds": 0} and info["message_count"] == 0
+    assert info["starting_time"] == {"nanoseconds_since_epoch": 0}
+    (f,) = info["files"]
+    assert f["duration"] == {"nanoseconds": 0} and f["message_count"] == 0
+
+
+def test_the_floor_message_gives_both_figures_in_mb(tmp_path, monkeypatch):
+    monkeypatch.setattr(recorder, "free_bytes", lambda p: 1_049_999)
+    rec = BagRecorder(tmp_path / "bag", {"config": "x"})
+    with pytest.raises(RecorderError) as e:
+        RecordingSink(rec, min_free_bytes=2_049_999).check_space()
+    assert str(e.value).endswith("stopped: 1.0 MB free on its disk, below "
+                                 "record_min_free_bytes = 2049999 (2.0 MB)")
+    rec.close()
+
+
+def test_a_write_error_without_a_description_is_named_by_its_text(tmp_path):
+    rec = BagRecorder(tmp_path / "bag", {"config": "x"})
+    with pytest.raises(RecorderError, match="stopped: controller on fire; what was written"):
+        rec._fail(OSError("controller on fire"))
