@@ -187,6 +187,9 @@ def test_a_chunk_declaring_the_largest_documented_size_is_read_and_one_byte_more
     # The recorder's largest chunk is the documented bound of record_chunk_size; the
     # reader allows that plus 1 MiB of headroom, and not a byte more.
     assert bagmod.MAX_CHUNK_BYTES == KNOWN_KEYS["record_chunk_size"]["le"] + (1 << 20)
+    text = " ".join((ROOT / "docs" / "security.md").read_text().split())
+    gib, mib = map(int, re.search(r"the (\d+) GiB \+ (\d+) MiB chunk", text).groups())
+    assert bagmod.MAX_CHUNK_BYTES == (gib << 30) + (mib << 20)
     for size, skipped in ((bagmod.MAX_CHUNK_BYTES, False), (bagmod.MAX_CHUNK_BYTES + 1, True)):
         path = tmp_path / f"{size}.mcap"
         _small_mcap(path)
@@ -223,6 +226,9 @@ def test_a_record_at_the_size_limit_is_read_and_one_byte_over_is_reported(tmp_pa
 
 def test_metadata_yaml_of_the_size_limit_opens_and_one_byte_more_is_refused(intact, tmp_path):
     bag, _ = intact
+    doc = " ".join((ROOT / "docs" / "security.md").read_text().split())
+    mib = int(re.search(r"`metadata.yaml` is limited to (\d+) MiB", doc)[1])
+    assert bagmod.MAX_METADATA_BYTES == mib << 20
     d = tmp_path / "bag"
     shutil.copytree(bag, d)
     text = (d / "metadata.yaml").read_text()
