@@ -184,6 +184,7 @@ def test_a_recording_without_messages_lasts_zero(tmp_path):
     assert info["starting_time"] == {"nanoseconds_since_epoch": 0}
     (f,) = info["files"]
     assert f["duration"] == {"nanoseconds": 0} and f["message_count"] == 0
+    assert f["starting_time"] == {"nanoseconds_since_epoch": 0}
 
 
 def test_the_floor_message_gives_both_figures_in_mb(tmp_path, monkeypatch):
@@ -200,3 +201,22 @@ def test_a_write_error_without_a_description_is_named_by_its_text(tmp_path):
     rec = BagRecorder(tmp_path / "bag", {"config": "x"})
     with pytest.raises(RecorderError, match="stopped: controller on fire; what was written"):
         rec._fail(OSError("controller on fire"))
+
+
+def test_runtime_paths_stay_under_the_record_root(tmp_path):
+    from bearing_sim_ros.io.recorder import path_under_root
+    root = tmp_path / "root"
+    (root / "sub").mkdir(parents=True)
+    assert path_under_root("sub/bag", root) == (root / "sub" / "bag").resolve()
+    assert path_under_root(str(root / "bag"), root) == (root / "bag").resolve()
+    assert path_under_root(".", root) == root.resolve()              # the root itself
+    for bad in ("../bag", str(tmp_path / "elsewhere"), "sub/../../bag"):
+        with pytest.raises(RecorderError, match=r"leaves record_root = ") as e:
+            path_under_root(bad, root)
+        assert e.value.errno == errno.EPERM
+    (root / "out").symlink_to(tmp_path)                              # a link leading out
+    with pytest.raises(RecorderError, match="leaves record_root"):
+        path_under_root("out/bag", root)
+    (root / "link").symlink_to(root / "sub")                         # a link as the target
+    with pytest.raises(RecorderError, match="is a symbolic link"):
+        path_under_root("link", root)
