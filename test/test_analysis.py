@@ -188,3 +188,27 @@ def test_impact_modulation_finds_the_rate_and_depth_of_the_amplitudes():
     assert impact_modulation(env, FS, period, bins=2).depth < m.depth
     with pytest.raises(ValueError, match="only 15 impacts found"):
         impact_modulation(env[:int(15.5 * period * FS)], FS, period)
+
+
+def test_the_cached_window_is_read_only_and_the_hann_window():
+    win = analysis._hann(64)
+    np.testing.assert_array_equal(win, np.hanning(64))
+    assert analysis._hann(64) is win
+    with pytest.raises(ValueError):
+        win[0] = 1.0                      # a caller cannot spoil the next caller's window
+
+
+def test_the_shortest_record_the_period_search_takes():
+    env, _ = impact_train(1.0 / 161.37)
+    # lags 10 (0.5 ms at 20 kHz) to a quarter of the record: 52 samples give three.
+    with pytest.raises(ValueError, match="no autocorrelation peak"):
+        autocorrelation_period(env[:52], FS)
+    with pytest.raises(ValueError, match="record too short"):
+        autocorrelation_period(env[:51], FS)
+
+
+def test_sixteen_impacts_are_enough_for_the_modulation():
+    period = 1.0 / 161.37
+    env, _ = impact_train(period, seconds=1.0, mod_hz=25.0, depth=0.5)
+    m = impact_modulation(env[:int(16.5 * period * FS)], FS, period)   # 17 impacts, 16 peaks
+    assert m.impacts == 16
