@@ -187,13 +187,17 @@ def test_a_recording_without_messages_lasts_zero(tmp_path):
     assert f["starting_time"] == {"nanoseconds_since_epoch": 0}
 
 
-def test_the_floor_message_gives_both_figures_in_mb(tmp_path, monkeypatch):
-    monkeypatch.setattr(recorder, "free_bytes", lambda p: 1_049_999)
+@pytest.mark.parametrize("free, floor, text", [
+    (1_049_999, 1_050_001, "1.0 MB free on its disk, below record_min_free_bytes = 1050001 "
+                           "(1.1 MB)"),
+    (1_050_001, 2_049_999, "1.1 MB free on its disk, below record_min_free_bytes = 2049999 "
+                           "(2.0 MB)")])
+def test_the_floor_message_gives_both_figures_in_mb(tmp_path, monkeypatch, free, floor, text):
+    monkeypatch.setattr(recorder, "free_bytes", lambda p: free)
     rec = BagRecorder(tmp_path / "bag", {"config": "x"})
     with pytest.raises(RecorderError) as e:
-        RecordingSink(rec, min_free_bytes=2_049_999).check_space()
-    assert str(e.value).endswith("stopped: 1.0 MB free on its disk, below "
-                                 "record_min_free_bytes = 2049999 (2.0 MB)")
+        RecordingSink(rec, min_free_bytes=floor).check_space()
+    assert str(e.value).endswith("stopped: " + text)
     rec.close()
 
 
@@ -220,3 +224,88 @@ def test_runtime_paths_stay_under_the_record_root(tmp_path):
     (root / "link").symlink_to(root / "sub")                         # a link as the target
     with pytest.raises(RecorderError, match="is a symbolic link"):
         path_under_root("link", root)
+
+
+def test_a_commit_file_closes_its_descriptor_once(tmp_path, monkeypatch):
+    closed = []
+    real = recorder.os.close
+    monkeypatch.setattr(recorder.os, "close", lambda fd: closed.append(fd) or real(fd))
+    cf = recorder._CommitFile(tmp_path / "x.mcap")
+    fd = cf.fd
+    cf.close()
+    cf.close()
+    assert closed == [fd] and cf.fd == -1
+
+
+def test_each_commit_puts_the_trailer_just_past_the_data_and_within_one_page(tmp_path):
+    cf = recorder._CommitFile(tmp_path / "x.mcap")
+    t, page = len(recorder.TRAILER), recorder.PAGE
+    cf.write(recorder.MAGIC + b"h" * 40)
+    cf.commit()                                     # the first: data, empty pad, trailer
+    assert cf.size == cf.committed + 9 + t
+    straddled = fitted = 0
+    for k in range(40):
+        c = cf.committed
+        # The trailer's place for this commit: k cycles through "just fits at the page's
+        # end", "one byte over", "well over" and plain sizes.
+        room = (page - t, page - t + 1, page - 3, 100 + 37 * k)[k % 4]
+        d = (room - (c + 9)) % page + (page if k % 3 == 0 else 0) or page
+        cf.write(b"\x01" + bytes(8) + b"z" * (d - 9) if d >= 9 else b"z" * d)
+        cf.commit()
+        at = c + d + 9                              # where the trailer goes if it fits
+        if at % page > page - t:
+            at += page - at % page                  # else at the next page
+            straddled += 1
+        else:
+            fitted += 1
+        assert cf.size >= at + t and at // page == (at + t - 1) // page
+        data = (tmp_path / "x.mcap").read_bytes()
+        assert data[at:at + t] == recorder.TRAILER and data.endswith(recorder.MAGIC)
+        assert cf.committed == c + d
+    assert straddled >= 20 and fitted >= 20
+    cf.close()
+
+
+def test_a_new_recording_file_is_valid_mcap_before_its_first_chunk(tmp_path):
+    rec = BagRecorder(tmp_path / "bag", {"config": "x"})
+    data = (tmp_path / "bag" / "bag_0.mcap").read_bytes()
+    records = list(StreamReader(__import__("io").BytesIO(data), skip_magic=False,
+                                validate_crcs=True).records)
+    assert isinstance(records[-1], Footer) and isinstance(records[-2], DataEnd)
+    assert data.endswith(recorder.TRAILER)
+    rec.close()
+
+
+def test_a_write_error_closes_every_open_file(tmp_path):
+    rec = BagRecorder(tmp_path / "bag", {"config": "x"}, chunk_size=4096, max_bytes=8192)
+    for i in range(20):
+        rec.write("/a", TYPE, 1.0 + i * 0.01, PAYLOAD)
+    assert len(rec.files) >= 2 and rec.files[0].stream is None
+    stream = rec.current.stream
+    with pytest.raises(RecorderError):
+        rec._fail(OSError(errno.EIO, "Input/output error"))
+    assert stream.fd == -1
+
+
+def test_a_missing_parent_is_named(tmp_path):
+    for target in (check_record_path, lambda p: BagRecorder(p, {"config": "x"})):
+        with pytest.raises(RecorderError, match="parent directory .*missing.* does not "
+                                                "exist") as e:
+            target(tmp_path / "missing" / "bag")
+        assert e.value.errno == errno.ENOENT
+
+
+def test_a_directory_that_refuses_the_probe_is_named_with_the_reason(tmp_path, monkeypatch):
+    def refuse(self, data):
+        raise OSError("probe refused")
+    monkeypatch.setattr(Path, "write_bytes", refuse)
+    with pytest.raises(RecorderError, match=r"cannot record to .*bag': probe refused$"):
+        BagRecorder(tmp_path / "bag", {"config": "x"})
+
+
+def test_recording_metadata_takes_keywords():
+    from conftest import paper_config
+    with pytest.raises(TypeError):
+        recorder.recording_metadata(paper_config(), "cli", "/bearing_sim")
+    meta = recorder.recording_metadata(paper_config(), source="cli", node="/bearing_sim")
+    assert meta["source"] == "cli" and meta["start_sample"] == "0"

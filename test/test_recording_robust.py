@@ -100,7 +100,7 @@ def test_real_full_disk(tmp_path):
         assert len(msgs) > 100
         assert len(rosbags_messages(disk / "bag")) == len(msgs)
     finally:
-        subprocess.run(["umount", str(disk)])
+        subprocess.run(["umount", "-l", str(disk)])     # lazy: even if a file is left open
 
 
 def test_recording_stops_cleanly_at_the_free_space_floor(tmp_path):
@@ -122,7 +122,7 @@ def test_recording_stops_cleanly_at_the_free_space_floor(tmp_path):
         assert bag.quick_check() == "" and bag.state == "complete"   # finalised, indexed
         assert len(rosbags_messages(disk / "bag")) > 100
     finally:
-        subprocess.run(["umount", str(disk)])
+        subprocess.run(["umount", "-l", str(disk)])     # lazy: even if a file is left open
 
 
 def test_node_stops_recording_at_the_floor_and_reports_it(tmp_path, monkeypatch):
@@ -237,7 +237,7 @@ def test_node_survives_a_full_disk(tmp_path):
             assert seqs == list(range(len(seqs)))
         assert len(mcap_messages(disk / "bag")) > 50
     finally:
-        subprocess.run(["umount", str(disk)])
+        subprocess.run(["umount", "-l", str(disk)])     # lazy: even if a file is left open
 
 
 def test_replay_round_trip_is_indistinguishable(tmp_path):
