@@ -309,3 +309,76 @@ def test_recording_metadata_takes_keywords():
         recorder.recording_metadata(paper_config(), "cli", "/bearing_sim")
     meta = recorder.recording_metadata(paper_config(), source="cli", node="/bearing_sim")
     assert meta["source"] == "cli" and meta["start_sample"] == "0"
+
+
+def test_file_durations_count_from_the_first_message_even_at_log_time_zero(tmp_path):
+    for first in (0.0, 1.0):
+        rec = BagRecorder(tmp_path / f"bag{first:g}", {"config": "x"})
+        for t in (first, first + 0.25, first + 0.5):
+            rec.write("/a", TYPE, t, PAYLOAD)
+        rec.close()
+        info = yaml.safe_load((tmp_path / f"bag{first:g}" / "metadata.yaml").read_text())[
+            "rosbag2_bagfile_information"]
+        (f,) = info["files"]
+        assert f["duration"] == {"nanoseconds": 500_000_000} == info["duration"]
+        assert f["starting_time"] == {"nanoseconds_since_epoch": int(first * 1e9)}
+
+
+def test_a_file_is_split_off_once_it_spans_max_duration_exactly(tmp_path):
+    # Chunks of one message each, so the rotation rule is looked at after every message.
+    rec = BagRecorder(tmp_path / "bag", {"config": "x"}, chunk_size=1024, max_duration=1.0)
+    for t in (1.0, 1.5, 2.0, 2.5, 3.0):
+        rec.write("/a", TYPE, t, PAYLOAD)
+    rec.close()
+    assert [f.count for f in rec.files] == [3, 2]
+    assert (rec.files[0].start, rec.files[0].end) == (1_000_000_000, 2_000_000_000)
+
+
+def test_the_recorder_s_options_are_keywords(tmp_path):
+    with pytest.raises(TypeError):
+        BagRecorder(tmp_path / "bag", {"config": "x"}, 4096)
+
+
+def test_free_space_is_minus_one_until_first_read(tmp_path):
+    rec = BagRecorder(tmp_path / "bag", {"config": "x"})
+    sink = RecordingSink(rec)
+    assert sink.free == -1                 # /diagnostics' record_free_bytes: not read yet
+    sink.write(None, [])
+    assert sink.free > 0
+    sink.close()
+
+
+def test_a_metadata_yaml_that_cannot_be_written_leaves_the_last_one_and_no_temporary(
+        tmp_path, monkeypatch):
+    rec = BagRecorder(tmp_path / "bag", {"config": "x"})
+    path = tmp_path / "bag" / "metadata.yaml"
+    before = path.read_text()
+    real = Path.write_text
+
+    def full(self, text, *a, **k):
+        real(self, text[:10], *a, **k)            # a part written, then the disk is full
+        raise OSError(errno.ENOSPC, "No space left on device")
+    monkeypatch.setattr(Path, "write_text", full)
+    rec.write("/a", TYPE, 1.0, PAYLOAD)
+    rec._write_metadata_yaml("recording")         # does not raise
+    assert path.read_text() == before
+    assert not (tmp_path / "bag" / ".metadata.yaml.tmp").exists()
+    monkeypatch.setattr(Path, "write_text", real)
+    rec.close()
+    info = yaml.safe_load(path.read_text())["rosbag2_bagfile_information"]
+    assert info["message_count"] == 1 and info["custom_data"]["bearing_sim.state"] == "complete"
+
+
+def test_a_read_only_parent_is_refused(tmp_path):
+    import subprocess
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    if subprocess.run(["mount", "-t", "tmpfs", "-o", "ro,size=1m", "tmpfs", str(ro)],
+                      capture_output=True).returncode:
+        pytest.skip("cannot mount a read-only tmpfs here (needs root)")
+    try:
+        with pytest.raises(RecorderError, match="parent directory .* is not writable") as e:
+            check_record_path(ro / "bag")
+        assert e.value.errno == errno.EACCES
+    finally:
+        subprocess.run(["umount", "-l", str(ro)])
