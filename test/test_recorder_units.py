@@ -5,6 +5,7 @@ free space is read, which paths may become a recording, and a failure while clos
 from __future__ import annotations
 
 import errno
+import os
 import re
 from pathlib import Path
 
@@ -237,12 +238,18 @@ def test_a_commit_file_closes_its_descriptor_once(tmp_path, monkeypatch):
     assert closed == [fd] and cf.fd == -1
 
 
-def test_each_commit_puts_the_trailer_just_past_the_data_and_within_one_page(tmp_path):
+def test_each_commit_puts_the_trailer_just_past_the_data_and_within_one_page(tmp_path,
+                                                                            monkeypatch):
+    reserved = []
+    real = recorder.os.posix_fallocate
+    monkeypatch.setattr(recorder.os, "posix_fallocate",
+                        lambda fd, at, n: reserved.append((at, n)) or real(fd, at, n))
     cf = recorder._CommitFile(tmp_path / "x.mcap")
     t, page = len(recorder.TRAILER), recorder.PAGE
     cf.write(recorder.MAGIC + b"h" * 40)
     cf.commit()                                     # the first: data, empty pad, trailer
     assert cf.size == cf.committed + 9 + t
+    assert reserved == [(0, cf.size)]               # its blocks reserved before it is written
     straddled = fitted = 0
     for k in range(40):
         c = cf.committed
@@ -262,6 +269,8 @@ def test_each_commit_puts_the_trailer_just_past_the_data_and_within_one_page(tmp
         data = (tmp_path / "x.mcap").read_bytes()
         assert data[at:at + t] == recorder.TRAILER and data.endswith(recorder.MAGIC)
         assert cf.committed == c + d
+        # The blocks reserved so far run back to back from 0 to the file's end.
+        assert sum(n for _, n in reserved) == cf.size == reserved[-1][0] + reserved[-1][1]
     assert straddled >= 20 and fitted >= 20
     cf.close()
 
@@ -382,3 +391,22 @@ def test_a_read_only_parent_is_refused(tmp_path):
         assert e.value.errno == errno.EACCES
     finally:
         subprocess.run(["umount", "-l", str(ro)])
+
+
+def test_close_closes_any_descriptor_even_zero(monkeypatch):
+    closed = []
+    monkeypatch.setattr(recorder.os, "close", closed.append)
+    cf = recorder._CommitFile.__new__(recorder._CommitFile)
+    cf.fd = 0                                  # a daemon without stdin can be handed fd 0
+    cf.close()
+    assert closed == [0] and cf.fd == -1
+
+
+def test_recording_files_are_created_rw_r__r__(tmp_path):
+    old = os.umask(0)
+    try:
+        rec = BagRecorder(tmp_path / "bag", {"config": "x"})
+    finally:
+        os.umask(old)
+    assert (tmp_path / "bag" / "bag_0.mcap").stat().st_mode & 0o777 == 0o644
+    rec.close()
