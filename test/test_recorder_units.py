@@ -410,3 +410,88 @@ def test_recording_files_are_created_rw_r__r__(tmp_path):
         os.umask(old)
     assert (tmp_path / "bag" / "bag_0.mcap").stat().st_mode & 0o777 == 0o644
     rec.close()
+
+
+def test_free_space_is_read_from_the_nearest_existing_directory(tmp_path):
+    deep = tmp_path / "a" / "b" / "c"
+    assert abs(recorder.free_bytes(deep) - recorder.free_bytes(tmp_path)) < 64 << 20
+
+
+def test_a_probe_error_without_errno_is_eacces(tmp_path, monkeypatch):
+    def refuse(self, data):
+        raise OSError("probe refused")
+    monkeypatch.setattr(Path, "write_bytes", refuse)
+    with pytest.raises(RecorderError) as e:
+        BagRecorder(tmp_path / "bag", {"config": "x"})
+    assert e.value.errno == errno.EACCES
+
+
+def test_every_file_carries_the_events_so_far(tmp_path):
+    rec = BagRecorder(tmp_path / "bag", {"config": "x"}, chunk_size=1024, max_bytes=6000)
+    rec.add_event({"kind": "speed", "value": 100.0})
+    for i in range(6):
+        rec.write("/a", TYPE, 1.0 + i * 0.1, PAYLOAD)
+    rec.close()
+    assert len(rec.files) >= 2
+    for f in rec.files:
+        with open(tmp_path / "bag" / f.name, "rb") as fh:
+            events = [m.metadata for m in make_reader(fh).iter_metadata()
+                      if m.name == "bearing_sim.event"]
+        assert events == [{"kind": "speed", "value": "100.0"}]
+
+
+def test_the_default_chunk_is_the_config_s(tmp_path):
+    from bearing_sim_ros.config import Config
+    rec = BagRecorder(tmp_path / "bag", {"config": "x"})
+    assert rec.chunk_size == Config().rig.record_chunk_size == 1 << 20
+    rec.close()
+
+
+def test_a_file_that_cannot_be_created_is_named(tmp_path):
+    rec = BagRecorder(tmp_path / "bag", {"config": "x"}, chunk_size=1024, max_bytes=3000)
+    (tmp_path / "bag" / "bag_1.mcap").write_bytes(b"in the way")
+    with pytest.raises(RecorderError, match=r"cannot create '.*/bag/bag_1\.mcap': File exists"):
+        for i in range(10):
+            rec.write("/a", TYPE, 1.0 + i * 0.1, PAYLOAD)
+
+
+def test_trailers_keep_to_the_pages_a_write_is_cut_at():
+    import mmap
+    assert recorder.PAGE == 4096 and mmap.PAGESIZE % recorder.PAGE == 0
+
+
+def test_the_first_and_the_final_commit_write_in_one_go(tmp_path, monkeypatch):
+    writes = []
+    real = recorder.os.pwrite
+    monkeypatch.setattr(recorder.os, "pwrite", lambda fd, b, at: writes.append(at) or real(
+        fd, b, at))
+    cf = recorder._CommitFile(tmp_path / "x.mcap")
+    cf.write(recorder.MAGIC + b"h" * (recorder.PAGE - 30))    # its trailer would straddle
+    cf.commit()
+    assert writes == [0]
+    cf.write(b"\x01" + bytes(8) + b"z" * 100)
+    cf.commit()
+    assert len(writes) == 1 + 5
+    writes.clear()
+    cf.write(b"summary" + recorder.MAGIC)
+    cf.commit(final=True)
+    assert len(writes) == 1 and cf.size == cf.committed
+    cf.close()
+
+
+@pytest.mark.parametrize("code, kept", [(errno.EOPNOTSUPP, True), (errno.EINVAL, True),
+                                        (errno.ENOSPC, False), (errno.EIO, False)])
+def test_only_a_file_system_without_fallocate_is_excused(tmp_path, monkeypatch, code, kept):
+    def refuse(fd, at, n):
+        raise OSError(code, os.strerror(code))
+    monkeypatch.setattr(recorder.os, "posix_fallocate", refuse)
+    cf = recorder._CommitFile(tmp_path / "x.mcap")
+    cf.write(recorder.MAGIC)
+    if kept:
+        cf.commit()
+        assert cf.committed == len(recorder.MAGIC)
+    else:
+        with pytest.raises(OSError) as e:
+            cf.commit()
+        assert e.value.errno == code and cf.committed == 0
+    cf.close()
