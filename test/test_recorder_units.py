@@ -495,3 +495,13 @@ def test_only_a_file_system_without_fallocate_is_excused(tmp_path, monkeypatch, 
             cf.commit()
         assert e.value.errno == code and cf.committed == 0
     cf.close()
+
+
+def test_the_padding_opcode_is_a_private_one():
+    assert 0x80 <= recorder.PAD_OPCODE <= 0xFF          # the MCAP spec's private range
+    assert recorder._pad(5) == bytes([recorder.PAD_OPCODE]) + (5).to_bytes(8, "little")
+
+
+def test_a_recorder_error_reads_as_its_message_alone():
+    assert str(RecorderError(errno.ENOENT, "cannot record to 'x'")) == "cannot record to 'x'"
+    assert str(RecorderError("no errno here")) == "no errno here"
