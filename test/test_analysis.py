@@ -127,6 +127,8 @@ def test_peak_near_is_exact_for_a_parabola_and_guards_its_edges():
     assert analysis._peak_near(r, 38.5, 0.2) is None                # past the last interior
     r2 = -(k - 1.2) ** 2
     assert analysis._peak_near(r2, 0.0, 3) == pytest.approx(1.2, abs=1e-12)   # lag 0 excluded
+    # Lag 0 is never the peak, even where it is the largest value (an autocorrelation's).
+    assert analysis._peak_near(10.0 - k, 1.0, 2) == 1.0
 
 
 def impact_train(period_s, seconds=2.0, fs=FS, mod_hz=0.0, depth=0.0, ring=2500.0):

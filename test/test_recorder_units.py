@@ -505,3 +505,21 @@ def test_the_padding_opcode_is_a_private_one():
 def test_a_recorder_error_reads_as_its_message_alone():
     assert str(RecorderError(errno.ENOENT, "cannot record to 'x'")) == "cannot record to 'x'"
     assert str(RecorderError("no errno here")) == "no errno here"
+
+
+def test_a_file_is_split_off_once_it_holds_max_bytes_exactly(tmp_path):
+    def record(name, max_bytes):
+        rec = BagRecorder(tmp_path / name, {"config": "x"}, chunk_size=1024,
+                          max_bytes=max_bytes)
+        sizes = []
+        for i in range(4):
+            rec.write("/a", TYPE, 1.0 + i * 0.1, PAYLOAD)
+            sizes.append(rec.files[0].count and (rec.files[0].stream.committed
+                                                 if rec.files[0].stream else None))
+        rec.close()
+        return rec, sizes
+    _, sizes = record("probe", 0)
+    rec, _ = record("bag", sizes[1])          # exactly the size after the second chunk
+    assert [f.count for f in rec.files] == [2, 2, 0]     # the second file fills alike
+    rec, _ = record("over", sizes[1] + 1)
+    assert [f.count for f in rec.files] == [3, 1]
