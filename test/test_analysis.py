@@ -44,6 +44,7 @@ def test_the_band_is_applied_and_kept_below_nyquist():
                                                                                    abs=0.02)
     assert analysis._band(FS, DEFAULT_BAND) == (1000.0, 9000.0)
     assert analysis._band(48000.0, DEFAULT_BAND) == (1000.0, 20000.0)
+    assert analysis._band(FS, (0.5, 5000.0)) == (0.5, 5000.0)          # below 1 Hz is fine
     for bad in ((9000.0, 12000.0), (0.0, 5000.0), (3000.0, 3000.0)):
         with pytest.raises(ValueError, match=r"band .* Hz is empty at fs = 20000 Hz"):
             analysis._band(FS, bad)
@@ -131,7 +132,7 @@ def test_peak_near_is_exact_for_a_parabola_and_guards_its_edges():
     assert analysis._peak_near(10.0 - k, 1.0, 2) == 1.0
 
 
-def impact_train(period_s, seconds=2.0, fs=FS, mod_hz=0.0, depth=0.0, ring=2500.0):
+def impact_train(period_s, seconds=2.0, fs=FS, mod_hz=0.0, depth=0.0, ring=2500.0, ramp=0.0):
     n = int(seconds * fs)
     env = np.zeros(n)
     tt = np.arange(200) / fs
@@ -142,7 +143,7 @@ def impact_train(period_s, seconds=2.0, fs=FS, mod_hz=0.0, depth=0.0, ring=2500.
         if i + 200 >= n:
             break
         frac = i / fs - t0
-        amp = 1.0 + depth * math.cos(2 * math.pi * mod_hz * t0)
+        amp = 1.0 + depth * math.cos(2 * math.pi * mod_hz * t0) + ramp * (t0 / seconds - 0.5)
         env[i:i + 200] += amp * np.exp(-(tt + frac) * ring)
         k += 1
     return env, k
@@ -214,3 +215,33 @@ def test_sixteen_impacts_are_enough_for_the_modulation():
     env, _ = impact_train(period, seconds=1.0, mod_hz=25.0, depth=0.5)
     m = impact_modulation(env[:int(16.5 * period * FS)], FS, period)   # 17 impacts, 16 peaks
     assert m.impacts == 16
+
+
+def test_a_dc_offset_does_not_move_the_period():
+    period = 1.0 / 161.37
+    env, _ = impact_train(period)
+    assert autocorrelation_period(env + 5.0, FS) == pytest.approx(
+        autocorrelation_period(env, FS), rel=1e-9)
+
+
+def test_the_amplitude_series_mean_is_removed_before_its_spectrum():
+    # One second of impacts, a 10 % modulation at 25 Hz: with its mean left in, the
+    # series' DC line would spill past 1 Hz and outweigh it.
+    period = 1.0 / 161.37
+    env, _ = impact_train(period, seconds=1.0, mod_hz=25.0, depth=0.1)
+    assert impact_modulation(env, FS, period).frequency == pytest.approx(25.0, abs=0.5)
+
+
+def test_fmin_of_1_hz_keeps_a_slow_drift_out_and_a_slow_modulation_in():
+    period = 1.0 / 161.37
+    drift, _ = impact_train(period, seconds=4.0, ramp=0.6)       # amplitudes drift up
+    assert impact_modulation(drift, FS, period, fmin=0.0).frequency < 1.0
+    assert impact_modulation(drift, FS, period).frequency >= 1.0
+    slow, _ = impact_train(period, seconds=4.0, mod_hz=1.5, depth=0.5)
+    assert impact_modulation(slow, FS, period).frequency == pytest.approx(1.5, abs=0.1)
+
+
+def test_a_modulation_is_a_frozen_value():
+    m = analysis.Modulation(25.0, 0.5, 100)
+    with pytest.raises(AttributeError):
+        m.depth = 0.0
