@@ -245,3 +245,46 @@ def test_a_modulation_is_a_frozen_value():
     m = analysis.Modulation(25.0, 0.5, 100)
     with pytest.raises(AttributeError):
         m.depth = 0.0
+
+
+def test_a_huge_offset_costs_the_envelope_only_its_own_rounding():
+    # The mean comes off before the filter: with an offset of 1e9 the input keeps
+    # about 1e-7 of resolution, and the envelope stays within that.
+    _, x = am()
+    err = np.max(np.abs(envelope(x + 1e9, FS) - envelope(x, FS)))
+    assert err < 3e-7
+
+
+def test_the_floor_reaches_exactly_the_half_width():
+    f, a = flat()
+    d = np.abs(f - 50.0)
+    # Between 3 and 24 Hz, 1 and 9 alternate (42 of each: median 5); at 24.5 and 25 Hz,
+    # four 9s (the median is 9 with them); from 25.5 Hz on, 1s (the median 5 with four).
+    ring = (d > 3.0) & (d <= 24.0)
+    a[ring] = np.where((d[ring] * 2).astype(int) % 2 == 0, 1.0, 9.0)
+    a[(d > 24.0) & (d <= 25.0)] = 9.0
+    a[d > 25.0] = 1.0
+    a[f == 50.0] = 90.0
+    assert (a[ring] == 1.0).sum() == (a[ring] == 9.0).sum() == 42
+    spec = Spectrum(f, a)
+    assert line_snr(spec, 50.0) == pytest.approx(20 * math.log10(90.0 / 9.0))
+    assert line_snr(spec, 50.0, half_width=24.0) == pytest.approx(20 * math.log10(90.0 / 5.0))
+    assert line_snr(spec, 50.0, half_width=26.0) == pytest.approx(20 * math.log10(90.0 / 5.0))
+
+
+def test_peak_near_looks_within_its_window_up_to_the_last_interior_lag():
+    k = np.arange(40, dtype=float)
+    assert analysis._peak_near(k.copy(), 38.0, 1) == 38.0      # rising to the end: lag 38
+    assert analysis._peak_near(k.copy(), 37.0, 1) == 38.0
+    r = np.where(k == 13, 5.0, -np.abs(k - 10.0))             # a higher value past the window
+    assert analysis._peak_near(r, 10.0, 2) == pytest.approx(10.0)
+
+
+def test_empty_phase_bins_are_left_out_without_a_warning():
+    import warnings
+    period = 1.0 / 161.37
+    env, _ = impact_train(period, seconds=1.0, mod_hz=25.0, depth=0.5)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        m = impact_modulation(env, FS, period, bins=512)    # 160 impacts in 512 bins
+    assert 0.3 < m.depth < 0.7
