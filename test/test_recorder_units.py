@@ -269,8 +269,10 @@ def test_each_commit_puts_the_trailer_just_past_the_data_and_within_one_page(tmp
         data = (tmp_path / "x.mcap").read_bytes()
         assert data[at:at + t] == recorder.TRAILER and data.endswith(recorder.MAGIC)
         assert cf.committed == c + d
-        # The blocks reserved so far run back to back from 0 to the file's end.
+        # The blocks reserved so far run back to back from 0 to the file's end, and a
+        # commit that needs no more asks for none.
         assert sum(n for _, n in reserved) == cf.size == reserved[-1][0] + reserved[-1][1]
+        assert all(n > 0 for _, n in reserved)
     assert straddled >= 20 and fitted >= 20
     cf.close()
 
@@ -341,6 +343,13 @@ def test_a_file_is_split_off_once_it_spans_max_duration_exactly(tmp_path):
     rec.close()
     assert [f.count for f in rec.files] == [3, 2]
     assert (rec.files[0].start, rec.files[0].end) == (1_000_000_000, 2_000_000_000)
+    # One nanosecond short of the span: no split. And by default, never.
+    for name, kw, counts in (("short", {"max_duration": 1.0}, [2]), ("default", {}, [2])):
+        rec = BagRecorder(tmp_path / name, {"config": "x"}, chunk_size=1024, **kw)
+        for t in (1.0, 1.999999999) if name == "short" else (1.0, 100.0):
+            rec.write("/a", TYPE, t, PAYLOAD)
+        rec.close()
+        assert [f.count for f in rec.files] == counts
 
 
 def test_the_recorder_s_options_are_keywords(tmp_path):
@@ -523,3 +532,27 @@ def test_a_file_is_split_off_once_it_holds_max_bytes_exactly(tmp_path):
     assert [f.count for f in rec.files] == [2, 2, 0]     # the second file fills alike
     rec, _ = record("over", sizes[1] + 1)
     assert [f.count for f in rec.files] == [3, 1]
+
+
+def test_a_file_that_cannot_be_created_without_errno_is_eio(tmp_path, monkeypatch):
+    rec = BagRecorder(tmp_path / "bag", {"config": "x"})
+
+    def refuse(path):
+        raise OSError("no such luck")
+    monkeypatch.setattr(recorder, "_CommitFile", refuse)
+    with pytest.raises(RecorderError, match="cannot create .*: no such luck") as e:
+        rec._open_file()
+    assert e.value.errno == errno.EIO
+
+
+def test_a_full_disk_at_close_is_reported_and_the_recording_closed(tmp_path, monkeypatch):
+    rec = BagRecorder(tmp_path / "bag", {"config": "x"})
+    rec.write("/a", TYPE, 1.0, PAYLOAD)
+
+    def full(final=False):
+        raise OSError(errno.ENOSPC, "No space left on device")
+    monkeypatch.setattr(rec.current.stream, "commit", full)
+    with pytest.raises(RecorderError, match="stopped: disk full; what was written before "
+                                            r"\(up to 1 messages\) stays readable"):
+        rec.close()
+    assert rec.closed
