@@ -523,3 +523,48 @@ def test_bands_and_verdicts_are_frozen_values():
         with pytest.raises(AttributeError):
             setattr(obj, name, None)
     assert {band: 1}[Band(1.0, 2.0, 3.0, 8)] == 1
+
+
+def _inner_train():
+    f_r = 150.0 / (2 * math.pi)
+    n = 48000
+    x = np.random.default_rng(11).normal(0.0, 0.05, n)
+    ring = np.exp(-np.arange(150) / 15.0) * np.sin(2 * math.pi * 6000.0 * np.arange(150) / FS)
+    for t0 in np.arange(0.0, 0.99, 1.0 / (RATIOS.bpfi * f_r)):
+        i = int(t0 * FS)
+        x[i:i + 150] += ring * (1.0 + 0.5 * math.cos(2 * math.pi * f_r * t0))
+    return x, 150.0 * np.arange(n) / FS, f_r
+
+
+def test_a_huge_offset_changes_the_evidence_by_its_rounding_only():
+    # The mean comes off before the band-pass: an offset of 1e9 keeps about 1e-7 of
+    # resolution in the input, and the line SNRs and kurtosis move by no more.
+    x, theta, f_r = _inner_train()
+    det = EnvelopeDetector(RATIOS, FS)
+    fams = diagnosis._families(RATIOS)
+    band = Band(4000.0, 8000.0, 5.0, 64)
+    _, _, _, snr0, k0 = det._judge(x, theta, band, f_r, fams)
+    _, _, _, snr1, k1 = det._judge(x + 1e9, theta, band, f_r, fams)
+    assert max(abs(snr1[k] - snr0[k]) for k in snr0) < 5e-5 and abs(k1 - k0) < 1e-6
+
+
+def test_lines_are_read_within_one_hertz(monkeypatch):
+    tols = set()
+    real = diagnosis.analysis.line_snr
+    monkeypatch.setattr(diagnosis.analysis, "line_snr",
+                        lambda spec, f0, tol=2.0, **k: tols.add(tol) or real(spec, f0, tol, **k))
+    x, theta, f_r = _inner_train()
+    det = EnvelopeDetector(RATIOS, FS)
+    det._judge(x, theta, Band(4000.0, 8000.0, 5.0, 64), f_r, diagnosis._families(RATIOS))
+    text = " ".join((Path(__file__).resolve().parents[1] / "docs" / "diagnosis.md")
+                    .read_text().split())
+    tol = float(re.search(r"the largest within ±(\d+(?:\.\d+)?) Hz of where theory", text)[1])
+    assert tols == {tol} == {1.0}
+
+
+def test_a_silent_signal_gives_no_warning():
+    import warnings
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        _, sk, rms = spectral_kurtosis(np.zeros(4096), FS, 64)
+    assert np.all(sk == 0.0) and np.all(rms == 0.0)
