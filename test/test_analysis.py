@@ -132,7 +132,8 @@ def test_peak_near_is_exact_for_a_parabola_and_guards_its_edges():
     assert analysis._peak_near(10.0 - k, 1.0, 2) == 1.0
 
 
-def impact_train(period_s, seconds=2.0, fs=FS, mod_hz=0.0, depth=0.0, ring=2500.0, ramp=0.0):
+def impact_train(period_s, seconds=2.0, fs=FS, mod_hz=0.0, depth=0.0, ring=2500.0, ramp=0.0,
+                 crest=0.0, keep=None):
     n = int(seconds * fs)
     env = np.zeros(n)
     tt = np.arange(200) / fs
@@ -143,7 +144,10 @@ def impact_train(period_s, seconds=2.0, fs=FS, mod_hz=0.0, depth=0.0, ring=2500.
         if i + 200 >= n:
             break
         frac = i / fs - t0
-        amp = 1.0 + depth * math.cos(2 * math.pi * mod_hz * t0) + ramp * (t0 / seconds - 0.5)
+        amp = 1.0 + depth * math.cos(2 * math.pi * (mod_hz * t0 - crest)) + ramp * (
+            t0 / seconds - 0.5)
+        if keep is not None and not keep(t0):
+            amp = 0.0
         env[i:i + 200] += amp * np.exp(-(tt + frac) * ring)
         k += 1
     return env, k
@@ -288,3 +292,80 @@ def test_empty_phase_bins_are_left_out_without_a_warning():
         warnings.simplefilter("error")
         m = impact_modulation(env, FS, period, bins=512)    # 160 impacts in 512 bins
     assert 0.3 < m.depth < 0.7
+
+
+def test_a_spectrum_is_a_frozen_value():
+    spec = Spectrum(np.zeros(3), np.zeros(3))
+    with pytest.raises(AttributeError):
+        spec.freqs = np.ones(3)
+
+
+def test_the_documented_defaults_order_4_and_2_hz():
+    _, x = am()
+    np.testing.assert_array_equal(envelope(x, FS), envelope(x, FS, order=4))
+    f, a = flat()
+    a[f == 52.0] = 7.0                    # 2 Hz off: a line's
+    a[f == 52.5] = 8.0                    # 2.5 Hz off: not
+    spec = Spectrum(f, a)
+    assert line_amplitude(spec, 50.0) == 7.0 and line_frequency(spec, 50.0) == 52.0
+    assert line_snr(spec, 50.0) == pytest.approx(20 * math.log10(7.0))
+
+
+def test_the_exclusion_is_3_hz_either_side():
+    f, a = flat()
+    d = np.abs(f - 50.0)
+    far = (d > 4.0) & (d <= 25.0)         # 84 points: 42 ones and 42 nines (median 5)
+    a[far] = np.where((d[far] * 2).astype(int) % 2 == 0, 1.0, 9.0)
+    a[(d > 3.0) & (d <= 4.0)] = 9.0       # four more nines (median 9)
+    a[d <= 3.0] = 50.0
+    a[f == 50.0] = 90.0
+    assert line_snr(Spectrum(f, a), 50.0) == pytest.approx(20 * math.log10(90.0 / 9.0))
+    assert line_snr(Spectrum(f, a), 50.0, exclude=4.0) == pytest.approx(
+        20 * math.log10(90.0 / 5.0))
+
+
+def test_the_autocorrelation_is_linear_not_circular():
+    # Impacts only in the first and the last 10 % of the record: a circular
+    # autocorrelation would pair the last with the first across the wrap, at lags
+    # unrelated to the period.
+    period = 1.0 / 161.37
+    env, _ = impact_train(period, keep=lambda t: t < 0.2 or t > 1.8)
+    assert autocorrelation_period(env, FS) == pytest.approx(period, rel=1e-3)
+
+
+def test_prominence_is_a_share_of_the_zero_lag_value():
+    period = 1.0 / 161.37
+    env, _ = impact_train(period)
+    e = env - env.mean()
+    r = np.correlate(e, e, mode="full")[e.size - 1:]
+    r = r / r[0]
+    lo, hi = 10, e.size // 4
+    _, props = __import__("scipy.signal", fromlist=["find_peaks"]).find_peaks(
+        r[lo:hi], prominence=0.0)
+    top = props["prominences"].max()
+    assert top > 0.03
+    assert autocorrelation_period(env, FS, prominence=0.99 * top) == pytest.approx(
+        period, rel=2e-3)
+    with pytest.raises(ValueError, match="no autocorrelation peak"):
+        autocorrelation_period(env, FS, prominence=1.01 * top)
+
+
+def test_impacts_are_peaks_at_least_0_7_periods_apart():
+    # A ripple on the decays makes local maxima inside each impact: only one per
+    # impact counts.
+    period = 1.0 / 161.37
+    env, count = impact_train(period, seconds=1.0, mod_hz=25.0, depth=0.5)
+    t = np.arange(env.size) / FS
+    rippled = env + 0.02 * (1 + np.sin(2 * math.pi * 3000.0 * t))
+    # (a few ripple crests at the record's ends, past the first and last impacts, count
+    # too; without the distance rule there would be thousands)
+    assert count - 1 <= impact_modulation(rippled, FS, period).impacts <= count + 4
+
+
+def test_a_crest_inside_the_last_phase_bin_is_measured_there():
+    # The crest in the middle of the eighth bin: that bin alone holds the maximum, and
+    # a bin's mean keeps sin(pi/8)/(pi/8) of a cosine centred in it.
+    period = 1.0 / 161.37
+    env, _ = impact_train(period, seconds=4.0, mod_hz=25.0, depth=0.5, crest=15 / 16)
+    m = impact_modulation(env, FS, period)
+    assert m.depth == pytest.approx(0.5 * math.sin(math.pi / 8) / (math.pi / 8), abs=0.01)
