@@ -5,9 +5,11 @@ samples, and impacts whose amplitudes are modulated."""
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 import pytest
+from scipy import signal
 
 from bearing_sim_ros import analysis
 from bearing_sim_ros.analysis import (DEFAULT_BAND, Spectrum, autocorrelation_period, envelope,
@@ -285,7 +287,6 @@ def test_peak_near_looks_within_its_window_up_to_the_last_interior_lag():
 
 
 def test_empty_phase_bins_are_left_out_without_a_warning():
-    import warnings
     period = 1.0 / 161.37
     env, _ = impact_train(period, seconds=1.0, mod_hz=25.0, depth=0.5)
     with warnings.catch_warnings():
@@ -340,8 +341,7 @@ def test_prominence_is_a_share_of_the_zero_lag_value():
     r = np.correlate(e, e, mode="full")[e.size - 1:]
     r = r / r[0]
     lo, hi = 10, e.size // 4
-    _, props = __import__("scipy.signal", fromlist=["find_peaks"]).find_peaks(
-        r[lo:hi], prominence=0.0)
+    _, props = signal.find_peaks(r[lo:hi], prominence=0.0)
     top = props["prominences"].max()
     assert top > 0.03
     assert autocorrelation_period(env, FS, prominence=0.99 * top) == pytest.approx(

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import math
 import re
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -292,16 +293,21 @@ def test_the_order_spectrum_measures_a_line_midway_between_bins_at_full_height()
     assert spec.amplitude[k] == pytest.approx(0.3, rel=2e-3)
 
 
-def test_the_filter_checks_stop_after_max_checks_per_band_asked_for(monkeypatch):
+@pytest.fixture
+def checks(monkeypatch):
+    """The lower edge of every band the kurtogram measures with a real filter."""
+    seen = []
+    real = diagnosis._sos
+    monkeypatch.setattr(diagnosis, "_sos", lambda lo, hi, fs: seen.append(lo) or real(lo, hi, fs))
+    return seen
+
+
+def test_the_filter_checks_stop_after_max_checks_per_band_asked_for(checks):
     # White noise: every band of N = 16 or 32 has a Parseval level above half of
     # min_rms = 0.6 (0.5 and 0.35) and a filtered level below it, so each candidate
     # costs a filter check and fails. 17 candidates, and the checks stop at 8 per band.
     x = np.random.default_rng(6).normal(0.0, 1.0, 24000)
     assert len(candidates(x, FS, levels=(16, 32))) == 17
-    checks = []
-    real = diagnosis._sos
-    monkeypatch.setattr(diagnosis, "_sos", lambda lo, hi, fs: checks.append(lo) or real(lo, hi,
-                                                                                         fs))
     for count in (1, 2):
         checks.clear()
         assert kurtogram_bands(x, FS, levels=(16, 32), min_rms=0.6, count=count) == []
@@ -415,16 +421,12 @@ def test_levels_in_any_order_and_no_window_over_a_quarter_of_the_record():
     assert kurtogram_bands(x[:255], FS, levels=(64,), count=50) == []
 
 
-def test_the_screen_lets_a_band_of_exactly_half_min_rms_through_to_the_filter(monkeypatch):
+def test_the_screen_lets_a_band_of_exactly_half_min_rms_through_to_the_filter(checks):
     x = np.random.default_rng(10).normal(size=4096)
     _, _, rms = spectral_kurtosis(x, FS, 8)
     f = np.arange(rms.size) * FS / 8
     inside = (f - FS / 8 >= 500.0) & (f + FS / 8 <= 0.45 * FS)
     loudest = float(rms[inside].max())
-    checks = []
-    real = diagnosis._sos
-    monkeypatch.setattr(diagnosis, "_sos", lambda lo, hi, fs: checks.append(lo) or real(lo, hi,
-                                                                                         fs))
     kurtogram_bands(x, FS, levels=(8,), min_rms=2.0 * loudest)
     assert len(checks) == 1
     checks.clear()
@@ -563,7 +565,6 @@ def test_lines_are_read_within_one_hertz(monkeypatch):
 
 
 def test_a_silent_signal_gives_no_warning():
-    import warnings
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         _, sk, rms = spectral_kurtosis(np.zeros(4096), FS, 64)

@@ -26,6 +26,11 @@ MAGIC = b"\x89MCAP0\r\n"
 CHUNK, METADATA, DATA_END, STATISTICS, FOOTER = 0x06, 0x0C, 0x0F, 0x0B, 0x02
 
 
+def security_text() -> str:
+    """docs/security.md with its line breaks folded, for the documented limits."""
+    return " ".join((ROOT / "docs" / "security.md").read_text().split())
+
+
 def records(data: bytes):
     """(offset, opcode, content offset, content length) of every top-level record."""
     at = len(MAGIC)
@@ -187,7 +192,7 @@ def test_a_chunk_declaring_the_largest_documented_size_is_read_and_one_byte_more
     # The recorder's largest chunk is the documented bound of record_chunk_size; the
     # reader allows that plus 1 MiB of headroom, and not a byte more.
     assert bagmod.MAX_CHUNK_BYTES == KNOWN_KEYS["record_chunk_size"]["le"] + (1 << 20)
-    text = " ".join((ROOT / "docs" / "security.md").read_text().split())
+    text = security_text()
     gib, mib = map(int, re.search(r"the (\d+) GiB \+ (\d+) MiB chunk", text).groups())
     assert bagmod.MAX_CHUNK_BYTES == (gib << 30) + (mib << 20)
     for size, skipped in ((bagmod.MAX_CHUNK_BYTES, False), (bagmod.MAX_CHUNK_BYTES + 1, True)):
@@ -208,7 +213,7 @@ def test_a_chunk_declaring_the_largest_documented_size_is_read_and_one_byte_more
 def test_a_record_at_the_size_limit_is_read_and_one_byte_over_is_reported(tmp_path,
                                                                           monkeypatch):
     # The documented bound is the constant the reader uses, and the chunk bound too.
-    text = " ".join((ROOT / "docs" / "security.md").read_text().split())
+    text = security_text()
     gib, mib = map(int, re.search(r"no record over (\d+) GiB \+ (\d+) MiB is read", text).groups())
     assert bagmod.MAX_RECORD_BYTES == (gib << 30) + (mib << 20) == bagmod.MAX_CHUNK_BYTES
     path = tmp_path / "x.mcap"
@@ -226,8 +231,7 @@ def test_a_record_at_the_size_limit_is_read_and_one_byte_over_is_reported(tmp_pa
 
 def test_metadata_yaml_of_the_size_limit_opens_and_one_byte_more_is_refused(intact, tmp_path):
     bag, _ = intact
-    doc = " ".join((ROOT / "docs" / "security.md").read_text().split())
-    mib = int(re.search(r"`metadata.yaml` is limited to (\d+) MiB", doc)[1])
+    mib = int(re.search(r"`metadata.yaml` is limited to (\d+) MiB", security_text())[1])
     assert bagmod.MAX_METADATA_BYTES == mib << 20
     d = tmp_path / "bag"
     shutil.copytree(bag, d)

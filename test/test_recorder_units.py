@@ -5,8 +5,11 @@ free space is read, which paths may become a recording, and a failure while clos
 from __future__ import annotations
 
 import errno
+import io
+import mmap
 import os
 import re
+import subprocess
 from pathlib import Path
 
 import pytest
@@ -15,9 +18,12 @@ from mcap.reader import make_reader
 from mcap.records import DataEnd, Footer
 from mcap.stream_reader import StreamReader
 
+from bearing_sim_ros.config import Config
 from bearing_sim_ros.io import recorder
 from bearing_sim_ros.io.recorder import (BagRecorder, RecorderError, RecordingSink,
-                                         check_record_path)
+                                         check_record_path, path_under_root)
+
+from conftest import paper_config
 
 ROOT = Path(__file__).resolve().parents[1]
 TYPE = "std_msgs/msg/Float64MultiArray"
@@ -25,7 +31,7 @@ PAYLOAD = bytes(range(256)) * 8
 
 
 def test_the_provisional_trailer_declares_no_summary_and_no_crc():
-    records = list(StreamReader(__import__("io").BytesIO(recorder.MAGIC + recorder.TRAILER),
+    records = list(StreamReader(io.BytesIO(recorder.MAGIC + recorder.TRAILER),
                                 skip_magic=False).records)
     end, footer = [r for r in records if isinstance(r, (DataEnd, Footer))]
     assert end.data_section_crc == 0                         # 0: not computed (spec)
@@ -130,7 +136,6 @@ def test_a_failure_while_closing_after_a_write_error_still_reports_the_write_err
 
 
 def test_the_static_frames_are_stamped_at_time_zero_by_default():
-    from conftest import paper_config
     cfg = paper_config()
     (topic, kind, data), = recorder.static_messages(cfg)
     assert (topic, kind) == ("/tf_static", "tf2_msgs/msg/TFMessage")
@@ -209,7 +214,6 @@ def test_a_write_error_without_a_description_is_named_by_its_text(tmp_path):
 
 
 def test_runtime_paths_stay_under_the_record_root(tmp_path):
-    from bearing_sim_ros.io.recorder import path_under_root
     root = tmp_path / "root"
     (root / "sub").mkdir(parents=True)
     assert path_under_root("sub/bag", root) == (root / "sub" / "bag").resolve()
@@ -280,7 +284,7 @@ def test_each_commit_puts_the_trailer_just_past_the_data_and_within_one_page(tmp
 def test_a_new_recording_file_is_valid_mcap_before_its_first_chunk(tmp_path):
     rec = BagRecorder(tmp_path / "bag", {"config": "x"})
     data = (tmp_path / "bag" / "bag_0.mcap").read_bytes()
-    records = list(StreamReader(__import__("io").BytesIO(data), skip_magic=False,
+    records = list(StreamReader(io.BytesIO(data), skip_magic=False,
                                 validate_crcs=True).records)
     assert isinstance(records[-1], Footer) and isinstance(records[-2], DataEnd)
     assert data.endswith(recorder.TRAILER)
@@ -315,7 +319,6 @@ def test_a_directory_that_refuses_the_probe_is_named_with_the_reason(tmp_path, m
 
 
 def test_recording_metadata_takes_keywords():
-    from conftest import paper_config
     with pytest.raises(TypeError):
         recorder.recording_metadata(paper_config(), "cli", "/bearing_sim")
     meta = recorder.recording_metadata(paper_config(), source="cli", node="/bearing_sim")
@@ -388,7 +391,6 @@ def test_a_metadata_yaml_that_cannot_be_written_leaves_the_last_one_and_no_tempo
 
 
 def test_a_read_only_parent_is_refused(tmp_path):
-    import subprocess
     ro = tmp_path / "ro"
     ro.mkdir()
     if subprocess.run(["mount", "-t", "tmpfs", "-o", "ro,size=1m", "tmpfs", str(ro)],
@@ -450,7 +452,6 @@ def test_every_file_carries_the_events_so_far(tmp_path):
 
 
 def test_the_default_chunk_is_the_config_s(tmp_path):
-    from bearing_sim_ros.config import Config
     rec = BagRecorder(tmp_path / "bag", {"config": "x"})
     assert rec.chunk_size == Config().rig.record_chunk_size == 1 << 20
     rec.close()
@@ -465,7 +466,6 @@ def test_a_file_that_cannot_be_created_is_named(tmp_path):
 
 
 def test_trailers_keep_to_the_pages_a_write_is_cut_at():
-    import mmap
     assert recorder.PAGE == 4096 and mmap.PAGESIZE % recorder.PAGE == 0
 
 
@@ -520,14 +520,13 @@ def test_a_file_is_split_off_once_it_holds_max_bytes_exactly(tmp_path):
     def record(name, max_bytes):
         rec = BagRecorder(tmp_path / name, {"config": "x"}, chunk_size=1024,
                           max_bytes=max_bytes)
-        sizes = []
+        sizes = []                            # the first file's bytes after each message
         for i in range(4):
             rec.write("/a", TYPE, 1.0 + i * 0.1, PAYLOAD)
-            sizes.append(rec.files[0].count and (rec.files[0].stream.committed
-                                                 if rec.files[0].stream else None))
+            sizes.append(rec.current.stream.committed)
         rec.close()
         return rec, sizes
-    _, sizes = record("probe", 0)
+    _, sizes = record("probe", 0)             # never split: one file throughout
     rec, _ = record("bag", sizes[1])          # exactly the size after the second chunk
     assert [f.count for f in rec.files] == [2, 2, 0]     # the second file fills alike
     rec, _ = record("over", sizes[1] + 1)
