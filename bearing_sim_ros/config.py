@@ -208,6 +208,12 @@ def _entry_yaml(group: str, key: str, value: Any) -> str:
 
     Kept by key and the ``repr`` of the value, which tells apart what compares equal
     but is written differently (``1``, ``1.0`` and ``True``; ``0.0`` and ``-0.0``)."""
+    kind = type(value)
+    if kind is float or kind is int or kind is bool:
+        head = _KEY_TEXT.get((group, key))
+        if head is None:
+            head = _KEY_TEXT[(group, key)] = _key_text(group, key)
+        return head + _scalar_text(value) + "\n"
     cache_key = (group, key, repr(value))
     text = _ENTRY_TEXT.get(cache_key)
     if text is None:
@@ -222,6 +228,48 @@ def _entry_yaml(group: str, key: str, value: Any) -> str:
             _ENTRY_TEXT.clear()
         _ENTRY_TEXT[cache_key] = text
     return text
+
+
+#: (group, key) -> the text before a number's value on its line (see ``_key_text``).
+_KEY_TEXT: dict[tuple, str] = {}
+
+#: The largest finite double's square is inf: SafeRepresenter's test for infinity.
+_INF = float("inf")
+
+
+def _scalar_text(value) -> str:
+    """What PyYAML's SafeRepresenter writes for a bool, int or float: ``true``/``false``,
+    ``str(int)``, and for a float ``.nan``, ``.inf``, ``-.inf`` or its lower-case
+    ``repr`` with ``.0`` put before an exponent that has no point (``1e+17`` ->
+    ``1.0e+17``, which YAML 1.1 reads as a float). Every such text is a plain scalar
+    that resolves back to its own type, so the emitter writes it as it is;
+    test_config_caches compares the two on many thousands of values."""
+    if value is True:
+        return "true"
+    if value is False:
+        return "false"
+    if type(value) is int:
+        return str(value)
+    if value != value:
+        return ".nan"
+    if value == _INF:
+        return ".inf"
+    if value == -_INF:
+        return "-.inf"
+    text = repr(value).lower()
+    if "." not in text and "e" in text:
+        text = text.replace("e", ".0e", 1)
+    return text
+
+
+def _key_text(group: str, key: str) -> str:
+    """The text PyYAML writes before the value of ``key`` in ``group``: its indent, the
+    key as YAML needs it written and ``": "``, read off one dump of the value 0 (a
+    number's text never changes what precedes it on its line)."""
+    line = _entry_yaml(group, key, "0")
+    if not line.endswith(" '0'\n"):
+        raise ConfigError(f"{group}.{key}: unexpected YAML {line[:60]!r}")
+    return line[:-len("'0'\n")]
 
 
 #: Multiples of pi a default or a bound is written as (numerator, denominator).
