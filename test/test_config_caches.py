@@ -64,8 +64,9 @@ def _awkward_numbers():
     return [float(f) for f in floats] + ints + [True, False]
 
 
-@pytest.mark.parametrize("group,key,every", [("sensor", "noise_stddev", 1), ("speed", "initial", 50),
-                                             ("", "block_size", 50), ("fault", "diameter", 50)])
+@pytest.mark.parametrize("group,key,every", [
+    ("sensor", "noise_stddev", 1), ("speed", "initial", 50), ("", "block_size", 50),
+    ("fault", "diameter", 50)])
 def test_a_number_s_text_is_what_pyyaml_writes_for_it(empty_caches, group, key, every):
     """The fast path skips PyYAML for bools, ints and floats; on every value here its
     line is the one a plain dump writes (and the dump reads back as the same value):

@@ -83,6 +83,17 @@ def test_a_run_that_fails_before_it_writes_is_a_failed_row_not_a_crash(tmp_path)
     assert row["status"] == "failed" and row["error"].startswith("ConfigError: base: malformed")
 
 
+def test_the_partial_files_directory_is_made_again_if_it_goes_between_runs(tmp_path):
+    """A worker makes ``.tmp`` at its first run and relies on it after; if something
+    removes it in between, the next run makes it again instead of failing."""
+    first, second = specs("duration: 0.02\nrepeats: 2\n", tmp_path)
+    assert run(first, tmp_path)["status"] == "ok" and (tmp_path / ".tmp").is_dir()
+    os.rmdir(tmp_path / ".tmp")
+    row = run(second, tmp_path)
+    assert row["status"] == "ok" and row["sha256"] == sha256_of(tmp_path / second.file)
+    assert list((tmp_path / ".tmp").iterdir()) == []
+
+
 def test_a_mat_run_is_in_g_and_leaves_no_spool(tmp_path):
     spec, = specs("duration: 0.04\nformat: mat\n", tmp_path)
     row = run(spec, tmp_path)

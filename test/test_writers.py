@@ -1,6 +1,7 @@
 """The block-by-block NPZ writer: a valid zip, exact contents, nothing partial."""
 
 import errno
+import hashlib
 import io
 import os
 import stat
@@ -13,6 +14,7 @@ import zlib
 import numpy as np
 import pytest
 
+from bearing_sim_ros.datasets import writers
 from bearing_sim_ros.datasets.writers import ChannelSpool, NpzWriter, write_mat
 from bearing_sim_ros.simulation import CHANNEL_COLUMNS, Session
 
@@ -56,6 +58,60 @@ def test_a_run_written_in_place_equals_the_session_and_savez(tmp_path):
     # Equal data, equal bytes (fixed dates).
     write_run(tmp_path / "c.npz", blocks, CHANNEL_COLUMNS)
     assert (tmp_path / "a.npz").read_bytes() == (tmp_path / "c.npz").read_bytes()
+
+
+def test_the_digest_is_the_sha256_of_the_file_as_renamed_into_place(tmp_path):
+    session = Session(paper_config(sensor__noise_stddev=0.1))
+    blocks = [session.advance() for _ in range(3)]
+    w = NpzWriter(tmp_path / "a.npz", sum(b.n for b in blocks), CHANNEL_COLUMNS)
+    assert w.sha256 == ""
+    for b in blocks:
+        w.append({**b.channels, "t": b.t})
+    w.finish({"config": np.array("cfg: 1" * 20000), "version": np.array("x")})
+    assert w.sha256 == hashlib.sha256((tmp_path / "a.npz").read_bytes()).hexdigest()
+    assert (tmp_path / "a.npz").stat().st_size > 1 << 20      # read back in several chunks
+
+
+def _awkward_arrays():
+    rng = np.random.default_rng(3)
+    arrays = [np.array("cfg: 1"), np.array("é" * 3000), np.array(""), np.zeros(1),
+              np.arange(7), np.zeros((3, 4)), np.zeros((3, 4)).T, np.zeros((0,)),
+              np.array(3.5), np.array(True), np.array(b"abc"), np.zeros(5, ">f8"),
+              np.zeros((2, 3, 4), "c16"), np.arange(10)[::2], np.zeros(70000),
+              np.zeros((1,) * 32), np.zeros((2, 2), dtype=[("a", "<f8"), ("b", "<i4")]),
+              np.zeros(3, dtype=("<f8", (2,)))]
+    arrays += [np.array("".join(map(chr, rng.integers(32, 0x2FFF, rng.integers(0, 9000)))))
+               for _ in range(30)]
+    arrays += [rng.normal(size=tuple(int(v) for v in rng.integers(0, 5, rng.integers(0, 6))))
+               for _ in range(30)]
+    return arrays
+
+
+def test_an_extra_is_written_as_numpy_writes_it(tmp_path):
+    """finish() builds an extra's ``.npy`` from a header kept per dtype and shape; it must
+    be write_array's own bytes for every kind of array (records, sub-arrays and Fortran
+    order go through write_array itself)."""
+    for a in _awkward_arrays():
+        buf = io.BytesIO()
+        np.lib.format.write_array(buf, a, allow_pickle=False)
+        assert writers._npy_bytes(a) == buf.getvalue(), (a.dtype, a.shape)
+        assert writers._npy_bytes(a) == buf.getvalue()          # from the kept header
+
+
+def test_a_failed_atomic_write_removes_its_temporary_and_a_good_one_leaves_none(tmp_path):
+    def half(p):
+        with open(p, "w") as fh:
+            fh.write("half")
+        raise OSError(errno.ENOSPC, "No space left on device")
+    with pytest.raises(OSError, match="No space"):
+        writers.write_atomically(tmp_path / "a.txt", half)
+    assert list(tmp_path.iterdir()) == []
+    with pytest.raises(RuntimeError):             # failed before it made the temporary
+        writers.write_atomically(tmp_path / "a.txt", lambda p: (_ for _ in ()).throw(
+            RuntimeError("no")))
+    writers.write_atomically(tmp_path / "a.txt", lambda p: open(p, "w").write("whole"))
+    assert [p.name for p in tmp_path.iterdir()] == ["a.txt"]
+    assert (tmp_path / "a.txt").read_text() == "whole"
 
 
 def test_a_short_long_or_interrupted_run_leaves_no_file(tmp_path):
@@ -165,7 +221,6 @@ def open_fds() -> set:
 
 
 def test_a_failure_while_reserving_the_spans_leaves_nothing(tmp_path, monkeypatch):
-    from bearing_sim_ros.datasets import writers
 
     calls = []
 
@@ -282,3 +337,24 @@ def test_a_writer_in_a_process_without_stdin_closes_descriptor_0(tmp_path):
                          capture_output=True, text=True, cwd=ROOT, env=child_env())
     assert res.returncode == 0, res.stdout + res.stderr
     assert list(tmp_path.iterdir()) == []
+
+
+def test_short_writes_are_carried_on_until_every_byte_is_down(tmp_path, monkeypatch):
+    """os.write and os.pwrite may write less than asked (a signal, a full pipe); the
+    sidecar's write and finish()'s closing write go on from where each stopped."""
+    real_write, real_pwrite = os.write, os.pwrite
+    sizes = []
+    monkeypatch.setattr(writers.os, "write",
+                        lambda fd, data: sizes.append(1) or real_write(fd, bytes(data[:3])))
+    monkeypatch.setattr(writers.os, "pwrite", lambda fd, data, offset: sizes.append(2) or
+                        real_pwrite(fd, bytes(data[:1000]), offset))
+    writers.write_bytes(tmp_path / "a.json", b'{"digest": "abc", "row": {}}')
+    assert (tmp_path / "a.json").read_bytes() == b'{"digest": "abc", "row": {}}'
+    assert sizes.count(1) == 10
+    w = NpzWriter(tmp_path / "r.npz", 4, {"t": 0})
+    w.append({"t": np.arange(4.0)})
+    w.finish({"config": np.array("x" * 2000)})
+    assert sizes.count(2) > 8                       # the 8 kB closing write, 1000 at a time
+    with np.load(tmp_path / "r.npz") as z:
+        assert np.array_equal(z["t"], np.arange(4.0)) and str(z["config"]) == "x" * 2000
+    assert w.sha256 == hashlib.sha256((tmp_path / "r.npz").read_bytes()).hexdigest()

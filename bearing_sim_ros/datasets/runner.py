@@ -25,7 +25,7 @@ import numpy as np
 from .. import __version__
 from .design import RunSpec
 from ..simulation import CHANNEL_COLUMNS
-from .writers import G, ChannelSpool, NpzWriter, write_atomically, write_mat
+from .writers import G, ChannelSpool, NpzWriter, write_atomically, write_bytes, write_mat
 
 __all__ = ["execute", "execute_batch", "sha256_of", "simulated_rate", "TRUTH_COLUMNS"]
 
@@ -101,11 +101,15 @@ def execute(spec: RunSpec, out_dir: str) -> dict:
         n_blocks = max(1, math.ceil(round(spec.duration * cfg.sampling.rate, 6) / n))
         target = out / spec.file
         tmp = out / ".tmp"            # partial files never sit in runs/, even if killed
-        tmp.mkdir(exist_ok=True)
         if spec.fmt == "npz":         # written in place, block by block
-            writer = NpzWriter(target, n_blocks * n, {name: CHANNEL_COLUMNS[name] for name in
-                                                     ("t",) + spec.channels}, tmp_dir=tmp)
+            columns = {name: CHANNEL_COLUMNS[name] for name in ("t",) + spec.channels}
+            try:
+                writer = NpzWriter(target, n_blocks * n, columns, tmp_dir=tmp)
+            except FileNotFoundError:  # the first run here (or .tmp was removed since)
+                tmp.mkdir(exist_ok=True)
+                writer = NpzWriter(target, n_blocks * n, columns, tmp_dir=tmp)
         else:                          # spooled, then handed to scipy's MAT writer
+            tmp.mkdir(exist_ok=True)
             writer = ChannelSpool(tmp, n_blocks * n, ("right/accel", "left/accel"))
         for _ in range(n_blocks):
             rig.before_block()
@@ -126,7 +130,7 @@ def execute(spec: RunSpec, out_dir: str) -> dict:
                                            b.ball_count, b.contact_angle)
         first = truth.faults[0] if truth.faults else None
         row.update({
-            "status": "ok", "sha256": sha256_of(target),
+            "status": "ok", "sha256": writer.sha256 if spec.fmt == "npz" else sha256_of(target),
             "label": first.defect.kind if first else "none",
             "fault_bearing": first.defect.bearing if first else "",
             "fault_diameter_m": first.defect.diameter if first else 0.0,
@@ -139,7 +143,7 @@ def execute(spec: RunSpec, out_dir: str) -> dict:
         })
         sidecar = target.with_suffix(".json")
         payload = json.dumps({"digest": spec.digest(), "row": row}, sort_keys=True, default=repr)
-        write_atomically(sidecar, lambda p: Path(p).write_text(payload))
+        write_atomically(sidecar, lambda p: write_bytes(p, payload.encode()))
     except Exception as exc:  # noqa: BLE001 - a failed run is data, not a crash
         text = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
         row.update({"status": "failed", "error": f"{type(exc).__name__}: {text}"})

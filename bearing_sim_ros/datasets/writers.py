@@ -20,6 +20,8 @@ known length needs.
 
 from __future__ import annotations
 
+import functools
+import hashlib
 import io
 import os
 import shutil
@@ -30,7 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["ChannelSpool", "NpzWriter", "write_mat", "write_atomically", "G"]
+__all__ = ["ChannelSpool", "NpzWriter", "write_mat", "write_atomically", "write_bytes", "G"]
 
 G = 9.80665                        # m/s^2 per g
 
@@ -99,9 +101,28 @@ def write_atomically(path: Path, write) -> None:
     try:
         write(tmp)
         os.replace(tmp, path)
-    finally:
-        if tmp.exists():
+    except BaseException:
+        try:
             tmp.unlink()
+        except FileNotFoundError:
+            pass
+        raise
+
+
+def write_bytes(path, data: bytes) -> None:
+    """``data`` into a new file at ``path`` (mode 0o644 less the umask): the few system
+    calls ``Path.write_bytes`` makes, without its layers (a run's sidecar is written so)."""
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+    try:
+        _write_all(fd, data)
+    finally:
+        os.close(fd)
+
+
+def _write_all(fd: int, data: bytes) -> None:
+    view = memoryview(data)
+    while view:
+        view = view[os.write(fd, view):]
 
 
 _LOCAL = struct.Struct("<IHHHHHIIIHH")          # local file header, fixed part
@@ -134,6 +155,9 @@ class NpzWriter:
         n_samples: rows of every channel.
         columns: channel name -> columns (0 for a 1-D channel).
         tmp_dir: where the partial file is written (default: beside ``path``).
+
+    After :meth:`finish`, ``sha256`` holds the SHA-256 of the file's bytes (hex),
+    read back through the open file before it is closed and renamed.
     """
 
     def __init__(self, path, n_samples: int, columns: dict, tmp_dir=None):
@@ -142,6 +166,8 @@ class NpzWriter:
         # so that a killed writer leaves nothing in the target's directory.
         self.tmp = Path(tmp_dir or self.path.parent) / f".{self.path.name}.partial"
         self.n = int(n_samples)
+        self.sha256 = ""
+        self._placed = False           # renamed into place: nothing left to discard
         self.fd = os.open(self.tmp, os.O_RDWR | os.O_CREAT | os.O_TRUNC, 0o644)
         self.members: list[dict] = []
         self._by_name: dict[str, dict] = {}
@@ -190,15 +216,15 @@ class NpzWriter:
                     raise ValueError(f"{m['name'].decode()}: {m['written'] // 8} values written"
                                      f", {(m['size'] - len(m['header'])) // 8} announced")
                 os.pwrite(self.fd, self._local(m, m["crc"]), m["offset"])
+            # The extras, the central directory and its end follow the data: one write.
             pos = self.end
+            parts = []
             for name, value in (extras or {}).items():
-                buf = io.BytesIO()
-                np.lib.format.write_array(buf, np.asanyarray(value), allow_pickle=False)
-                body = buf.getvalue()
+                body = _npy_bytes(np.asanyarray(value))
                 m = {"name": f"{name}.npy".encode(), "offset": pos, "size": len(body),
                      "crc": zlib.crc32(body)}
                 local = self._local(m, m["crc"])
-                os.pwrite(self.fd, local + body, pos)
+                parts += (local, body)
                 pos += len(local) + len(body)
                 self.members.append(m)
             central = b"".join(
@@ -212,11 +238,20 @@ class NpzWriter:
                     + _ZIP64_LOCATOR.pack(0x07064B50, 0, pos + len(central), 1)
                     + _END.pack(0x06054B50, 0, 0, min(count, 0xFFFF), min(count, 0xFFFF),
                                 min(len(central), _FULL), _FULL, 0))
-            os.pwrite(self.fd, central + tail, pos)
-            os.ftruncate(self.fd, pos + len(central) + len(tail))
+            parts += (central, tail)
+            _pwrite_all(self.fd, b"".join(parts), self.end)
+            # The file ends where that write did: nothing was ever written past
+            # ``self.end`` before it (append checks every span).
+            digest = hashlib.sha256()
+            offset = 0
+            while chunk := os.pread(self.fd, 1 << 20, offset):
+                digest.update(chunk)
+                offset += len(chunk)
             os.close(self.fd)
             self.fd = -1
             os.replace(self.tmp, self.path)
+            self._placed = True
+            self.sha256 = digest.hexdigest()
         finally:
             self.discard()
 
@@ -225,10 +260,55 @@ class NpzWriter:
         if self.fd >= 0:
             os.close(self.fd)
             self.fd = -1
-        if self.tmp.exists():
-            self.tmp.unlink()
+        if not self._placed:
+            try:
+                self.tmp.unlink()
+            except FileNotFoundError:
+                pass
 
 
+def _pwrite_all(fd: int, data: bytes, offset: int) -> None:
+    """``os.pwrite`` until every byte of ``data`` is written at ``offset``."""
+    view = memoryview(data)
+    while view:
+        done = os.pwrite(fd, view, offset)
+        view = view[done:]
+        offset += done
+
+
+def _npy_bytes(array: np.ndarray) -> bytes:
+    """What ``numpy.lib.format.write_array`` writes for ``array`` (never pickled): its
+    header, kept per dtype and shape, then the data in C order. Anything else than a
+    plain dtype in C order (objects, records, a Fortran-ordered array) goes through
+    ``write_array`` itself."""
+    kind = array.dtype
+    if kind.names is not None or kind.subdtype is not None or kind.hasobject or \
+            array.flags.fnc:
+        buf = io.BytesIO()
+        np.lib.format.write_array(buf, array, allow_pickle=False)   # objects: refused
+        return buf.getvalue()
+    return _npy_head(array.dtype.str, array.shape) + array.tobytes("C")
+
+
+@functools.lru_cache(maxsize=256)
+def _npy_head(descr: str, shape: tuple) -> bytes:
+    """The ``.npy`` header numpy writes for an array of ``descr`` and ``shape`` (its own
+    choice of format version): the first write of ``write_array`` for a (broadcast,
+    so never allocated) zero array of that kind, the rest thrown away."""
+    writes: list[bytes] = []
+
+    class _First:
+        def write(self, data):
+            if not writes:
+                writes.append(bytes(data))
+            return len(data)
+
+    zero = np.broadcast_to(np.zeros((), dtype=np.dtype(descr)), shape)
+    np.lib.format.write_array(_First(), zero, allow_pickle=False)
+    return writes[0]
+
+
+@functools.lru_cache(maxsize=256)
 def _npy_header(shape: tuple) -> bytes:
     buf = io.BytesIO()
     np.lib.format.write_array_header_1_0(buf, {"descr": "<f8", "fortran_order": False,
