@@ -187,8 +187,9 @@ class Session:
         rest, limit = _at_rest(config.rotor, config.bearing, self.DISPLACEMENT_LIMIT)
         self.state = rest.copy()
         self._check_stability(limit)
-        # phi, phi_c (rad, wrapped), shaft and cage revolutions
-        self.angles = np.zeros(4)
+        # phi, phi_c (rad, wrapped), shaft and cage revolutions, and the kernel's
+        # carried cosines and sines of phi and phi_c (kernel.N_ANGLES entries)
+        self.angles = kernel.fresh_angles()
         self.ramp = SpeedRamp(config.speed.initial, config.speed.max_acceleration,
                               self.sim_rate)
         self.sample = 0

@@ -174,7 +174,7 @@ def test_kernel_advances_each_phase_by_its_own_rate():
     n = 48000
     w = np.full(n, 300.0)
     wc = w * session._cage_ratio
-    angles = np.zeros(4)
+    angles = kernel.fresh_angles()
     phase = t.phases_at(angles)
     start = phase.copy()
     kernel.advance(session.state.copy(), angles, phase, float(FS), w, np.zeros(n), wc,

@@ -411,7 +411,8 @@ def run_kernel(session, w0, a, n):
     t = session._table
     w = w0 + a * np.arange(n) / FS
     wc = w * session._cage_ratio
-    angles = np.array([5.9, 6.1, 0.0, 0.0])
+    angles = kernel.fresh_angles()
+    angles[:2] = 5.9, 6.1
     phase = t.phases_at(angles)
     start = phase.copy()
     out = np.empty((n, kernel.N_OUT))
@@ -533,7 +534,7 @@ def test_a_phase_that_lands_a_rounding_below_zero_wraps_to_zero_not_to_the_perio
     step = (t.coef_shaft[0] * 300.0 + t.coef_cage[0] * wc[0]) / FS     # < 0
     for tiny in (1e-17, 3e-17, 1e-16):
         phase = np.array([-step - tiny])        # lands at -tiny, which + 2 pi rounds to 2 pi
-        kernel.advance(session.state.copy(), np.zeros(4), phase, float(FS), w, np.zeros(1), wc,
+        kernel.advance(session.state.copy(), kernel.fresh_angles(), phase, float(FS), w, np.zeros(1), wc,
                        np.zeros(1), session.model.params, session.model.ball_count,
                        session.model.ball_cos, session.model.ball_sin, *t.columns,
                        cfg.sampling.max_step, np.empty((1, kernel.N_OUT)),

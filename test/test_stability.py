@@ -27,7 +27,7 @@ def run_kernel(session, h_max, samples=2400):
     w = np.zeros(n)
     t = session._table
     y = session.state.copy()
-    kernel.advance(y, np.zeros(4), session._phase.copy(), float(session.sim_rate), w,
+    kernel.advance(y, kernel.fresh_angles(), session._phase.copy(), float(session.sim_rate), w,
                    np.zeros(n), w, np.zeros(n), session.model.params, session.model.ball_count,
                    session.model.ball_cos, session.model.ball_sin, *t.columns, h_max,
                    np.empty((n, kernel.N_OUT)), session._no_balls,

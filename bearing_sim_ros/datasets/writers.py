@@ -23,6 +23,7 @@ from __future__ import annotations
 import functools
 import hashlib
 import io
+import math
 import os
 import shutil
 import struct
@@ -177,7 +178,7 @@ class NpzWriter:
                 shape = (self.n,) if cols == 0 else (self.n, cols)
                 header = _npy_header(shape)
                 m = {"name": f"{name}.npy".encode(), "offset": offset, "header": header,
-                     "size": len(header) + 8 * int(np.prod(shape)), "written": 0,
+                     "size": len(header) + 8 * math.prod(shape), "written": 0,
                      "crc": zlib.crc32(header)}
                 local = self._local(m, crc=0)
                 m["data"] = offset + len(local)

@@ -2,8 +2,16 @@
 
 State layout (SI): ``y = [xR, yR, xp, yp, xL, yL, and their six velocities]``
 (m, m/s), as in the paper's equations; angles are kept apart as
-``angles = [phi, phi_c, shaft revolutions, cage revolutions]`` with phi, phi_c
-wrapped to [0, 2 pi).
+``angles = [phi, phi_c, shaft revolutions, cage revolutions, cos phi, sin phi,
+cos phi_c, sin phi_c, samples to the next anchor]`` with phi, phi_c wrapped to
+[0, 2 pi) (see ``N_ANGLES``).
+
+The cosines and sines of the two angles at each sample start are carried as
+state: each sample rotates them by the sample's increment (the same Taylor
+rotation the RK4 stages use within a sample) instead of calling libm four
+times. They are anchored again, from libm, whenever an angle wraps and at least
+every ``ANCHOR_SAMPLES`` samples, so their rounding never gathers past some
+1e-15. Being state, they keep the numbers independent of where a block starts.
 
 Each defect row also carries its own window phase ``rho = A phi + B phi_c + C``
 as state, wrapped to [0, P) on its own. The phase must be a continuous function
@@ -45,7 +53,7 @@ _cache_dir_fallback()
 import numpy as np  # noqa: E402
 from ..compiled import lazy_njit  # noqa: E402  (numba itself loads at the first call)
 
-__all__ = ["advance", "rhs_forces", "N_OUT", "OUT", "P"]
+__all__ = ["advance", "rhs_forces", "fresh_angles", "N_ANGLES", "N_OUT", "OUT", "P"]
 
 # Every kernel function is compiled with numpy's error model: a division by zero gives
 # inf or nan, as in numpy, instead of a test and a Python exception on every division.
@@ -59,6 +67,10 @@ TWO_PI = 2.0 * math.pi
 MAX_BREAKS = 512
 # Samples between fresh distances in _breaks (its budgets start again from -1).
 BUDGET_SAMPLES = 64
+# Samples at most between two libm anchors of the carried cosines and sines.
+ANCHOR_SAMPLES = 64.0
+#: Entries of the ``angles`` state (see the module docstring).
+N_ANGLES = 9
 
 # Layout of the packed parameter vector.
 P = dict(m_right=0, m_left=1, m_disk=2, k=3, c_bearing=4, c_disk=5, e=6, g=7, gamma=8,
@@ -98,14 +110,21 @@ def _contact(x, y, c, s, gamma, kb, u, nb):
     return fx, fy
 
 
+def fresh_angles() -> np.ndarray:
+    """The angle state of a rig at angle 0, its first anchor due (``N_ANGLES`` entries)."""
+    return np.zeros(N_ANGLES)
+
+
 # _rhs, _set_drops and _breaks are inlined into advance: each call passed a dozen arrays
 # (several machine words each), and for _rhs, four times a step, that cost about a fifth
 # of the kernel's time; inlined, the numbers are the same to the last bit.
 @inline_jit
-def _rhs(y, c, s, u_left, u_right, cph, sph, w, alpha, p, nb, dy, force):
-    """Time derivative of ``y`` into ``dy``; bearing forces (N) into ``force``."""
-    m_r = p[0]
-    m_l = p[1]
+def _rhs(y, c, s, u_left, u_right, cph, sph, w, alpha, p, nb, dy, force, inv):
+    """Time derivative of ``y`` into ``dy``; bearing forces (N) into ``force``.
+
+    ``inv`` holds 1 / mass (1/kg) of the right journal, the disk and the left
+    journal: a multiplication costs a fraction of a division, and the caller
+    works them out once per call."""
     m_p = p[2]
     k = p[3]
     cb = p[4]
@@ -123,12 +142,15 @@ def _rhs(y, c, s, u_left, u_right, cph, sph, w, alpha, p, nb, dy, force):
     fu_y = radial * sph - tangential * cph
     for i in range(6):
         dy[i] = y[6 + i]
-    dy[6] = (fx_r - cb * y[6] - k * (x_r - x_p)) / m_r
-    dy[7] = (fy_r - cb * y[7] - k * (y_r - y_p)) / m_r - g
-    dy[8] = (fu_x + p[11] - cp * y[8] - k * (2.0 * x_p - x_r - x_l)) / m_p
-    dy[9] = (fu_y + p[12] - cp * y[9] - k * (2.0 * y_p - y_r - y_l)) / m_p - g
-    dy[10] = (fx_l - cb * y[10] - k * (x_l - x_p)) / m_l
-    dy[11] = (fy_l - cb * y[11] - k * (y_l - y_p)) / m_l - g
+    i_r = inv[0]
+    i_p = inv[1]
+    i_l = inv[2]
+    dy[6] = (fx_r - cb * y[6] - k * (x_r - x_p)) * i_r
+    dy[7] = (fy_r - cb * y[7] - k * (y_r - y_p)) * i_r - g
+    dy[8] = (fu_x + p[11] - cp * y[8] - k * (2.0 * x_p - x_r - x_l)) * i_p
+    dy[9] = (fu_y + p[12] - cp * y[9] - k * (2.0 * y_p - y_r - y_l)) * i_p - g
+    dy[10] = (fx_l - cb * y[10] - k * (x_l - x_p)) * i_l
+    dy[11] = (fy_l - cb * y[11] - k * (y_l - y_p)) * i_l - g
     force[0] = fx_l
     force[1] = fy_l
     force[2] = fx_r
@@ -361,8 +383,10 @@ def advance(y, angles, phase, fs, w, acc, wc, accc, p, nb, co, so, d_bearing, d_
 
     Args:
         y: state (12,), updated in place.
-        angles: [phi, phi_c, shaft revolutions, cage revolutions] (rad, rad, count,
-            count), updated in place.
+        angles: [phi, phi_c, shaft revolutions, cage revolutions, cos phi, sin phi,
+            cos phi_c, sin phi_c, samples to the next anchor] (rad, rad, count,
+            count, 1, 1, 1, 1, count), updated in place (``N_ANGLES`` entries; a
+            count of 0 or less anchors the cosines and sines at the next sample).
         phase: window phase of each defect row (rad, in [0, period)), updated in
             place (see ``defects.DefectTable.phases_at``).
         fs: output sample rate (Hz).
@@ -387,8 +411,11 @@ def advance(y, angles, phase, fs, w, acc, wc, accc, p, nb, co, so, d_bearing, d_
     Returns:
         Number of RK4 steps taken (a work counter).
     """
+    if angles.size < N_ANGLES:
+        raise ValueError("angles: needs N_ANGLES entries")
     n = w.size
     h = 1.0 / fs
+    inv = np.array([1.0 / p[0], 1.0 / p[2], 1.0 / p[1]])
     c = np.empty(nb)
     s = np.empty(nb)
     u_l = np.zeros(nb)
@@ -418,10 +445,16 @@ def advance(y, angles, phase, fs, w, acc, wc, accc, p, nb, co, so, d_bearing, d_
         a0 = acc[j]
         wc0 = wc[j]
         ac0 = accc[j]
-        cph0 = math.cos(phi0)
-        sph0 = math.sin(phi0)
-        cc0 = math.cos(phic0)
-        sc0 = math.sin(phic0)
+        if angles[8] <= 0.0:
+            angles[4] = math.cos(phi0)
+            angles[5] = math.sin(phi0)
+            angles[6] = math.cos(phic0)
+            angles[7] = math.sin(phic0)
+            angles[8] = ANCHOR_SAMPLES
+        cph0 = angles[4]
+        sph0 = angles[5]
+        cc0 = angles[6]
+        sc0 = angles[7]
         for k in range(rows):
             rate[k] = d_a[k] * w0 + d_b[k] * wc0
             curv[k] = d_a[k] * a0 + d_b[k] * ac0
@@ -450,7 +483,7 @@ def advance(y, angles, phase, fs, w, acc, wc, accc, p, nb, co, so, d_bearing, d_
                 t0 = t_a + q * dt
                 cph, sph, ww = _trig_at(t0, phi0, cph0, sph0, w0, a0, phic0, cc0, sc0, wc0, ac0, co,
                                          so, c, s, nb)
-                _rhs(y, c, s, u_l, u_r, cph, sph, ww, a0, p, nb, k1, force)
+                _rhs(y, c, s, u_l, u_r, cph, sph, ww, a0, p, nb, k1, force, inv)
                 if first:
                     # The sample row: state, acceleration and forces at the sample start.
                     row = out[j]
@@ -483,28 +516,36 @@ def advance(y, angles, phase, fs, w, acc, wc, accc, p, nb, co, so, d_bearing, d_
                                          wc0, ac0, co, so, c, s, nb)
                 for i in range(12):
                     tmp[i] = y[i] + 0.5 * dt * k1[i]
-                _rhs(tmp, c, s, u_l, u_r, cph, sph, ww, a0, p, nb, k2, force)
+                _rhs(tmp, c, s, u_l, u_r, cph, sph, ww, a0, p, nb, k2, force, inv)
                 for i in range(12):
                     tmp[i] = y[i] + 0.5 * dt * k2[i]
-                _rhs(tmp, c, s, u_l, u_r, cph, sph, ww, a0, p, nb, k3, force)
+                _rhs(tmp, c, s, u_l, u_r, cph, sph, ww, a0, p, nb, k3, force, inv)
                 cph, sph, ww = _trig_at(t0 + dt, phi0, cph0, sph0, w0, a0, phic0, cc0, sc0, wc0,
                                          ac0, co, so, c, s, nb)
                 for i in range(12):
                     tmp[i] = y[i] + dt * k3[i]
-                _rhs(tmp, c, s, u_l, u_r, cph, sph, ww, a0, p, nb, k4, force)
+                _rhs(tmp, c, s, u_l, u_r, cph, sph, ww, a0, p, nb, k4, force, inv)
                 for i in range(12):
                     y[i] += dt / 6.0 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i])
                 steps += 1
             t_a = t_b
-        # Angles at the next sample start, wrapped exactly (Sterbenz) to [0, 2 pi).
-        phi1 = phi0 + h * (w0 + 0.5 * a0 * h)
+        # Angles at the next sample start, wrapped exactly (Sterbenz) to [0, 2 pi);
+        # their cosines and sines rotated on, and anchored again after a wrap.
+        dphi = h * (w0 + 0.5 * a0 * h)
+        dphic = h * (wc0 + 0.5 * ac0 * h)
+        phi1 = phi0 + dphi
+        phic1 = phic0 + dphic
+        angles[4], angles[5] = _rotate(cph0, sph0, phi0, dphi)
+        angles[6], angles[7] = _rotate(cc0, sc0, phic0, dphic)
+        angles[8] -= 1.0
         while phi1 >= TWO_PI:
             phi1 -= TWO_PI
             angles[2] += 1.0
-        phic1 = phic0 + h * (wc0 + 0.5 * ac0 * h)
+            angles[8] = 0.0
         while phic1 >= TWO_PI:
             phic1 -= TWO_PI
             angles[3] += 1.0
+            angles[8] = 0.0
         angles[0] = phi1
         angles[1] = phic1
         # Each window phase by its own increment, wrapped to [0, period) on its own.
@@ -528,5 +569,6 @@ def rhs_forces(y, phi, phic, w, alpha, p, nb, co, so, u_left, u_right):
                             math.cos(phic), math.sin(phic), 0.0, 0.0, co, so, c, s, nb)
     dy = np.empty(12)
     force = np.empty(4)
-    _rhs(y, c, s, u_left, u_right, cph, sph, ww, alpha, p, nb, dy, force)
+    _rhs(y, c, s, u_left, u_right, cph, sph, ww, alpha, p, nb, dy, force,
+         np.array([1.0 / p[0], 1.0 / p[2], 1.0 / p[1]]))
     return dy, force
