@@ -135,9 +135,9 @@ def make_guard(signature: str):
                 return False
         for k, dtype, ndim in arrays:
             value = args[k]
+            # flags.carray: C-contiguous, aligned and writeable, read in one look.
             if not (type(value) is np.ndarray and value.dtype == dtype
-                    and value.ndim == ndim and value.flags.c_contiguous
-                    and value.flags.writeable and value.flags.aligned):
+                    and value.ndim == ndim and value.flags.carray):
                 return False
         return True
     return guard

@@ -191,6 +191,10 @@ def test_guards_check_every_argument():
     frozen = np.zeros(3)
     frozen.flags.writeable = False
     assert not g((frozen,) + ok[1:])                              # written in place
+    unaligned = np.frombuffer(bytearray(8 * 3 + 1), dtype=np.float64, count=3, offset=1)
+    assert unaligned.flags.c_contiguous and unaligned.flags.writeable
+    assert not g((unaligned,) + ok[1:])                           # misaligned doubles
+    assert not g(ok[:1] + (np.zeros(4, np.int64)[::2],) + ok[2:])  # strided
 
 
 def test_deferred_functions_pickle_as_themselves():
