@@ -135,9 +135,11 @@ def check_breaks(rng):
     # The kernel reuses one scratch buffer for every sample: stale entries (here later
     # than any break) past the ones found must not leak into the sort.
     out = np.full(kernel.MAX_BREAKS, 1.0)
-    n = kernel._breaks(h, nb, ball_phase, phase, rate, curv, np.zeros(rows, np.int64), d_ball,
-                       d_g, period, width, offsets(ball_phase, d_g, period), out,
-                       *unknown(rows, nb))
+    budget, inside = unknown(rows, nb)
+    n, near = kernel._breaks(h, nb, ball_phase, phase, rate, curv, np.zeros(rows, np.int64),
+                             d_ball, d_g, period, width, offsets(ball_phase, d_g, period), out,
+                             budget, inside)
+    assert near == relevant_not_passed_over(budget, d_ball)
     expected = []
     for k in range(rows):
         for i in range(nb):
@@ -150,6 +152,19 @@ def check_breaks(rng):
     assert out[:n] == pytest.approx(expected, rel=1e-9, abs=1e-18)
     assert np.all(np.diff(out[:n]) >= 0)
     return n
+
+
+def relevant_not_passed_over(budget, d_ball, rate=None, curv=None, h=None):
+    """Balls a row's defect concerns whose budget says they were not passed over, with a
+    row that does not move at all (step 0) counted once: what ``_breaks`` returns second."""
+    count = 0
+    for k in range(budget.shape[0]):
+        if rate is not None and h * (rate[k] + 0.5 * curv[k] * h) == 0.0:
+            count += 1
+            continue
+        balls = range(budget.shape[1]) if d_ball[k] < 0 else [d_ball[k]]
+        count += sum(1 for i in balls if budget[k, i] <= 0)
+    return count
 
 
 def unknown(rows, nb):
@@ -230,8 +245,8 @@ def test_balls_passed_over_near_an_edge_change_nothing():
         curv = rng.choice([0.0, 1e6], rows) * rng.choice([-1, 1], rows)
         offs = offsets(ball_phase, d_g, period)
         out = np.empty(kernel.MAX_BREAKS)
-        n = kernel._breaks(h, nb, ball_phase, phase, rate, curv, np.zeros(rows, np.int64), ball,
-                           d_g, period, width, offs, out, *unknown(rows, nb))
+        n, _ = kernel._breaks(h, nb, ball_phase, phase, rate, curv, np.zeros(rows, np.int64),
+                              ball, d_g, period, width, offs, out, *unknown(rows, nb))
         want = exact_breaks(h, nb, ball_phase, phase, rate, curv, ball, d_g, period, width)
         assert out[:n].tolist() == want
         breaks_seen += n
@@ -287,8 +302,11 @@ def test_distance_budgets_carried_from_sample_to_sample_change_nothing():
             budget[:] = -1.0
         carried += np.count_nonzero(budget > 0)
         checked += rows * nb
-        n = kernel._breaks(h, nb, ball_phase, phase, rate, curv, bearing, ball, d_g, period,
-                           width, offs, out, budget, inside)
+        n, near = kernel._breaks(h, nb, ball_phase, phase, rate, curv, bearing, ball, d_g,
+                                 period, width, offs, out, budget, inside)
+        # The count of balls not passed over, which lets the kernel keep a sample's drops.
+        assert near == relevant_not_passed_over(budget, ball, rate, curv, h), j
+        assert near > 0 or n == 0
         assert out[:n].tolist() == exact_breaks(h, nb, ball_phase, phase, rate, curv, ball,
                                                 d_g, period, width), j
         breaks_seen += n

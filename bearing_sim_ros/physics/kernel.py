@@ -321,8 +321,13 @@ def _breaks(h, nb, ball_phase, phase, rate, curv, d_bearing, d_ball, d_g, d_p, d
     After the call, ``budget[k, i] > 0`` says the ball was passed over in this
     sample: it stays on one side of both edges throughout, the side ``inside[k, i]``
     (in the window or not) noted when its distance was computed.
+
+    Returns:
+        (number of times in ``out``, number of balls not passed over): with none,
+        every ball stays on its side of every edge over the whole sample.
     """
     n = 0
+    near = 0
     for k in range(d_bearing.size):
         ra = curv[k]                              # rho''
         rb = rate[k]                              # rho'(0)
@@ -333,6 +338,7 @@ def _breaks(h, nb, ball_phase, phase, rate, curv, d_bearing, d_ball, d_g, d_p, d
         if step == 0.0:
             for i in range(nb):
                 budget[k, i] = -1.0             # _set_drops reduces them itself
+            near += 1
             continue
         reach = abs(step) + _slack(d_g[k], period)
         for i in range(nb):
@@ -348,6 +354,7 @@ def _breaks(h, nb, ball_phase, phase, rate, curv, d_bearing, d_ball, d_g, d_p, d
                 inside[k, i] = m <= width
                 continue
             budget[k, i] = -1.0
+            near += 1
             r0 = base + d_g[k] * ball_phase[i]
             r1 = r0 + step
             lo = min(r0, r1)
@@ -373,7 +380,7 @@ def _breaks(h, nb, ball_phase, phase, rate, curv, d_bearing, d_ball, d_g, d_p, d
             out[j + 1] = out[j]
             j -= 1
         out[j + 1] = v
-    return n
+    return n, near
 
 
 @jit
@@ -437,6 +444,7 @@ def advance(y, angles, phase, fs, w, acc, wc, accc, p, nb, co, so, d_bearing, d_
     curv = np.empty(rows)
     drop = d_u.copy()
     gated = depth.shape[0] > 0
+    far_before = False          # the drops in u_l, u_r are not yet any sample's
     steps = 0
     for j in range(n):
         phi0 = angles[0]
@@ -464,8 +472,12 @@ def advance(y, angles, phase, fs, w, acc, wc, accc, p, nb, co, so, d_bearing, d_
             for k in range(rows):
                 for i in range(nb):
                     budget[k, i] = -1.0
-        nbrk = _breaks(h, nb, ball_phase, phase, rate, curv, d_bearing, d_ball, d_g, d_p, d_w,
-                       offs, brk, budget, inside)
+        nbrk, near = _breaks(h, nb, ball_phase, phase, rate, curv, d_bearing, d_ball, d_g, d_p,
+                             d_w, offs, brk, budget, inside)
+        # Every ball on its side of every edge over this sample and the last: the last
+        # sample's drops hold throughout this one (without depths, which change).
+        keep = near == 0 and far_before and not gated
+        far_before = near == 0
         t_a = 0.0
         first = True
         for b in range(nbrk + 1):
@@ -473,8 +485,9 @@ def advance(y, angles, phase, fs, w, acc, wc, accc, p, nb, co, so, d_bearing, d_
             seg = t_b - t_a
             if seg <= 0.0:
                 continue
-            _set_drops(t_a + 0.5 * seg, nb, ball_phase, phase, rate, curv, d_bearing, d_ball, d_g,
-                       d_p, d_w, drop, offs, u_l, u_r, budget, inside)
+            if not keep:
+                _set_drops(t_a + 0.5 * seg, nb, ball_phase, phase, rate, curv, d_bearing,
+                           d_ball, d_g, d_p, d_w, drop, offs, u_l, u_r, budget, inside)
             m = int(math.ceil(seg / h_max - 1e-9))
             if m < 1:
                 m = 1
