@@ -215,3 +215,12 @@ def test_blocks_and_ground_truth_cannot_be_changed_by_a_consumer():
     assert not truth.healthy and truth.health == "faulty"
     healthy = Session(paper_config(fault__type="none")).ground_truth()
     assert healthy.healthy and healthy.health == "healthy"
+
+
+def test_a_session_makes_only_the_streams_its_parts_draw_from():
+    quiet = Session(paper_config(sensor__noise_stddev=0.0, fault__type="none"))
+    quiet.advance()
+    assert sorted(quiet._rngs._made) == ["bias"]              # drawn at the chain's start
+    noisy = Session(paper_config(sensor__noise_stddev=0.1, fault__type="none"))
+    noisy.advance()
+    assert sorted(noisy._rngs._made) == ["bias", "noise"]
