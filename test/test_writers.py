@@ -221,19 +221,37 @@ def open_fds() -> set:
 
 
 def test_a_failure_while_reserving_the_spans_leaves_nothing(tmp_path, monkeypatch):
+    from bearing_sim_ros.datasets import writers
 
-    calls = []
+    def too_big(fd, length):
+        raise OSError(errno.EFBIG, "File too large")
+    before = open_fds()
+    monkeypatch.setattr(writers.os, "ftruncate", too_big)
+    with pytest.raises(OSError, match="too large"):
+        NpzWriter(tmp_path / "r.npz", 10, {"t": 0, "x": 2})
+    assert list(tmp_path.iterdir()) == [] and open_fds() == before
+
+
+def test_a_failure_while_writing_the_headers_leaves_nothing(tmp_path, monkeypatch):
+    """The members' headers go in at finish(), each in one write with its CRC; a full
+    disk there drops the partial file."""
+    from bearing_sim_ros.datasets import writers
+
+    w = NpzWriter(tmp_path / "r.npz", 2, {"t": 0, "x": 2})
+    w.append({"t": np.zeros(2), "x": np.zeros((2, 2))})
+    real, calls = os.pwrite, []
 
     def full_disk(fd, data, offset):
         calls.append(offset)
         if len(calls) == 2:
             raise OSError(errno.ENOSPC, "No space left on device")
-        return os.pwrite(fd, data, offset)
+        return real(fd, data, offset)
     before = open_fds()
     monkeypatch.setattr(writers.os, "pwrite", full_disk)
     with pytest.raises(OSError, match="No space"):
-        NpzWriter(tmp_path / "r.npz", 10, {"t": 0, "x": 2})
-    assert list(tmp_path.iterdir()) == [] and open_fds() == before
+        w.finish()
+    assert calls[0] == 0 and list(tmp_path.iterdir()) == []
+    assert len(open_fds()) == len(before) - 1                 # the writer's own file is shut
 
 
 def test_a_short_run_is_refused_with_what_was_written_and_announced(tmp_path):

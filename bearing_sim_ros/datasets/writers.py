@@ -142,10 +142,11 @@ class NpzWriter:
 
     ``numpy.savez`` writes one member after another, so a run whose channels
     arrive together would have to be spooled and copied. Here each ``.npy``
-    member gets its zip header and its reserved span at once, and every block
-    is written straight into its members' spans (``os.pwrite``), the CRC-32
-    accumulating as it goes; :meth:`finish` patches the CRCs in, adds small
-    extra arrays and writes the zip64 central directory. The result is a plain
+    member's span (zip header, ``.npy`` header, data) is laid out at once, and
+    every block is written straight into its members' spans (``os.pwrite``),
+    the CRC-32 accumulating as it goes; :meth:`finish` writes each member's
+    headers with its CRC, adds small extra arrays and writes the zip64 central
+    directory. The result is a plain
     stored zip (``numpy.load``, ``zipfile`` and ``unzip`` read it), written
     under a temporary name and renamed into place, with fixed dates so that
     equal data give equal bytes. Halves the disk traffic of the spool-and-copy
@@ -180,9 +181,8 @@ class NpzWriter:
                 m = {"name": f"{name}.npy".encode(), "offset": offset, "header": header,
                      "size": len(header) + 8 * math.prod(shape), "written": 0,
                      "crc": zlib.crc32(header)}
-                local = self._local(m, crc=0)
-                m["data"] = offset + len(local)
-                os.pwrite(self.fd, local + header, offset)
+                # The headers go in with their CRCs at finish(); their length is known.
+                m["data"] = offset + len(self._local(m, crc=0))
                 offset = m["data"] + m["size"]
                 self.members.append(m)
                 self._by_name[name] = m
@@ -216,7 +216,7 @@ class NpzWriter:
                 if len(m["header"]) + m["written"] != m["size"]:
                     raise ValueError(f"{m['name'].decode()}: {m['written'] // 8} values written"
                                      f", {(m['size'] - len(m['header'])) // 8} announced")
-                os.pwrite(self.fd, self._local(m, m["crc"]), m["offset"])
+                _pwrite_all(self.fd, self._local(m, m["crc"]) + m["header"], m["offset"])
             # The extras, the central directory and its end follow the data: one write.
             pos = self.end
             parts = []
