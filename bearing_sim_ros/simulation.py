@@ -425,8 +425,10 @@ class Session:
             self.model.params, self.model.ball_count, self.model.ball_cos,
             self.model.ball_sin, *self._table.columns, self.config.sampling.max_step, out,
             balls, hits, self._depths(m))
-        if not (np.all(np.isfinite(self.state))
-                and np.max(np.abs(self.state[:6])) < self.DISPLACEMENT_LIMIT):
+        # On the 12 numbers as Python floats: numpy's reductions cost more than the test.
+        values = self.state.tolist()
+        if not (all(map(math.isfinite, values))
+                and max(map(abs, values[:6])) < self.DISPLACEMENT_LIMIT):
             self.state, self.angles, self._phase, self._slip = before
             if latitude is not None:
                 self._contact.latitude = latitude

@@ -84,3 +84,20 @@ def test_speeds_before_a_set_point_are_the_speed_it_started_from():
     assert w[:11].tolist() == [100.0] * 11          # samples 40..50: not ramping yet
     assert w[11:].tolist() == pytest.approx([100.0 + k for k in range(1, 10)])
     assert acc[:10].tolist() == [0.0] * 10 and acc[10] == pytest.approx(1000.0)
+
+
+@pytest.mark.parametrize("speed", [0.0, 1e-9, 188.18, 300.0, 1e4])
+def test_a_steady_speed_s_profile_is_what_the_general_path_gives(speed):
+    """profile() returns a steady speed without evaluating the ramp; its numbers are the
+    general path's to the bit (speeds, and accelerations of +0.0), from any sample on."""
+    ramp = SpeedRamp(initial=speed, max_acceleration=250.0, sample_rate=48000)
+    for start in (0, 1, 960, 10 ** 9 + 7):
+        for n in (1, 7, 960):
+            w, acc = ramp.profile(start, n)
+            general = ramp._speeds(np.arange(start, start + n + 1))
+            assert w.tobytes() == general[:-1].tobytes()
+            assert acc.tobytes() == (np.diff(general) * ramp.sample_rate).tobytes()
+            assert w.dtype == acc.dtype == np.float64 and w.flags.writeable
+    ramp.set_target(speed + 1.0, at_sample=5)            # a ramp again: the general path
+    w, acc = ramp.profile(0, 20)
+    assert w[:6].tolist() == [speed] * 6 and acc[5] == pytest.approx(250.0) and w[6] > speed

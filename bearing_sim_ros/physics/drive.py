@@ -53,6 +53,8 @@ class SpeedRamp:
 
     def profile(self, start: int, n: int) -> tuple[np.ndarray, np.ndarray]:
         """Speeds at samples ``start .. start+n-1`` and the acceleration over each sample."""
+        if self.target == self._w0:        # a steady speed: what the general path gives
+            return np.full(n, self._w0), np.zeros(n)
         w = self._speeds(np.arange(start, start + n + 1))
         return w[:-1].copy(), np.diff(w) * self.sample_rate
 
