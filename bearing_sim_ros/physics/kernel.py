@@ -10,8 +10,9 @@ The cosines and sines of the two angles at each sample start are carried as
 state: each sample rotates them by the sample's increment (the same Taylor
 rotation the RK4 stages use within a sample) instead of calling libm four
 times. They are anchored again, from libm, whenever an angle wraps and at least
-every ``ANCHOR_SAMPLES`` samples, so their rounding never gathers past some
-1e-15. Being state, they keep the numbers independent of where a block starts.
+every ``ANCHOR_SAMPLES`` samples, so they stay within some 1e-13 of libm's
+values of the stored angles (each sample's stored angle rounds by half an ulp of
+2 pi). Being state, they keep the numbers independent of where a block starts.
 
 Each defect row also carries its own window phase ``rho = A phi + B phi_c + C``
 as state, wrapped to [0, P) on its own. The phase must be a continuous function
