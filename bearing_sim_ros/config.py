@@ -233,7 +233,6 @@ def _entry_yaml(group: str, key: str, value: Any) -> str:
 #: (group, key) -> the text before a number's value on its line (see ``_key_text``).
 _KEY_TEXT: dict[tuple, str] = {}
 
-#: The largest finite double's square is inf: SafeRepresenter's test for infinity.
 _INF = float("inf")
 
 

@@ -177,7 +177,7 @@ class NpzWriter:
         try:
             for name, cols in columns.items():
                 shape = (self.n,) if cols == 0 else (self.n, cols)
-                header = _npy_header(shape)
+                header = _npy_head("<f8", shape)
                 m = {"name": f"{name}.npy".encode(), "offset": offset, "header": header,
                      "size": len(header) + 8 * math.prod(shape), "written": 0,
                      "crc": zlib.crc32(header)}
@@ -307,14 +307,6 @@ def _npy_head(descr: str, shape: tuple) -> bytes:
     zero = np.broadcast_to(np.zeros((), dtype=np.dtype(descr)), shape)
     np.lib.format.write_array(_First(), zero, allow_pickle=False)
     return writes[0]
-
-
-@functools.lru_cache(maxsize=256)
-def _npy_header(shape: tuple) -> bytes:
-    buf = io.BytesIO()
-    np.lib.format.write_array_header_1_0(buf, {"descr": "<f8", "fortran_order": False,
-                                               "shape": shape})
-    return buf.getvalue()
 
 
 def write_mat(path, run_number: int, drive_end: np.ndarray, fan_end: np.ndarray,

@@ -116,6 +116,13 @@ def fresh_angles() -> np.ndarray:
     return np.zeros(N_ANGLES)
 
 
+@inline_jit
+def _inverse_masses(p):
+    """1 / mass (1/kg) of the right journal, the disk and the left journal: what ``_rhs``
+    multiplies by."""
+    return np.array([1.0 / p[0], 1.0 / p[2], 1.0 / p[1]])
+
+
 # _rhs, _set_drops and _breaks are inlined into advance: each call passed a dozen arrays
 # (several machine words each), and for _rhs, four times a step, that cost about a fifth
 # of the kernel's time; inlined, the numbers are the same to the last bit.
@@ -423,7 +430,7 @@ def advance(y, angles, phase, fs, w, acc, wc, accc, p, nb, co, so, d_bearing, d_
         raise ValueError("angles: needs N_ANGLES entries")
     n = w.size
     h = 1.0 / fs
-    inv = np.array([1.0 / p[0], 1.0 / p[2], 1.0 / p[1]])
+    inv = _inverse_masses(p)
     c = np.empty(nb)
     s = np.empty(nb)
     u_l = np.zeros(nb)
@@ -583,6 +590,5 @@ def rhs_forces(y, phi, phic, w, alpha, p, nb, co, so, u_left, u_right):
                             math.cos(phic), math.sin(phic), 0.0, 0.0, co, so, c, s, nb)
     dy = np.empty(12)
     force = np.empty(4)
-    _rhs(y, c, s, u_left, u_right, cph, sph, ww, alpha, p, nb, dy, force,
-         np.array([1.0 / p[0], 1.0 / p[2], 1.0 / p[1]]))
+    _rhs(y, c, s, u_left, u_right, cph, sph, ww, alpha, p, nb, dy, force, _inverse_masses(p))
     return dy, force
