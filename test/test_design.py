@@ -237,6 +237,27 @@ def test_a_runs_digest_does_not_depend_on_the_order_of_its_overrides():
     assert reordered.digest() == run.digest()
 
 
+def test_a_runs_digest_is_the_sha256_of_its_json_list_whatever_the_base():
+    """The digest keeps the hash of its head per base; it is still the plain hash of the
+    whole JSON list, so datasets made before keep resuming. Checked on a design with
+    random draws, a scenario and a base with non-ASCII text (escaped in the JSON)."""
+    import dataclasses
+    import hashlib
+
+    def plain(r):
+        blob = json.dumps([r.base_yaml, r.overrides, r.duration, r.fmt, list(r.channels),
+                           r.scenario_yaml, r.index], sort_keys=True, default=repr)
+        return hashlib.sha256(blob.encode()).hexdigest()
+    d = design("duration: 0.1\nrepeats: 3\ngrid: {fault.type: [none, inner, ball]}\n"
+               "random: {sensor.noise_stddev: {uniform: [0.0, 0.2]}}\n")
+    runs = list(d.runs) + [dataclasses.replace(r, base_yaml=r.base_yaml + "# Ω é\n",
+                                               scenario_yaml="events: []\n",
+                                               channels=("right/accel", "t"), fmt="mat")
+                           for r in d.runs[:4]]
+    assert all(r.digest() == plain(r) for r in runs)
+    assert len({r.digest() for r in runs}) == len(runs)
+
+
 def test_a_design_and_its_runs_cannot_be_changed_once_validated():
     import dataclasses
     d = design("duration: 0.1\n")

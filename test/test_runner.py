@@ -146,6 +146,36 @@ def test_a_corrupt_or_unreadable_sidecar_means_run_again(finished):
     assert resumable(spec, out) is not None
 
 
+def test_every_torn_sidecar_means_run_again(finished):
+    """The sidecar is written in place, not renamed: no strict prefix of it is JSON, so a
+    worker killed while writing it leaves a run that is made again."""
+    spec, out = finished
+    sidecar = (out / spec.file).with_suffix(".json")
+    data = sidecar.read_bytes()
+    for cut in range(len(data)):
+        sidecar.write_bytes(data[:cut])
+        assert resumable(spec, out) is None, cut
+    sidecar.write_bytes(data)
+    assert resumable(spec, out) is not None
+
+
+def test_a_sidecar_whose_write_fails_is_removed_and_its_run_fails(tmp_path, monkeypatch):
+    spec, = specs("duration: 0.02\n", tmp_path)
+    from bearing_sim_ros.datasets import writers
+    real = writers.os.write
+
+    def full_disk(fd, data):
+        real(fd, bytes(data[:100]))
+        raise OSError(28, "No space left on device")
+    monkeypatch.setattr(writers.os, "write", full_disk)
+    row = run(spec, tmp_path)
+    monkeypatch.undo()
+    assert row["status"] == "failed" and "No space left" in row["error"]
+    assert not (tmp_path / spec.file).with_suffix(".json").exists()
+    assert resumable(spec, tmp_path) is None
+    assert run(spec, tmp_path)["status"] == "ok" and resumable(spec, tmp_path) is not None
+
+
 def test_a_changed_spec_a_failed_row_or_a_changed_file_means_run_again(finished):
     spec, out = finished
     other = spec.__class__(**{**spec.__dict__, "duration": 0.06})

@@ -47,6 +47,26 @@ def test_bias_is_drawn_once_per_channel_and_kept_when_other_settings_change():
     assert np.allclose(a.measure(np.zeros((3, 2))), a.bias)
 
 
+def test_a_bias_with_no_spread_is_its_mean_and_its_stream_draws_as_if_it_had_been_drawn():
+    """With bias_stddev 0 the bias stream is not made; a later spread draws the numbers
+    it would have drawn had the first draw been made (the owed draw comes first)."""
+    rngs = streams(7)
+    a = Accelerometer(SensorParams(bias_mean=0.75), 2, FS, rngs)
+    assert np.array_equal(a.bias, [0.75, 0.75]) and "bias" not in rngs._made
+    assert np.array_equal(a.measure(np.zeros((3, 2))), np.full((3, 2), 0.75))
+    a.update(SensorParams(bias_mean=0.75, noise_stddev=0.1))     # no bias change: no draw
+    assert "bias" not in rngs._made
+    a.update(SensorParams(bias_mean=-5.0, bias_stddev=0.5))
+    reference = np.random.default_rng(np.random.SeedSequence(7).spawn(len(STREAMS))[
+        STREAMS.index("bias")])
+    reference.standard_normal(2)                                 # the owed first draw
+    assert np.array_equal(a.bias, -5.0 + 0.5 * reference.standard_normal(2))
+    # Drawn from the start, the same spread gives the same second draw.
+    b = Accelerometer(SensorParams(bias_mean=0.75, bias_stddev=0.5), 2, FS, streams(7))
+    b.update(SensorParams(bias_mean=-5.0, bias_stddev=0.5))
+    assert np.array_equal(a.bias, b.bias)
+
+
 def test_sensitivity_scales_only_the_true_acceleration():
     a = accel(sensitivity=1.5, bias_mean=0.25)
     x = np.linspace(-1, 1, 10)[:, None] * [1.0, 2.0]

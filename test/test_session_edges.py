@@ -220,7 +220,9 @@ def test_blocks_and_ground_truth_cannot_be_changed_by_a_consumer():
 def test_a_session_makes_only_the_streams_its_parts_draw_from():
     quiet = Session(paper_config(sensor__noise_stddev=0.0, fault__type="none"))
     quiet.advance()
-    assert sorted(quiet._rngs._made) == ["bias"]              # drawn at the chain's start
+    assert sorted(quiet._rngs._made) == []                    # a bias of no spread: no draw
     noisy = Session(paper_config(sensor__noise_stddev=0.1, fault__type="none"))
     noisy.advance()
-    assert sorted(noisy._rngs._made) == ["bias", "noise"]
+    assert sorted(noisy._rngs._made) == ["noise"]
+    biased = Session(paper_config(sensor__bias_stddev=0.1, fault__type="none"))
+    assert sorted(biased._rngs._made) == ["bias"]             # drawn at the chain's start

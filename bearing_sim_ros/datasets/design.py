@@ -30,6 +30,7 @@ splits is refused.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import itertools
 import json
@@ -90,11 +91,27 @@ class RunSpec:
         return f"runs/{self.run_id}.{self.fmt}"
 
     def digest(self) -> str:
-        """sha256 of what determines the file, to tell a stale file from a current one."""
-        blob = json.dumps([self.base_yaml, self.overrides, self.duration, self.fmt,
-                           list(self.channels), self.scenario_yaml, self.index],
-                          sort_keys=True, default=repr)
-        return hashlib.sha256(blob.encode()).hexdigest()
+        """sha256 of what determines the file, to tell a stale file from a current one:
+        of the JSON list ``[base_yaml, overrides, duration, fmt, channels, scenario_yaml,
+        index]`` (keys sorted, anything else by its ``repr``). The hash of the list's
+        head, up to the base's text, is kept per base, since every run of a design
+        shares it (a run's digest then costs a third of its time)."""
+        rest = _JSON.encode([self.overrides, self.duration, self.fmt, list(self.channels),
+                            self.scenario_yaml, self.index])
+        h = _digest_head(self.base_yaml).copy()
+        h.update(rest[1:].encode())         # the list's other items, after its head's ", "
+        return h.hexdigest()
+
+
+#: The JSON encoder of digests and sidecars: ``json.dumps(..., sort_keys=True,
+#: default=repr)``, made once.
+_JSON = json.JSONEncoder(sort_keys=True, default=repr)
+
+
+@functools.lru_cache(maxsize=16)
+def _digest_head(base_yaml: str):
+    """sha256 state after ``[`` and the base's JSON text and ``, `` (copy before use)."""
+    return hashlib.sha256(("[" + _JSON.encode(base_yaml) + ", ").encode())
 
 
 @dataclass(frozen=True)

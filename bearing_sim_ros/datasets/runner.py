@@ -18,14 +18,15 @@ import functools
 import hashlib
 import json
 import math
+import os
 from pathlib import Path
 
 import numpy as np
 
 from .. import __version__
-from .design import RunSpec
+from .design import _JSON, RunSpec
 from ..simulation import CHANNEL_COLUMNS
-from .writers import G, ChannelSpool, NpzWriter, write_atomically, write_bytes, write_mat
+from .writers import G, ChannelSpool, NpzWriter, write_mat, write_record
 
 __all__ = ["execute", "execute_batch", "sha256_of", "simulated_rate", "TRUTH_COLUMNS"]
 
@@ -82,13 +83,21 @@ def execute_batch(specs: list[RunSpec], out_dir: str) -> list[dict]:
     return [execute(spec, out_dir) for spec in specs]
 
 
+def _mkdir(path: str) -> None:
+    """``path`` made if it is not there (its parent must be)."""
+    try:
+        os.mkdir(path)
+    except FileExistsError:
+        pass
+
+
 def execute(spec: RunSpec, out_dir: str) -> dict:
     """Simulate ``spec`` into ``out_dir``/runs and return its manifest row."""
     from ..physics.kinematics import characteristic_frequencies
     from ..rig import Rig
     from ..scenario import loads_scenario
 
-    out = Path(out_dir)
+    out = os.fspath(out_dir)        # plain strings: pathlib's objects cost a run some 10 us
     row = base_row(spec)
     writer = None
     try:
@@ -99,17 +108,17 @@ def execute(spec: RunSpec, out_dir: str) -> dict:
         session = rig.session
         n = cfg.sampling.block_size
         n_blocks = max(1, math.ceil(round(spec.duration * cfg.sampling.rate, 6) / n))
-        target = out / spec.file
-        tmp = out / ".tmp"            # partial files never sit in runs/, even if killed
+        target = os.path.join(out, spec.file)
+        tmp = os.path.join(out, ".tmp")   # partial files never sit in runs/, even if killed
         if spec.fmt == "npz":         # written in place, block by block
             columns = {name: CHANNEL_COLUMNS[name] for name in ("t",) + spec.channels}
             try:
                 writer = NpzWriter(target, n_blocks * n, columns, tmp_dir=tmp)
             except FileNotFoundError:  # the first run here (or .tmp was removed since)
-                tmp.mkdir(exist_ok=True)
+                _mkdir(tmp)
                 writer = NpzWriter(target, n_blocks * n, columns, tmp_dir=tmp)
         else:                          # spooled, then handed to scipy's MAT writer
-            tmp.mkdir(exist_ok=True)
+            _mkdir(tmp)
             writer = ChannelSpool(tmp, n_blocks * n, ("right/accel", "left/accel"))
         for _ in range(n_blocks):
             rig.before_block()
@@ -141,9 +150,10 @@ def execute(spec: RunSpec, out_dir: str) -> dict:
             "sample_rate_hz": cfg.sampling.rate, "samples": n_blocks * n,
             **{col: getattr(freqs, attr) for col, attr in TRUTH_COLUMNS.items()},
         })
-        sidecar = target.with_suffix(".json")
-        payload = json.dumps({"digest": spec.digest(), "row": row}, sort_keys=True, default=repr)
-        write_atomically(sidecar, lambda p: write_bytes(p, payload.encode()))
+        sidecar = target[:-len(spec.fmt)] + "json"       # runs/<id>.json
+        payload = _JSON.encode({"digest": spec.digest(), "row": row})
+        # Written in place: a torn sidecar is no JSON, and resumable() runs its run again.
+        write_record(sidecar, payload.encode())
     except Exception as exc:  # noqa: BLE001 - a failed run is data, not a crash
         text = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
         row.update({"status": "failed", "error": f"{type(exc).__name__}: {text}"})

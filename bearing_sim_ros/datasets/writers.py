@@ -33,7 +33,8 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["ChannelSpool", "NpzWriter", "write_mat", "write_atomically", "write_bytes", "G"]
+__all__ = ["ChannelSpool", "NpzWriter", "write_mat", "write_atomically", "write_bytes",
+           "write_record", "G"]
 
 G = 9.80665                        # m/s^2 per g
 
@@ -120,6 +121,21 @@ def write_bytes(path, data: bytes) -> None:
         os.close(fd)
 
 
+def write_record(path, data: bytes) -> None:
+    """``data`` into ``path`` in place, removed again if the write fails: for a file whose
+    reader refuses any torn copy, such as a run's sidecar (a JSON object, which no strict
+    prefix of is: ``resumable`` then makes the run again). The rename that
+    :func:`write_atomically` adds would cost a dataset run some 40 us more."""
+    try:
+        write_bytes(path, data)
+    except BaseException:
+        try:
+            os.unlink(path)
+        except FileNotFoundError:
+            pass
+        raise
+
+
 def _write_all(fd: int, data: bytes) -> None:
     view = memoryview(data)
     while view:
@@ -153,7 +169,7 @@ class NpzWriter:
     path, and needs no second copy of the run anywhere.
 
     Args:
-        path: the final ``.npz``.
+        path: the final ``.npz`` (``self.path``, as a string).
         n_samples: rows of every channel.
         columns: channel name -> columns (0 for a 1-D channel).
         tmp_dir: where the partial file is written (default: beside ``path``).
@@ -163,10 +179,12 @@ class NpzWriter:
     """
 
     def __init__(self, path, n_samples: int, columns: dict, tmp_dir=None):
-        self.path = Path(path)
+        self.path = path = os.fspath(path)
         # The partial file lives beside the target, or in ``tmp_dir`` (same file system),
-        # so that a killed writer leaves nothing in the target's directory.
-        self.tmp = Path(tmp_dir or self.path.parent) / f".{self.path.name}.partial"
+        # so that a killed writer leaves nothing in the target's directory. Plain strings:
+        # pathlib's objects cost a dataset run some 10 us.
+        head, name = os.path.split(path)
+        self.tmp = os.path.join(os.fspath(tmp_dir) if tmp_dir else head, f".{name}.partial")
         self.n = int(n_samples)
         self.sha256 = ""
         self._placed = False           # renamed into place: nothing left to discard
@@ -263,7 +281,7 @@ class NpzWriter:
             self.fd = -1
         if not self._placed:
             try:
-                self.tmp.unlink()
+                os.unlink(self.tmp)
             except FileNotFoundError:
                 pass
 

@@ -67,16 +67,18 @@ def allowed(meta: dict) -> str:
 def coerce(key: str, value: Any, meta: dict) -> Any:
     """Convert a raw YAML/CLI/ROS value to the field's kind or raise ParameterError."""
     kind = meta["kind"]
-    bad = ParameterError(f"{key} = {_fmt(value)}: expected {kind.__name__}, {allowed(meta)}"
-                         f" ({meta['doc']})")
+
+    def bad():      # made only when raised: its text costs more than a good value's check
+        return ParameterError(f"{key} = {_fmt(value)}: expected {kind.__name__}, "
+                              f"{allowed(meta)} ({meta['doc']})")
     if kind is bool:
         if isinstance(value, bool):
             return value
         if isinstance(value, str) and value.lower() in ("true", "false"):
             return value.lower() == "true"
-        raise bad
+        raise bad()
     if isinstance(value, bool):
-        raise bad
+        raise bad()
     if kind is float:
         if isinstance(value, (int, float)):
             return float(value)
@@ -84,8 +86,8 @@ def coerce(key: str, value: Any, meta: dict) -> Any:
             try:
                 return float(value)
             except ValueError:
-                raise bad from None
-        raise bad
+                raise bad() from None
+        raise bad()
     if kind is int:
         if isinstance(value, int):
             return value
@@ -95,18 +97,18 @@ def coerce(key: str, value: Any, meta: dict) -> Any:
             try:
                 return int(value)
             except ValueError:
-                raise bad from None
-        raise bad
+                raise bad() from None
+        raise bad()
     if kind is str:
         if isinstance(value, str):
             return value
-        raise bad
+        raise bad()
     if kind is tuple:       # a list of strings; one string may hold several, split on ';'
         if isinstance(value, str):
             return tuple(part.strip() for part in value.split(";") if part.strip())
         if isinstance(value, (list, tuple)) and all(isinstance(v, str) for v in value):
             return tuple(v.strip() for v in value if v.strip())
-        raise bad
+        raise bad()
     raise TypeError(f"unsupported parameter kind {kind}")
 
 

@@ -73,7 +73,15 @@ class Accelerometer:
         self.channels = channels
         self.sample_rate = float(sample_rate)
         self._rng = rngs
-        self.bias = params.bias_mean + params.bias_stddev * rngs["bias"].standard_normal(channels)
+        # With no spread the bias is its mean, and the bias stream (some 20 us to make, a
+        # dataset run's set-up) is left alone; the draw it would have made is owed, and
+        # made before the next one (update), so the stream's numbers stay where they were.
+        self._bias_owed = params.bias_stddev == 0.0
+        if self._bias_owed:
+            self.bias = np.full(channels, params.bias_mean + 0.0)
+        else:
+            self.bias = params.bias_mean + params.bias_stddev * rngs["bias"].standard_normal(
+                channels)
         self._drift_state = np.zeros((1, channels))
         self._set_drift_filter()
 
@@ -88,8 +96,12 @@ class Accelerometer:
         """Change noise, sensitivity or drift parameters in place (bias stays drawn)."""
         if (params.bias_mean, params.bias_stddev) != (self.params.bias_mean,
                                                       self.params.bias_stddev):
-            self.bias = (params.bias_mean + params.bias_stddev
-                         * self._rng["bias"].standard_normal(self.channels))
+            rng = self._rng["bias"]
+            if self._bias_owed:
+                rng.standard_normal(self.channels)
+                self._bias_owed = False
+            self.bias = params.bias_mean + params.bias_stddev * rng.standard_normal(
+                self.channels)
         self.params = params
         self._set_drift_filter()
 
