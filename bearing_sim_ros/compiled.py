@@ -61,6 +61,7 @@ ENTRY_POINTS = {
     },
     "bearing_sim_ros.physics.filters": {
         "_sosfilt": "void(f8[:, ::1], f8[:, ::1], f8[:, :, ::1], f8[:, ::1])",
+        "_ar1": "void(f8, f8[:, ::1], f8[::1], f8[:, ::1])",
     },
 }
 

@@ -23,6 +23,7 @@ from .physics import kernel
 from .physics.background import Background
 from .physics.defects import Defect, load_zone_fraction
 from .physics.drive import SpeedRamp
+from .physics.filters import ar1_block
 from .physics.installation import Installation
 from .physics.intermittency import BallContact
 from .physics.kinematics import Frequencies, cage_ratio, characteristic_frequencies
@@ -484,11 +485,10 @@ class Session:
         kappa = self._cage_ratio
         if self._slip_gain == 0.0:
             return w * kappa, acc * kappa
-        from scipy import signal  # lazily: only the rigs with slip pay for it
         # First-order Gauss-Markov slip, one value per simulated sample, state carried.
         noise = self._rngs["slip"].standard_normal(m) * self._slip_gain
-        eps, _ = signal.lfilter([1.0], [1.0, -self._slip_phi], noise,
-                                zi=[self._slip_phi * self._slip])
+        eps = ar1_block(self._slip_phi, noise.reshape(m, 1),
+                        np.array([self._slip_phi * self._slip]))[:, 0]
         eps = np.concatenate([[self._slip], eps])  # values at samples j .. j+m
         self._slip = float(eps[-1])
         w_all = np.append(w, w[-1] + acc[-1] / self.sim_rate)

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from bearing_sim_ros.physics.filters import sosfilt_block
+from bearing_sim_ros.physics.filters import ar1_block, sosfilt_block
 
 FILTERS = {
     "anti-alias 8th order": signal.butter(8, 2400, fs=48000, output="sos"),
@@ -53,3 +53,28 @@ def test_a_state_of_the_wrong_shape_is_refused():
         sosfilt_block(sos, np.zeros((10, 3)), np.zeros((4, 2, 2)))
     with pytest.raises(ValueError, match="do not match"):
         sosfilt_block(sos, np.zeros(10), np.zeros((4, 2, 1)))
+
+
+@pytest.mark.parametrize("phi", [0.0, 0.5, -0.9, 0.99958, 1.0 - 1e-9])
+@pytest.mark.parametrize("channels", [1, 3])
+def test_the_first_order_recursion_is_scipys_lfilter_to_the_last_bit(phi, channels):
+    """ar1_block is lfilter([1], [1, -phi]) with its state carried, cut anywhere: the same
+    numbers exactly (the slip, drift and wander of a run stay what they were)."""
+    rng = np.random.default_rng(channels)
+    x = rng.normal(size=(4000, channels)) * rng.uniform(1e-6, 1e3, size=channels)
+    z0 = rng.normal(size=channels)                     # a process already running
+    expect, zf = signal.lfilter([1.0], [1.0, -phi], x, axis=0, zi=z0[None, :].copy())
+    z = z0.copy()
+    cuts = [0, 1, 2, 17, 960, 961, 3000, 4000]
+    got = np.concatenate([ar1_block(phi, x[a:b], z) for a, b in zip(cuts, cuts[1:])])
+    assert np.array_equal(got, expect) and np.array_equal(z, zf[0])
+    # The recursion itself, from its definition: y[k] = x[k] + phi y[k-1].
+    assert np.array_equal(got[0], x[0] + z0)
+    assert np.array_equal(got[1:], x[1:] + phi * got[:-1])
+
+
+def test_a_first_order_state_of_the_wrong_shape_is_refused():
+    with pytest.raises(ValueError, match="do not match"):
+        ar1_block(0.5, np.zeros((10, 2)), np.zeros(3))
+    with pytest.raises(ValueError, match="do not match"):
+        ar1_block(0.5, np.zeros(10), np.zeros(1))

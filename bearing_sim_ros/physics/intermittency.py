@@ -47,6 +47,8 @@ import math
 
 import numpy as np
 
+from .filters import ar1_block
+
 __all__ = ["track_half_angle", "on_track_share", "drop_share", "BallContact", "LEVELS"]
 
 #: Steps of the drop between none and the full one.
@@ -150,11 +152,9 @@ class BallContact:
         rows = len(self.identities)
         if rows == 0:
             return np.empty((n, 0))
-        from scipy import signal  # lazily: only rigs with a wandering ball defect pay
         noise = self._rng.standard_normal((n, rows)) * self._gain
         # x[k+1] = phi x[k] + noise[k] on x = lambda - mu: lambda at samples 1 .. n.
-        dev, _ = signal.lfilter([1.0], [1.0, -self.phi], noise, axis=0,
-                                zi=(self.phi * (self.latitude - self.offset))[None, :])
+        dev = ar1_block(self.phi, noise, self.phi * (self.latitude - self.offset))
         lat = np.vstack([self.latitude[None, :], self.offset + dev])
         self.latitude = lat[-1].copy()
         return lat[:-1]

@@ -15,7 +15,7 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from .filters import sosfilt_block
+from .filters import ar1_block, sosfilt_block
 from .params import SensorParams
 
 __all__ = ["Accelerometer", "MountResonance", "Daq", "SensorChain", "Streams", "streams"]
@@ -82,7 +82,7 @@ class Accelerometer:
         else:
             self.bias = params.bias_mean + params.bias_stddev * rngs["bias"].standard_normal(
                 channels)
-        self._drift_state = np.zeros((1, channels))
+        self._drift_z = np.zeros(channels)     # phi x the last drift (ar1_block's state)
         self._set_drift_filter()
 
     def _set_drift_filter(self) -> None:
@@ -90,7 +90,7 @@ class Accelerometer:
         phi = math.exp(-1.0 / (self.sample_rate * p.dynamic_bias_correlation_time))
         # Stationary AR(1): x[k+1] = phi x[k] + sigma sqrt(1 - phi^2) w[k].
         self._drift_gain = p.dynamic_bias_stddev * math.sqrt(max(1.0 - phi * phi, 0.0))
-        self._drift_a = np.array([1.0, -phi])
+        self._drift_phi = phi
 
     def update(self, params: SensorParams) -> None:
         """Change noise, sensitivity or drift parameters in place (bias stays drawn)."""
@@ -110,11 +110,8 @@ class Accelerometer:
         p = self.params
         out = p.sensitivity * np.asarray(true_accel, dtype=np.float64) + self.bias
         if p.dynamic_bias_stddev > 0.0:
-            from scipy import signal  # lazily: only the rigs that filter pay
             w = self._rng["drift"].standard_normal(out.shape) * self._drift_gain
-            drift, self._drift_state = signal.lfilter([1.0], self._drift_a, w, axis=0,
-                                                      zi=self._drift_state)
-            out += drift
+            out += ar1_block(self._drift_phi, w, self._drift_z)
         if p.noise_stddev > 0.0:
             out += p.noise_stddev * self._rng["noise"].standard_normal(out.shape)
         return out
