@@ -86,18 +86,29 @@ class Decimator:
     """
 
     def __init__(self, sample_rate: int, out_rate: float, channels: int):
-        from scipy import signal  # lazily: only the rigs that filter pay
+        from ..physics.designs import designed
         factor = sample_rate / out_rate
         if abs(factor - round(factor)) > 1e-9 * factor or round(factor) < 1:
             raise ValueError(f"imu_rate = {out_rate!r}: must divide sampling.rate = "
                              f"{sample_rate} Hz into a whole decimation factor")
         self.factor = int(round(factor))
         self.out_rate = float(out_rate)
-        self.sos = signal.butter(8, 0.4 * out_rate, fs=sample_rate, output="sos")
+        # scipy's designs, kept on disk (designs.py): a node need not import scipy.signal.
+        args = (float(out_rate), float(sample_rate))
+
+        def lowpass():
+            from scipy import signal  # lazily: only a miss of the design cache pays
+            return signal.butter(8, 0.4 * out_rate, fs=sample_rate, output="sos")
+
+        def noise_gain():
+            from scipy import signal
+            impulse = signal.sosfilt(self.sos, np.r_[1.0, np.zeros(20 * self.factor + 2000)])
+            return [np.sum(impulse ** 2)]
+
+        self.sos = designed("imu_lowpass", args, lowpass, (4, 6)).copy()
         self.zi = np.zeros((self.sos.shape[0], 2, channels))
-        impulse = signal.sosfilt(self.sos, np.r_[1.0, np.zeros(20 * self.factor + 2000)])
         #: Variance gain for white noise through the filter (sum of h^2).
-        self.noise_gain = float(np.sum(impulse ** 2))
+        self.noise_gain = float(designed("imu_noise_gain", args, noise_gain, (1,))[0])
 
     def process(self, start: int, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(global sample indices kept, filtered values there) for samples from ``start``."""

@@ -15,6 +15,7 @@ from collections.abc import Mapping
 
 import numpy as np
 
+from .designs import designed
 from .filters import ar1_block, sosfilt_block
 from .params import SensorParams
 
@@ -144,23 +145,25 @@ class MountResonance:
 def _mount_sections(frequency: float, damping: float, fs: float) -> np.ndarray:
     """The mount resonance's second-order sections (read-only), designed once per
     process for each frequency (Hz), damping and rate (Hz): scipy's design is most of
-    a sensor chain's set-up, and every run of a dataset's machine shares it."""
-    from scipy import signal  # lazily: only the rigs that filter pay
-    w = 2 * fs * math.tan(math.pi * frequency / fs)      # prewarped
-    b, a = signal.bilinear([2 * damping * w, w * w], [1.0, 2 * damping * w, w * w], fs)
-    sos = signal.tf2sos(b, a)
-    sos.setflags(write=False)
-    return sos
+    a sensor chain's set-up, and every run of a dataset's machine shares it. Kept on
+    disk too (designs.py), so a new process need not import scipy.signal for it."""
+    def design():
+        from scipy import signal  # lazily: only a miss of the design cache pays
+        w = 2 * fs * math.tan(math.pi * frequency / fs)      # prewarped
+        b, a = signal.bilinear([2 * damping * w, w * w], [1.0, 2 * damping * w, w * w], fs)
+        return signal.tf2sos(b, a)
+    return designed("mount", (frequency, damping, fs), design, (1, 6))
 
 
 @functools.lru_cache(maxsize=16)
 def _antialias_sections(out_rate: float, factor: int) -> np.ndarray:
     """The DAQ's anti-alias filter (8th-order Butterworth at 0.4 x the output rate, Hz)
-    as read-only second-order sections, designed once per process and rate."""
-    from scipy import signal  # lazily: only the rigs that filter pay
-    sos = signal.butter(8, 0.4 * out_rate, fs=out_rate * factor, output="sos")
-    sos.setflags(write=False)
-    return sos
+    as read-only second-order sections, designed once per process and rate (and kept
+    on disk, designs.py)."""
+    def design():
+        from scipy import signal  # lazily: only a miss of the design cache pays
+        return signal.butter(8, 0.4 * out_rate, fs=out_rate * factor, output="sos")
+    return designed("antialias", (out_rate, factor), design, (4, 6))
 
 
 class Daq:
