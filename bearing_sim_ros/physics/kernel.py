@@ -117,32 +117,35 @@ def fresh_angles() -> np.ndarray:
 
 
 @inline_jit
-def _inverse_masses(p):
-    """1 / mass (1/kg) of the right journal, the disk and the left journal: what ``_rhs``
-    multiplies by."""
-    return np.array([1.0 / p[0], 1.0 / p[2], 1.0 / p[1]])
+def _scalars(p):
+    """What ``_rhs`` reads of the parameters, as one tuple of numbers, made once per call:
+    m_disk, k, c_bearing, c_disk, e, g, gamma, kb_left, kb_right, load_x, load_y, and
+    1 / mass (1/kg) of the right journal, the disk and the left journal (a
+    multiplication costs a fraction of a division). Numbers held so stay in registers
+    across the right-hand sides, where reading them from ``p`` again after every store
+    took some 4 % of the kernel's time; the arithmetic is the same."""
+    return (p[2], p[3], p[4], p[5], p[6], p[7], p[8], p[9], p[10], p[11], p[12],
+            1.0 / p[0], 1.0 / p[2], 1.0 / p[1])
 
 
 # _rhs, _set_drops and _breaks are inlined into advance: each call passed a dozen arrays
 # (several machine words each), and for _rhs, four times a step, that cost about a fifth
 # of the kernel's time; inlined, the numbers are the same to the last bit.
 @inline_jit
-def _rhs(y, c, s, u_left, u_right, cph, sph, w, alpha, p, nb, dy, force, inv):
+def _rhs(y, c, s, u_left, u_right, cph, sph, w, alpha, sc, nb, dy, force):
     """Time derivative of ``y`` into ``dy``; bearing forces (N) into ``force``.
 
-    ``inv`` holds 1 / mass (1/kg) of the right journal, the disk and the left
-    journal: a multiplication costs a fraction of a division, and the caller
-    works them out once per call."""
-    m_p = p[2]
-    k = p[3]
-    cb = p[4]
-    cp = p[5]
-    e = p[6]
-    g = p[7]
-    gamma = p[8]
+    ``sc`` holds the parameters as ``_scalars`` gives them, worked out once per call."""
+    m_p = sc[0]
+    k = sc[1]
+    cb = sc[2]
+    cp = sc[3]
+    e = sc[4]
+    g = sc[5]
+    gamma = sc[6]
     x_r, y_r, x_p, y_p, x_l, y_l = y[0], y[1], y[2], y[3], y[4], y[5]
-    fx_l, fy_l = _contact(x_l, y_l, c, s, gamma, p[9], u_left, nb)
-    fx_r, fy_r = _contact(x_r, y_r, c, s, gamma, p[10], u_right, nb)
+    fx_l, fy_l = _contact(x_l, y_l, c, s, gamma, sc[7], u_left, nb)
+    fx_r, fy_r = _contact(x_r, y_r, c, s, gamma, sc[8], u_right, nb)
     # Unbalance m_p e (w^2 cos phi + alpha sin phi, w^2 sin phi - alpha cos phi).
     radial = m_p * e * w * w
     tangential = m_p * e * alpha
@@ -150,13 +153,13 @@ def _rhs(y, c, s, u_left, u_right, cph, sph, w, alpha, p, nb, dy, force, inv):
     fu_y = radial * sph - tangential * cph
     for i in range(6):
         dy[i] = y[6 + i]
-    i_r = inv[0]
-    i_p = inv[1]
-    i_l = inv[2]
+    i_r = sc[11]
+    i_p = sc[12]
+    i_l = sc[13]
     dy[6] = (fx_r - cb * y[6] - k * (x_r - x_p)) * i_r
     dy[7] = (fy_r - cb * y[7] - k * (y_r - y_p)) * i_r - g
-    dy[8] = (fu_x + p[11] - cp * y[8] - k * (2.0 * x_p - x_r - x_l)) * i_p
-    dy[9] = (fu_y + p[12] - cp * y[9] - k * (2.0 * y_p - y_r - y_l)) * i_p - g
+    dy[8] = (fu_x + sc[9] - cp * y[8] - k * (2.0 * x_p - x_r - x_l)) * i_p
+    dy[9] = (fu_y + sc[10] - cp * y[9] - k * (2.0 * y_p - y_r - y_l)) * i_p - g
     dy[10] = (fx_l - cb * y[10] - k * (x_l - x_p)) * i_l
     dy[11] = (fy_l - cb * y[11] - k * (y_l - y_p)) * i_l - g
     force[0] = fx_l
@@ -430,7 +433,7 @@ def advance(y, angles, phase, fs, w, acc, wc, accc, p, nb, co, so, d_bearing, d_
         raise ValueError("angles: needs N_ANGLES entries")
     n = w.size
     h = 1.0 / fs
-    inv = _inverse_masses(p)
+    sc = _scalars(p)
     c = np.empty(nb)
     s = np.empty(nb)
     u_l = np.zeros(nb)
@@ -504,7 +507,7 @@ def advance(y, angles, phase, fs, w, acc, wc, accc, p, nb, co, so, d_bearing, d_
                 t0 = t_a + q * dt
                 cph, sph, ww = _trig_at(t0, phi0, cph0, sph0, w0, a0, phic0, cc0, sc0, wc0, ac0, co,
                                          so, c, s, nb)
-                _rhs(y, c, s, u_l, u_r, cph, sph, ww, a0, p, nb, k1, force, inv)
+                _rhs(y, c, s, u_l, u_r, cph, sph, ww, a0, sc, nb, k1, force)
                 if first:
                     # The sample row: state, acceleration and forces at the sample start.
                     row = out[j]
@@ -537,15 +540,15 @@ def advance(y, angles, phase, fs, w, acc, wc, accc, p, nb, co, so, d_bearing, d_
                                          wc0, ac0, co, so, c, s, nb)
                 for i in range(12):
                     tmp[i] = y[i] + 0.5 * dt * k1[i]
-                _rhs(tmp, c, s, u_l, u_r, cph, sph, ww, a0, p, nb, k2, force, inv)
+                _rhs(tmp, c, s, u_l, u_r, cph, sph, ww, a0, sc, nb, k2, force)
                 for i in range(12):
                     tmp[i] = y[i] + 0.5 * dt * k2[i]
-                _rhs(tmp, c, s, u_l, u_r, cph, sph, ww, a0, p, nb, k3, force, inv)
+                _rhs(tmp, c, s, u_l, u_r, cph, sph, ww, a0, sc, nb, k3, force)
                 cph, sph, ww = _trig_at(t0 + dt, phi0, cph0, sph0, w0, a0, phic0, cc0, sc0, wc0,
                                          ac0, co, so, c, s, nb)
                 for i in range(12):
                     tmp[i] = y[i] + dt * k3[i]
-                _rhs(tmp, c, s, u_l, u_r, cph, sph, ww, a0, p, nb, k4, force, inv)
+                _rhs(tmp, c, s, u_l, u_r, cph, sph, ww, a0, sc, nb, k4, force)
                 for i in range(12):
                     y[i] += dt / 6.0 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i])
                 steps += 1
@@ -590,5 +593,5 @@ def rhs_forces(y, phi, phic, w, alpha, p, nb, co, so, u_left, u_right):
                             math.cos(phic), math.sin(phic), 0.0, 0.0, co, so, c, s, nb)
     dy = np.empty(12)
     force = np.empty(4)
-    _rhs(y, c, s, u_left, u_right, cph, sph, ww, alpha, p, nb, dy, force, _inverse_masses(p))
+    _rhs(y, c, s, u_left, u_right, cph, sph, ww, alpha, _scalars(p), nb, dy, force)
     return dy, force
