@@ -160,6 +160,9 @@ def test_without_a_worker_count_the_cluster_has_one_worker_per_core():
 
 def test_an_unreachable_scheduler_is_an_engine_error_naming_it():
     import dask
+    # distributed's defaults first: a set() that makes the "distributed" section itself
+    # removes it on leaving, defaults and all, and every later cluster fails (KeyError).
+    import distributed  # noqa: F401
     with dask.config.set({"distributed.comm.timeouts.connect": "1s"}):
         with pytest.raises(EngineError, match=r"cannot reach the Dask scheduler at "
                                                r"'tcp://127.0.0.1:9'"):
