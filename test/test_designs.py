@@ -137,3 +137,16 @@ def test_the_file_names_every_argument_to_the_bit_and_the_versions(cache, monkey
     assert one != designs._file("mount", (3500.0, 0.05, 48000.0))
     with pytest.raises(TypeError, match="not a float or an int"):
         designs._file("mount", (True,))
+
+
+def test_the_cache_is_beside_the_package_or_in_the_users_cache_when_that_is_read_only(
+        tmp_path, monkeypatch):
+    monkeypatch.setattr(designs.os, "access", lambda path, mode: True)
+    assert designs.cache_dir() == ROOT / "bearing_sim_ros" / "physics" / "__pycache__" / \
+        "designs"
+    monkeypatch.setattr(designs.os, "access", lambda path, mode: False)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    assert designs.cache_dir() == tmp_path / "bearing_sim_ros" / "designs"
+    monkeypatch.delenv("XDG_CACHE_HOME")
+    monkeypatch.setenv("HOME", str(tmp_path / "home"))
+    assert designs.cache_dir() == tmp_path / "home" / ".cache" / "bearing_sim_ros" / "designs"
