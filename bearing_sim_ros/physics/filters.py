@@ -69,7 +69,6 @@ def sosfilt_block(sos: np.ndarray, x: np.ndarray, zi: np.ndarray) -> np.ndarray:
     return y
 
 
-
 @jit
 def _ar1(phi, x, z, y):
     n, channels = x.shape
