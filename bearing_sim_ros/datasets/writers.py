@@ -104,10 +104,7 @@ def write_atomically(path: Path, write) -> None:
         write(tmp)
         os.replace(tmp, path)
     except BaseException:
-        try:
-            tmp.unlink()
-        except FileNotFoundError:
-            pass
+        _remove(tmp)
         raise
 
 
@@ -129,11 +126,16 @@ def write_record(path, data: bytes) -> None:
     try:
         write_bytes(path, data)
     except BaseException:
-        try:
-            os.unlink(path)
-        except FileNotFoundError:
-            pass
+        _remove(path)
         raise
+
+
+def _remove(path) -> None:
+    """``path`` unlinked if it is there."""
+    try:
+        os.unlink(path)
+    except FileNotFoundError:
+        pass
 
 
 def _write_all(fd: int, data: bytes) -> None:
@@ -280,10 +282,7 @@ class NpzWriter:
             os.close(self.fd)
             self.fd = -1
         if not self._placed:
-            try:
-                os.unlink(self.tmp)
-            except FileNotFoundError:
-                pass
+            _remove(self.tmp)
 
 
 def _pwrite_all(fd: int, data: bytes, offset: int) -> None:

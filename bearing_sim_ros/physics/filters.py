@@ -89,7 +89,7 @@ def ar1_block(phi: float, x: np.ndarray, z: np.ndarray) -> np.ndarray:
     ``z = 0.0 x - (-phi) y``, and the terms in 0.0 and 1.0 change no nonzero number
     (test_filters compares the two). The rig's Gauss-Markov processes (cage slip,
     sensor drift, a ball spall's wander) run on it: a block of 3,840 samples then
-    costs a few microseconds instead of lfilter's 30, and a run never imports
+    costs some 10 us instead of lfilter's 30, and a run never imports
     ``scipy.signal`` (some 0.9 s) for them.
 
     Args:
