@@ -100,7 +100,8 @@ def _open_recorder(path, cfg, source, node="/bearing_sim", start_sample=0, scena
 
 
 class _NotRecording(Exception):
-    """Stands for RecorderError where nothing records (the recorder stays unimported)."""
+    """Stands for RecorderError where nothing records (the recorder stays unimported), and
+    for RerunError where nothing views."""
 
 
 def cmd_simulate(args) -> int:
@@ -176,6 +177,10 @@ def _run_blocks(args, cfg, rig, n_blocks, sink, viewers, spool) -> None:
     else:
         RecorderError = _NotRecording
 
+    if viewers:
+        from .io.rerun_sink import RerunError as ViewerGone
+    else:
+        ViewerGone = _NotRecording
     session = rig.session
     n = cfg.sampling.block_size
     need_messages = sink is not None        # the viewers and the spool read the block itself
@@ -188,9 +193,15 @@ def _run_blocks(args, cfg, rig, n_blocks, sink, viewers, spool) -> None:
                 block, messages = rig.step(messages=need_messages)
                 if sink is not None:
                     sink.write(block, messages)
-                for v in viewers:
-                    v.set_truth(session.ground_truth())
-                    v.write(block, messages)
+                for v in list(viewers):
+                    try:
+                        v.set_truth(session.ground_truth())
+                        v.write(block, messages)
+                    except ViewerGone as exc:       # a view: the run goes on without it
+                        print(f"rerun: {exc}; the simulation goes on without it",
+                              file=sys.stderr)
+                        viewers.remove(v)
+                        v.close()
                 if spool is not None:
                     spool.append({**block.channels, "t": block.t})
                 bar.update(block.n)
@@ -271,8 +282,10 @@ def _open_rerun(args, cfg):
 def _serve_until_interrupted(viewers) -> None:
     print("rerun: simulation done; still serving, Ctrl-C to stop", file=sys.stderr)
     try:
-        while True:
+        while not any(v.server_died for v in viewers):
             time.sleep(0.5)
+        print(f"rerun: {next(v.server_died for v in viewers if v.server_died)}",
+              file=sys.stderr)
     except KeyboardInterrupt:
         pass
     finally:

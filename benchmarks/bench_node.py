@@ -94,6 +94,10 @@ def main() -> None:
     parser.add_argument("--threads", action="store_true",
                         help="also print the node's CPU per thread (pacing, record-writer, "
                              "rerun-writer, DDS and rerun SDK threads...)")
+    parser.add_argument("--viewer", action="store_true",
+                        help="with rerun serving (--full): connect a viewer (a rerun gRPC "
+                             "client) after the warm-up, and check the server still serves "
+                             "at the end")
     parser.add_argument("--markers", action="store_true",
                         help="also measure with markers:=true and print the markers' cost")
     parser.add_argument("node_args", nargs="*")
@@ -280,6 +284,39 @@ def rigs(args) -> None:
           "with 0 lost blocks")
 
 
+def start_viewer(node_args):
+    """A viewer on the served stream (``rerun download`` subscribes as a viewer does), or
+    None where the node does not serve."""
+    import tempfile
+
+    port = next((a.split(":=")[1] for a in node_args if a.startswith("rerun_port:=")), None)
+    if "rerun:=serve" not in node_args or port is None:
+        return None
+    from bearing_sim_ros.io.rerun_server import rerun_cli
+
+    out = tempfile.TemporaryDirectory()
+    proc = subprocess.Popen([rerun_cli(), "download", f"rerun+http://127.0.0.1:{port}/proxy",
+                             "-o", out.name], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    return proc, out, int(port)
+
+
+def stop_viewer(viewer) -> str:
+    """Whether the viewer was still receiving at the end, and how much it received."""
+    import socket
+
+    proc, out, port = viewer
+    with socket.socket() as s:
+        serving = s.connect_ex(("127.0.0.1", port)) == 0
+    alive = proc.poll() is None
+    proc.terminate()
+    proc.wait(timeout=10)
+    size = sum(f.stat().st_size for f in Path(out.name).iterdir())
+    out.cleanup()
+    return (f"connected through the window: {'yes' if alive and serving else 'NO'}, server "
+            f"{'serving' if serving else 'GONE'}, {size / 1e6:.1f} MB received")
+
+
 def measure(args, node_args, tree: Path | None = None) -> float:
     """Run the node once with ``node_args`` (from ``tree``'s code if given); return CPU %."""
     exe = Path(sys.executable).parent / "bearing_sim_node"
@@ -314,12 +351,15 @@ def measure(args, node_args, tree: Path | None = None) -> float:
             rclpy.spin_once(node, timeout_sec=0.05)
         first = len(arrivals)
         diag0 = len(diags)
+        viewer = start_viewer(node_args) if getattr(args, "viewer", False) else None
         cpu0, wall0 = cpu_seconds(proc.pid), time.monotonic()
         threads0 = thread_cpu(proc.pid) if getattr(args, "threads", False) else {}
         end = wall0 + args.seconds
         while time.monotonic() < end:
             rclpy.spin_once(node, timeout_sec=0.05)
         cpu1, wall1 = cpu_seconds(proc.pid), time.monotonic()
+        if viewer is not None:
+            viewer_report = stop_viewer(viewer)
         threads1 = thread_cpu(proc.pid) if threads0 else {}
         last = len(arrivals)
         deadline = time.monotonic() + 1.5
@@ -359,6 +399,8 @@ def measure(args, node_args, tree: Path | None = None) -> float:
             during = int(d["overruns"]) - int(diags[diag0 - 1]["overruns"])
             print(f"  overruns             : {during} in the measured {args.seconds:g} s, "
                   f"{int(d['overruns']) - during} from start-up through the warm-up")
+    if viewer is not None:
+        print(f"  viewer               : {viewer_report}")
     if threads1:
         span = wall1 - wall0
         share = {k: 100 * (v - threads0.get(k, 0.0)) / span for k, v in threads1.items()}

@@ -378,3 +378,53 @@ def test_an_unexpected_error_while_stepping_stops_streaming_counted_and_a_change
     after = next(b for b in blocks if b.seq == gaps[0][1])
     assert after.dropped == 1 and blocks[0].dropped == 0
     assert seqs[0] == 0
+
+
+def test_a_publish_that_meets_the_shutdown_is_no_error(capfd):
+    """The context can go down between step()'s check and a publish: the rest of that block
+    is not sent, with no error line (it once logged 'publishing left/accel failed'), and
+    the sinks still get it, since some of it went out."""
+    import rclpy
+    from rclpy.context import Context
+
+    from bearing_sim_ros.ros.node import BearingSimNode
+    from rig_harness import overrides_from
+
+    ctx = Context()
+    rclpy.init(context=ctx)
+    rig = BearingSimNode(context=ctx, parameter_overrides=overrides_from())   # not spun
+    try:
+        assert rig.step() is not None
+        topic = next(t for t in rig._pubs if t.endswith("left/accel"))
+        real = rig._pubs[topic]
+
+        class Racing:
+            calls = 0
+
+            def publish(self, data):
+                Racing.calls += 1
+                rclpy.try_shutdown(context=ctx)     # down after step() looked
+                real.publish(data)
+
+        class Sink:                                 # stands for the recorder
+            blocks = []
+
+            def write(self, block, out):
+                Sink.blocks.append(block.seq)
+
+            def close(self):
+                pass
+
+        rig._pubs[topic] = Racing()
+        rig.sinks.append(Sink())
+        capfd.readouterr()
+        assert rig.step() is None
+        assert Racing.calls == 1
+        assert Sink.blocks == [1]           # part of it went out: the recording has it
+        err = capfd.readouterr()
+        assert "ERROR" not in err.out + err.err and "failed" not in err.out + err.err, err
+        assert rig.dropped == 0
+    finally:
+        rig.close()
+        rig.destroy_node()
+        rclpy.try_shutdown(context=ctx)

@@ -33,11 +33,7 @@ import functools
 import logging
 import math
 import os
-import shutil
 import socket
-import subprocess
-import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -46,6 +42,7 @@ from .. import analysis
 from ..physics.kinematics import characteristic_frequencies
 from ..rig_params import RERUN_MODES
 from .messages import Decimator
+from .rerun_server import RerunServer, ServerError, rerun_cli  # noqa: F401 - rerun_cli re-exported
 
 __all__ = ["RerunSink", "RerunError", "MODES", "ENTITIES"]
 
@@ -54,7 +51,12 @@ log = logging.getLogger("bearing_sim_ros.rerun")
 MODES = RERUN_MODES
 BEARINGS = ("left", "right")
 TIMELINE = "sim_time"
-SERVER_NICE = 10      # the served viewer buffer runs below the rig's priority
+# The SDK's own log lines for a connection that broke: the sink reports that itself, once,
+# in words (RerunError), so rerun's repeated ERROR lines stay out of the rig's log unless
+# the user set RUST_LOG. Read when rerun is first imported.
+# rerun reads it once, when first imported: this module is imported before rerun is.
+QUIET_RUST_LOG = "warn,re_grpc_client=off,re_sdk::recording_stream=off"
+os.environ.setdefault("RUST_LOG", QUIET_RUST_LOG)
 
 # entity -> (channel, display scale, unit)
 SIGNALS = {
@@ -85,28 +87,6 @@ def _offsets(rows: int, width: int) -> np.ndarray:
 
 class RerunError(RuntimeError):
     """The sink could not be set up (bad mode, target or port)."""
-
-
-def _port_free(port: int) -> bool:
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
-        s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-        try:
-            s.bind(("127.0.0.1", port))
-        except OSError:
-            return False
-    return True
-
-
-def _wait_listening(port: int, proc, timeout: float = 20.0) -> None:
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if proc.poll() is not None:
-            raise RerunError(f"the rerun server exited with status {proc.returncode}")
-        with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
-            if s.connect_ex(("127.0.0.1", port)) == 0:
-                return
-        time.sleep(0.05)
-    raise RerunError(f"the rerun server did not listen on 127.0.0.1:{port} within {timeout:g} s")
 
 
 def check_target(url: str, allow_remote: bool = False) -> str:
@@ -161,46 +141,6 @@ def _check_reachable(url: str, timeout: float = 1.0) -> None:
                          f"`rerun --port {port}` or use rerun serve") from None
 
 
-def _die_with_parent() -> None:
-    """In the child: get SIGTERM when the rig's process dies, however it dies (Linux).
-
-    And yield the CPU to the rig: the server only buffers for viewers, while the
-    rig's pacing thread has a deadline every block.
-    """
-    try:
-        os.nice(SERVER_NICE)
-    except OSError:
-        pass
-    try:
-        import ctypes
-        import signal as _signal
-        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, _signal.SIGTERM)  # PR_SET_PDEATHSIG
-    except (OSError, AttributeError):
-        pass
-
-
-def rerun_cli() -> str | None:
-    """Path of the ``rerun`` binary that ships with rerun-sdk.
-
-    The binary itself, not the ``bin/rerun`` Python wrapper: the wrapper runs
-    the binary as a child of its own, which terminate() and the parent-death
-    signal would not reach.
-    """
-    import os
-
-    if os.environ.get("RERUN_CLI_PATH"):
-        return os.environ["RERUN_CLI_PATH"]
-    try:
-        import rerun_cli
-        binary = Path(rerun_cli.__file__).parent / "rerun"
-        if binary.exists():
-            return str(binary)
-    except ImportError:
-        pass
-    beside = Path(sys.executable).parent / "rerun"
-    return str(beside) if beside.exists() else shutil.which("rerun")
-
-
 class RerunSink:
     """Logs the rig to rerun.
 
@@ -248,9 +188,11 @@ class RerunSink:
         self.fs = config.sampling.rate
         self.decimation = int(decimation)
         self.batch = max(1, int(batch))
-        self._server = None
+        self._server: RerunServer | None = None
         self.url = ""
+        self.web_url = ""
         self.path = ""
+        self._broken = ""           # why a connected viewer is known to be gone
         self.rec = rr.RecordingStream(application_id, recording_id=recording_id)
         blueprint = self.blueprint(rrb)
         if mode == "save":
@@ -267,7 +209,11 @@ class RerunSink:
             self.rec.connect_grpc(self.url, default_blueprint=blueprint)
         else:
             self._start_server(port, web_port, memory_limit)
-            self.rec.connect_grpc(self.url, default_blueprint=blueprint)
+            try:
+                self.rec.connect_grpc(self.url, default_blueprint=blueprint)
+            except Exception:
+                self._server.stop()
+                raise
         self._setup_static()
         # One filter over all signals stacked side by side: one call per block, not eight.
         self._channels = [ch for ch, _, _ in SIGNALS.values()]
@@ -293,26 +239,11 @@ class RerunSink:
     # -- set-up -------------------------------------------------------------------------
 
     def _start_server(self, port: int, web_port: int, memory_limit: str) -> None:
-        exe = rerun_cli()
-        if exe is None:
-            raise RerunError("the rerun executable (from rerun-sdk) was not found")
-        for p in (port, web_port):
-            if p and not _port_free(p):
-                raise RerunError(f"port {p} on 127.0.0.1 is in use (rerun_port / "
-                                 "rerun_web_port)")
-        cmd = [exe, "--bind", "127.0.0.1", "--port", str(port), "--server-memory-limit",
-               memory_limit]
-        cmd += ["--serve-web", "--web-viewer-port", str(web_port)] if web_port else \
-            ["--serve-grpc"]
-        # Its own session: a Ctrl-C at the terminal must not kill the server before the
-        # sink has flushed into it; close() stops it.
-        self._server = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                                        stderr=subprocess.DEVNULL, start_new_session=True,
-                                        preexec_fn=_die_with_parent)
-        _wait_listening(port, self._server)
-        self.url = f"rerun+http://127.0.0.1:{port}/proxy"
-        self.web_url = (f"http://127.0.0.1:{web_port}/?url=rerun%2Bhttp://127.0.0.1:{port}/proxy"
-                        if web_port else "")
+        try:
+            self._server = RerunServer(port, web_port, memory_limit)
+        except ServerError as exc:
+            raise RerunError(str(exc)) from None
+        self.url, self.web_url = self._server.url, self._server.web_url
 
     def blueprint(self, rrb):
         """Dashboard layout: signals, orbits and bearing, spectrum, speed, events."""
@@ -390,8 +321,19 @@ class RerunSink:
 
     # -- data ---------------------------------------------------------------------------
 
+    @property
+    def server_died(self) -> str:
+        """Why the served server went away on its own ("" while it serves, or not serving)."""
+        return self._server.died if self._server is not None else ""
+
     def write(self, block, messages=None) -> None:
-        """Take one block (messages unused: the sink reads the block itself)."""
+        """Take one block (messages unused: the sink reads the block itself).
+
+        Raises RerunError once the served server has gone, or a connected viewer
+        has gone (checked about once a second of simulated time).
+        """
+        if self.server_died:
+            raise RerunError(self.server_died)
         ch = block.channels
         stacked = np.concatenate([ch[c] for c in self._channels], axis=1)
         if self._decimator is not None:
@@ -416,9 +358,21 @@ class RerunSink:
             self.rec.set_time(TIMELINE, duration=t_end)
             self._log_orbits()
             self._log_bearing(block)
-        if end // spectrum > block.start // spectrum and self._spectrum_filled >= self.fs:
-            self.rec.set_time(TIMELINE, duration=t_end)
-            self._log_spectrum(float(ch["shaft/speed"][-1]))
+        if end // spectrum > block.start // spectrum:
+            if self._spectrum_filled >= self.fs:
+                self.rec.set_time(TIMELINE, duration=t_end)
+                self._log_spectrum(float(ch["shaft/speed"][-1]))
+            if self.mode == "connect":
+                self._check_connection()
+
+    def _check_connection(self) -> None:
+        # The SDK drops a broken connection's data without a word to Python; a flush is
+        # where it tells, so one a second finds a viewer that went away.
+        try:
+            self.rec.flush(timeout_sec=1.0)
+        except RuntimeError as exc:
+            self._broken = f"the rerun viewer at {self.url} went away ({exc})"
+            raise RerunError(self._broken) from None
 
     def _ring_spectrum(self, x: np.ndarray) -> None:
         n, size = x.size, self._spectrum_buf.size
@@ -563,13 +517,10 @@ class RerunSink:
     def close(self) -> None:
         """Send what is buffered, finish the file or connection, stop a served server."""
         try:
-            self.flush(timeout=2.0)
+            if not (self.server_died or self._broken):        # else nothing to flush into
+                self.flush(timeout=2.0)
             self.rec.disconnect()
         finally:
             if self._server is not None:
-                self._server.terminate()
-                try:
-                    self._server.wait(timeout=5)
-                except subprocess.TimeoutExpired:
-                    self._server.kill()
+                self._server.stop()
                 self._server = None

@@ -44,6 +44,7 @@ from ..rig import Rig
 from ..simulation import IntegratorError, SpeedCommandError
 from .convert import MSG_CLASSES, to_msg
 from .dashboard import Dashboard
+from .lifecycle import context_down
 
 __all__ = ["RigNodeCore", "PUBLISHER_QOS", "check_params_files"]
 
@@ -383,16 +384,23 @@ class RigNodeCore:
         except Exception:
             self.dropped += 1     # simulated, never published: the next preamble counts it
             raise
-        failed = False
+        failed = down = False
         for msg in out:
-            if not self.context.ok():       # shutting down mid-block: nothing to report
-                return None
+            # Shutting down mid-block: nothing more goes out live, and nothing to report;
+            # the recording still gets the block, since some of it may have gone out.
+            if not self.context.ok():
+                down = True
+                break
             pub = self._pubs.get(msg.topic)
             if pub is None:
                 continue
             try:
                 pub.publish(msg.cdr)        # serialized once, shared with the recorder
             except Exception as exc:  # noqa: BLE001 - a failed publish must not stop the rig
+                if context_down(self):      # it went down since the check above: no error
+                    self.get_logger().debug(f"publishing {msg.topic}: shutting down")
+                    down = True
+                    break
                 failed = True
                 self.get_logger().error(f"publishing {msg.topic} failed: {exc}")
         if failed:
@@ -403,8 +411,12 @@ class RigNodeCore:
                     sink.set_truth(truth)
                 sink.write(block, out)
             except Exception as exc:  # noqa: BLE001
-                self.get_logger().error(f"{type(sink).__name__} failed and was closed: {exc}; "
-                                        "the rig keeps streaming")
+                if sink is self.viewer:     # the dashboard is a view: losing it is no error
+                    self.get_logger().warning(f"rerun {self.dashboard.mode} stopped: {exc}; "
+                                              "the rig keeps streaming without it")
+                else:
+                    self.get_logger().error(f"{type(sink).__name__} failed and was closed: "
+                                            f"{exc}; the rig keeps streaming")
                 self.sinks.remove(sink)
                 if sink is self.recording:
                     self.recording = None
@@ -415,6 +427,8 @@ class RigNodeCore:
                     sink.close()
                 except Exception:  # noqa: BLE001
                     pass
+        if down:
+            return None
         self.blocks_published += 1
         if self.real_time_factor > 0:
             late = self._wall() - self._due_wall(block.start + block.n)
@@ -695,7 +709,11 @@ class RigNodeCore:
             "rerun_writer_waits": getattr(self.viewer, "waits", 0),
         }
         out = messages.diagnostics(hw, sim, [(level, f"{hw}: rig", text, values)])
-        self._pubs["/diagnostics"].publish(to_msg(out))
+        try:
+            self._pubs["/diagnostics"].publish(to_msg(out))
+        except Exception:  # noqa: BLE001
+            if not context_down(self):
+                raise
 
     def latency_periods(self) -> tuple[float, float]:
         """(p50, p99) block latency in block periods."""

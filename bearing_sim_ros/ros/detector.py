@@ -29,7 +29,7 @@ from ..io import messages
 from ..io.blocks import BlockFormatError, decode_cdr
 from ..physics.kinematics import Frequencies, frequency_ratios
 from .convert import diagnostic_values, to_msg
-from .lifecycle import spin_until_shutdown
+from .lifecycle import construct, context_down, finished, init, spin_until_shutdown
 
 __all__ = ["EnvelopeDetectorNode", "main"]
 
@@ -191,23 +191,32 @@ class EnvelopeDetectorNode(Node):
         out = messages.diagnostics(self.rig, verdict.t_end, [
             (level, f"{self.get_name()}: {bearing} bearing",
              f"{LABEL[verdict.kind]} (confidence {verdict.confidence:.2f})", values)])
-        self.pub.publish(to_msg(out))
+        try:
+            self.pub.publish(to_msg(out))
+        except Exception:  # noqa: BLE001
+            if not context_down(self):
+                raise
 
 
 def main(args=None) -> int:
     """Console script ``envelope_detector``."""
     try:
-        rclpy.init(args=args)
-        node = EnvelopeDetectorNode()
+        init("envelope_detector", args)
+        node = construct(EnvelopeDetectorNode)
     except (ValueError, TypeError) as exc:
         print(f"envelope_detector: error: {exc}", file=sys.stderr)
         rclpy.try_shutdown()
         return 2
+    if node is None:                  # stopped while starting
+        rclpy.try_shutdown()
+        finished()
+        return 0
     try:
         spin_until_shutdown(node)
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
+        finished()
     return 0
 
 

@@ -1,14 +1,104 @@
-"""Process lifecycle shared by the package's nodes."""
+"""Process lifecycle shared by the package's executables: start, spin, stop cleanly.
+
+*Signals.* A rig under ``ros2 launch`` gets two SIGINTs for one Ctrl-C (one
+from the terminal's process group, one forwarded by launch), and users press
+Ctrl-C twice when a program seems slow to stop. Python's default handler
+raises KeyboardInterrupt wherever the main thread happens to be, so a second
+signal used to land in the clean-up (a recording's finalisation, the node's
+destruction) with a traceback and exit code 130.
+
+So :func:`init` installs, before ``rclpy.init``, a handler for SIGINT and
+SIGTERM that counts the signal and, from the second on, says once that the
+clean-up is under way. rclpy's own handler, installed on top of it and chaining
+to it, shuts the context down at the first signal, which ends a loop that
+polls ``rclpy.ok()``. While :func:`spin_until_shutdown` spins, the first signal
+also raises KeyboardInterrupt there, as Python's own handler would (the
+executor's wake-up on a shut-down context was seen to miss now and then), and
+the spin's caller catches it. Every other signal, and every signal outside the
+spin, raises nothing, so the clean-up always runs to its end and the process
+exits 0. Once it is done,
+:func:`finished` ignores the two signals outright: Python gives every handler
+back to the default as the interpreter winds down, and a SIGINT in those last
+milliseconds would otherwise end the process with -2. SIGKILL (and Ctrl-\\)
+still end a process that would not stop. A SIGINT that was ignored when the
+process started (a ``&`` job of a non-interactive shell) stays ignored.
+"""
 
 from __future__ import annotations
+
+import signal
+import sys
 
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
-__all__ = ["spin_until_shutdown", "serve", "RCLError"]
+__all__ = ["init", "finished", "construct", "spin_until_shutdown", "serve", "RCLError",
+           "ShutdownSignals", "context_down"]
 
 RCLError = _rclpy.RCLError
+
+
+class ShutdownSignals:
+    """The SIGINT and SIGTERM handler of the executables: counts, never raises."""
+
+    def __init__(self, name: str):
+        self.name = name
+        self.count = 0
+        self.interrupt_spin = False     # raise KeyboardInterrupt at the next signal
+
+    def __call__(self, signum, frame) -> None:
+        self.count += 1
+        if self.interrupt_spin:
+            self.interrupt_spin = False
+            raise KeyboardInterrupt
+        if self.count == 2:
+            print(f"{self.name}: shutting down (sinks and recordings are being finalised); "
+                  "further signals are absorbed", file=sys.stderr, flush=True)
+
+    def install(self) -> "ShutdownSignals":
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            if signal.getsignal(sig) is not signal.SIG_IGN:
+                signal.signal(sig, self)
+        return self
+
+
+def finished() -> None:
+    """The clean-up is done: ignore SIGINT and SIGTERM from here to the process's exit
+    (where :func:`init` handles them; a SIGINT ignored at start stays ignored)."""
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        if isinstance(signal.getsignal(sig), ShutdownSignals):
+            signal.signal(sig, signal.SIG_IGN)
+
+
+def init(name: str, args=None) -> ShutdownSignals:
+    """``rclpy.init(args=args)`` with the signal handling above; returns the handler."""
+    handler = ShutdownSignals(name).install()
+    rclpy.init(args=args)
+    return handler
+
+
+def construct(factory, *args, **kwargs):
+    """``factory(*args, **kwargs)``, or None if a signal shut the context down meanwhile.
+
+    A node being built when Ctrl-C comes fails in whatever it creates next
+    (RCLError, "context is invalid"); that is a shutdown during start-up, not a
+    failure. The caller then shuts down and exits 0.
+    """
+    try:
+        return factory(*args, **kwargs)
+    except Exception:
+        if rclpy.ok():
+            raise
+        return None
+
+
+def context_down(node) -> bool:
+    """Whether ``node``'s context is shutting down (a failed publish is then no error)."""
+    try:
+        return not node.context.ok()
+    except Exception:  # noqa: BLE001 - a context already destroyed is down too
+        return True
 
 
 def spin_until_shutdown(node) -> None:
@@ -18,13 +108,20 @@ def spin_until_shutdown(node) -> None:
     ``RCLError`` ("context is not valid") rather than ExternalShutdownException;
     once the context is down that is a shutdown, not a failure.
     """
+    handler = signal.getsignal(signal.SIGINT)
+    handler = handler if isinstance(handler, ShutdownSignals) else None
     try:
+        if handler is not None:
+            handler.interrupt_spin = handler.count == 0
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except RCLError:
         if rclpy.ok():
             raise
+    finally:
+        if handler is not None:
+            handler.interrupt_spin = False
 
 
 def serve(node) -> int:
@@ -32,7 +129,10 @@ def serve(node) -> int:
     try:
         spin_until_shutdown(node)
     finally:
-        node.close()
-        node.destroy_node()
-        rclpy.try_shutdown()
+        try:
+            node.close()
+            node.destroy_node()
+            rclpy.try_shutdown()
+        finally:
+            finished()
     return 0

@@ -39,7 +39,7 @@ from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackRet
 from ..config import Config, ConfigError, from_flat
 from ..physics.params import ParameterError
 from .core import PUBLISHER_QOS, RigNodeCore, check_params_files
-from .lifecycle import serve
+from .lifecycle import construct, finished, init, serve
 from .parameters import declare_all
 
 __all__ = ["BearingSimLifecycleNode", "main"]
@@ -165,11 +165,15 @@ def main(args=None) -> int:
     except (ParameterError, ConfigError) as exc:
         problem = str(exc)          # configure fails with it; the node still comes up
     try:
-        rclpy.init(args=args)
+        init("bearing_sim", args)
     except Exception as exc:  # noqa: BLE001 - e.g. a malformed --params-file
         print(f"bearing_sim: error: {problem or exc}", file=sys.stderr)
         return 2
-    node = BearingSimLifecycleNode(config_error=problem)
+    node = construct(BearingSimLifecycleNode, config_error=problem)
+    if node is None:                  # stopped while starting
+        rclpy.try_shutdown()
+        finished()
+        return 0
     return serve(node)
 
 

@@ -18,7 +18,7 @@ from rclpy.node import Node
 from ..config import ConfigError, Config, from_flat
 from ..physics.params import ParameterError
 from .core import PUBLISHER_QOS, RigNodeCore, check_params_files
-from .lifecycle import serve
+from .lifecycle import construct, finished, init, serve
 from .parameters import declare_all
 
 __all__ = ["BearingSimNode", "main", "PUBLISHER_QOS"]
@@ -63,16 +63,20 @@ def main(args=None) -> int:
         print(f"bearing_sim: error: {exc}", file=sys.stderr)
         return 2
     try:
-        rclpy.init(args=args)
+        init("bearing_sim", args)
     except Exception as exc:  # noqa: BLE001 - e.g. a malformed --params-file
         print(f"bearing_sim: error: {exc}", file=sys.stderr)
         return 2
     try:
-        node = BearingSimNode()
+        node = construct(BearingSimNode)
     except (ParameterError, ConfigError, ValueError) as exc:
         print(f"bearing_sim: error: {exc}", file=sys.stderr)
         rclpy.try_shutdown()
         return 2
+    if node is None:                  # stopped while starting
+        rclpy.try_shutdown()
+        finished()
+        return 0
     return serve(node)
 
 

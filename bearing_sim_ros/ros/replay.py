@@ -24,6 +24,7 @@ from rosgraph_msgs.msg import Clock
 from ..io.bag import BagError, Pacer, open_bag
 from ..io.ros_types import TRANSIENT_LOCAL_TOPICS
 from .convert import MSG_CLASSES
+from .lifecycle import construct, context_down, finished, init
 
 __all__ = ["main", "Replayer"]
 
@@ -90,14 +91,19 @@ class Replayer(Node):
                 if wait <= 0:
                     break
                 time.sleep(min(wait, 0.05))
-            if self._clock_pub is not None and on_time and m.log_time != last_clock:
-                msg = Clock()
-                msg.clock.sec, msg.clock.nanosec = divmod(m.log_time, 1_000_000_000)
-                self._clock_pub.publish(msg)
-                last_clock = m.log_time
-            pub = self._publisher(m.topic, m.type)
-            if pub:
-                pub.publish(m.data)
+            try:
+                if self._clock_pub is not None and on_time and m.log_time != last_clock:
+                    msg = Clock()
+                    msg.clock.sec, msg.clock.nanosec = divmod(m.log_time, 1_000_000_000)
+                    self._clock_pub.publish(msg)
+                    last_clock = m.log_time
+                pub = self._publisher(m.topic, m.type)
+                if pub:
+                    pub.publish(m.data)
+            except Exception:  # noqa: BLE001 - the context went down between ok() and here
+                if context_down(self):
+                    return False
+                raise
                 self.published += 1
         return True
 
@@ -130,8 +136,12 @@ def main(args=None) -> int:
     if warning:
         print(f"bag_replay: warning: the recording was cut: {warning}; replaying what is "
               "intact", file=sys.stderr)
-    rclpy.init(args=["bag_replay", *ros_args])
-    node = Replayer(bag, rate=opts.rate, clock=opts.clock, topics=opts.topics)
+    init("bag_replay", ["bag_replay", *ros_args])
+    node = construct(Replayer, bag, rate=opts.rate, clock=opts.clock, topics=opts.topics)
+    if node is None:                  # stopped while starting
+        rclpy.try_shutdown()
+        finished()
+        return 0
     code = 0
     try:
         time.sleep(max(opts.delay, 0.0))
@@ -154,6 +164,7 @@ def main(args=None) -> int:
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
+        finished()
     return code
 
 

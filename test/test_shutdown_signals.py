@@ -1,0 +1,140 @@
+"""Ctrl-C twice, or Ctrl-C under ``ros2 launch`` (which forwards a second SIGINT), at any
+moment: every executable finishes its clean-up and exits 0, with no traceback, and a
+recording it was making is finalised with every block the rig published.
+
+The executables are started as a user's shell starts them, with SIGINT at its default
+disposition (``rig_harness.default_sigint``). The patterns of one executable run at
+once, in namespaces of their own, so the whole file costs a few starts.
+"""
+
+import signal
+import subprocess
+import threading
+import time
+
+import pytest
+from lifecycle_msgs.msg import Transition
+from std_msgs.msg import Float64MultiArray
+
+from bearing_sim_ros import cli
+from bearing_sim_ros.io.bag import open_bag
+from bearing_sim_ros.io.blocks import decode
+
+from bag_helpers import rosbags_messages
+from rig_harness import DEEP, PAPER, probe_node, start_node
+from timing import bound
+
+pytestmark = pytest.mark.ros
+
+#: (first signal, second signal, seconds between them)
+PATTERNS = {
+    "SIGINT x2, 2 ms": (signal.SIGINT, signal.SIGINT, 0.002),
+    "SIGINT x2, 10 ms": (signal.SIGINT, signal.SIGINT, 0.010),
+    "SIGINT x2, 30 ms": (signal.SIGINT, signal.SIGINT, 0.030),
+    "SIGINT x2, 100 ms": (signal.SIGINT, signal.SIGINT, 0.100),
+    "SIGINT then SIGTERM": (signal.SIGINT, signal.SIGTERM, 0.010),
+}
+
+
+def signal_all(procs):
+    """Send each process its pattern, all at once (a thread each, so the gaps hold)."""
+    def send(proc, first, second, gap):
+        proc.send_signal(first)
+        time.sleep(gap)
+        if proc.poll() is None:
+            proc.send_signal(second)
+
+    threads = [threading.Thread(target=send, args=(procs[name], *PATTERNS[name]))
+               for name in PATTERNS]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    results = {}
+    for name, proc in procs.items():
+        try:
+            out, _ = proc.communicate(timeout=bound(60))
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            out, _ = proc.communicate()
+            out += "\n(did not exit: killed)"
+        results[name] = (proc.returncode, out)
+    return results
+
+
+def assert_clean(results):
+    bad = {name: (code, out) for name, (code, out) in results.items()
+           if code != 0 or "Traceback" in out or "KeyboardInterrupt" in out or
+           "[ERROR]" in out}
+    assert not bad, bad
+
+
+def stop_all(procs):
+    for proc in procs.values():
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+
+
+@pytest.mark.parametrize("executable", ["bearing_sim_node", "bearing_sim_lifecycle_node"])
+def test_a_recording_rig_stops_cleanly_on_two_signals_at_any_gap(tmp_path, executable):
+    from test_lifecycle import Services
+
+    with probe_node() as (node, spin):
+        seen = {name: [] for name in PATTERNS}
+        procs, bags = {}, {}
+        for k, name in enumerate(PATTERNS):
+            ns = f"/stop{k}"
+            bags[name] = tmp_path / f"bag{k}"
+            node.create_subscription(Float64MultiArray, f"{ns}/bearing_sim/right/accel",
+                                     lambda m, n=name: seen[n].append(decode(m).seq), DEEP)
+            procs[name] = start_node("--params-file", str(PAPER), "-r", f"__ns:={ns}", "-p",
+                                     f"record_path:={bags[name]}", executable=executable)
+        try:
+            if executable == "bearing_sim_lifecycle_node":
+                for k in range(len(PATTERNS)):
+                    srv = Services(node, spin, f"/stop{k}/bearing_sim")
+                    assert srv.set(Transition.TRANSITION_CONFIGURE)
+                    assert srv.set(Transition.TRANSITION_ACTIVATE)
+            spin(lambda: all(len(s) >= 25 for s in seen.values()), timeout=bound(120))
+            results = signal_all(procs)
+        finally:
+            stop_all(procs)
+        deadline = time.monotonic() + 1.0
+        spin(lambda: time.monotonic() > deadline)       # what was still on its way
+    assert_clean(results)
+    for name, bag in bags.items():
+        # Finalised: an independent reader opens it from its metadata and summary, and
+        # the project's reader finds nothing cut.
+        recorded = [int(m[3].data[2]) for m in rosbags_messages(bag)
+                    if m[0].endswith("/right/accel")]
+        assert recorded == list(range(len(recorded))), name
+        assert set(seen[name]) <= set(recorded), (name, max(seen[name]), len(recorded))
+        assert open_bag(bag).quick_check() == "", name
+
+
+def test_replay_and_detector_stop_cleanly_on_two_signals_at_any_gap(tmp_path):
+    bag = tmp_path / "bag"
+    assert cli.main(["simulate", "--config", str(PAPER), "-d", "20", "-q",
+                     "--record", str(bag)]) == 0
+    with probe_node() as (node, spin):
+        for executable, args in (("bag_replay", (str(bag), "--delay", "0")),
+                                 ("envelope_detector", ())):
+            procs = {name: start_node("-r", f"__ns:=/stop{k}", executable=executable,
+                                      args=args)
+                     for k, name in enumerate(PATTERNS)}
+            try:
+                if executable == "bag_replay":
+                    got = []
+                    node.create_subscription(Float64MultiArray, "/bearing_sim/right/accel",
+                                             lambda m: got.append(1), DEEP)
+                    spin(lambda: len(got) >= 5 * 20, timeout=bound(120))  # all are playing
+                else:
+                    names = {f"/stop{k}/envelope_detector" for k in range(len(PATTERNS))}
+                    spin(lambda: names <= set(
+                        f"{ns.rstrip('/')}/{n}" for n, ns in
+                        node.get_node_names_and_namespaces()), timeout=bound(120))
+                results = signal_all(procs)
+            finally:
+                stop_all(procs)
+            assert_clean(results)
