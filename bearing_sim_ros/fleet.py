@@ -29,7 +29,7 @@ import yaml
 from .config import ConfigError, load_config
 from .physics.params import ParameterError
 
-__all__ = ["FleetError", "FleetRig", "fleet", "load_fleet_file"]
+__all__ = ["FleetError", "FleetRig", "fleet", "find_fleet_file", "load_fleet_file"]
 
 _NAME = re.compile(r"[A-Za-z][A-Za-z0-9_]*\Z")
 _FIELDS = {"name", "set", "seed", "record"}
@@ -55,6 +55,22 @@ class FleetRig:
                 **({"record_path": self.record_path} if self.record_path else {})}
 
 
+def find_fleet_file(path, share_dir=None) -> Path:
+    """Where the fleet file ``path`` is: as given (relative to the current directory), else
+    a relative path inside ``share_dir`` (the package's share directory, where a ROS
+    install puts ``config/fleets/``). FleetError naming both places if neither has it."""
+    given = Path(path).expanduser()
+    if given.is_file():
+        return given
+    tried = [str(given.resolve())]
+    if share_dir and not given.is_absolute():
+        shared = Path(share_dir) / given
+        if shared.is_file():
+            return shared
+        tried.append(str(shared))
+    raise FleetError(f"fleet file {str(path)!r} not found (looked at {' and '.join(tried)})")
+
+
 def load_fleet_file(path) -> list[dict]:
     """The ``rigs`` list of a fleet file (FleetError if it is not one)."""
     try:
@@ -68,7 +84,7 @@ def load_fleet_file(path) -> list[dict]:
 
 
 def fleet(config, count: int = 0, faults=None, seed: int = 1, record_dir: str = "",
-          namespace_prefix: str = "rig") -> list[FleetRig]:
+          namespace_prefix: str = "rig", share_dir=None) -> list[FleetRig]:
     """The rigs of a fleet.
 
     Args:
@@ -81,12 +97,14 @@ def fleet(config, count: int = 0, faults=None, seed: int = 1, record_dir: str = 
         record_dir: when set, each rig records to ``<record_dir>/<name>``
             (an entry's ``record: false`` opts out).
         namespace_prefix: default names are ``<prefix><i>``.
+        share_dir: where a relative ``faults`` path is also looked for when the current
+            directory does not have it (the launch file passes the package's share).
 
     Raises:
         FleetError: naming the rig and what is wrong.
     """
-    entries = (load_fleet_file(faults) if isinstance(faults, (str, Path)) and str(faults)
-               else list(faults or []))
+    entries = (load_fleet_file(find_fleet_file(faults, share_dir))
+               if isinstance(faults, (str, Path)) and str(faults) else list(faults or []))
     count = int(count)
     if count < 0:
         raise FleetError(f"count = {count}: must be >= 0")

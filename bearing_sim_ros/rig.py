@@ -71,6 +71,22 @@ class Rig:
             self._stream = MessageStream(self.config, hardware_id=self.hardware_id)
         return self._stream
 
+    def warm_up(self) -> float:
+        """Compile (or load from the cache) everything a block of this rig runs; seconds taken.
+
+        The kernel alone is not enough: the sensor chain, the path and the message
+        encoders have compiled parts of their own, which a colcon install (no
+        ahead-of-time twins) compiles at first use, some 15 s that the first paced
+        block would pay as lag. So a throwaway twin of the rig steps one block. The rig
+        itself does not move, and draws nothing from its random streams.
+        """
+        import time
+
+        start = time.perf_counter()
+        self.session.warm_up()
+        Rig(self.config, self.hardware_id).step()
+        return time.perf_counter() - start
+
     def before_block(self) -> None:
         """Apply the scenario events due at the next block (call before advancing)."""
         if self.scenario is None:

@@ -27,7 +27,8 @@ def _rigs(context, *args, **kwargs):
     nodes = []
     for rig in fleet(value["config"], count=int(value["count"] or 0),
                      faults=value["faults"] or None, seed=int(value["seed"]),
-                     record_dir=value["record_dir"]):
+                     record_dir=value["record_dir"],
+                     share_dir=FindPackageShare("bearing_sim_ros").perform(context)):
         nodes.append(Node(
             package="bearing_sim_ros",
             executable="bearing_sim_lifecycle_node" if lifecycle else "bearing_sim_node",

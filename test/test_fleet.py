@@ -32,6 +32,13 @@ class _Config(_Recorded):
         return context[self.args[0]]
 
 
+class _Share(_Recorded):
+    """FindPackageShare: the source tree stands for the installed share directory."""
+
+    def perform(self, context):
+        return str(ROOT)
+
+
 @pytest.fixture
 def launch_file(monkeypatch):
     """generate_launch_description of launch/fleet.launch.py, with stand-in launch modules."""
@@ -41,7 +48,7 @@ def launch_file(monkeypatch):
         "launch.substitutions": {"LaunchConfiguration": _Config,
                                  "PathJoinSubstitution": _Recorded},
         "launch_ros.actions": {"Node": _Recorded},
-        "launch_ros.substitutions": {"FindPackageShare": _Recorded},
+        "launch_ros.substitutions": {"FindPackageShare": _Share},
     }
     for name, attrs in mods.items():
         monkeypatch.setitem(sys.modules, name, types.SimpleNamespace(**attrs))
@@ -134,3 +141,20 @@ def test_fleet_edges(tmp_path):
         broken.write_text(text)
         with pytest.raises(FleetError, match="expected a non-empty list under 'rigs'"):
             fleet(PAPER, faults=broken)
+
+
+def test_a_relative_fleet_file_is_also_looked_up_in_the_share_directory(tmp_path, monkeypatch,
+                                                                       launch_file):
+    monkeypatch.chdir(tmp_path)                        # a directory without config/fleets
+    rigs = fleet(CWRU, faults="config/fleets/cwru.yaml", share_dir=ROOT)
+    assert [r.name for r in rigs] == ["healthy", "inner_007", "ball_014", "outer_021"]
+    _, nodes = launch_file(config=str(CWRU), faults="config/fleets/cwru.yaml")
+    assert [n.kwargs["namespace"] for n in nodes] == ["/healthy", "/inner_007", "/ball_014",
+                                                      "/outer_021"]
+    with pytest.raises(FleetError) as err:
+        fleet(CWRU, faults="config/fleets/nope.yaml", share_dir=ROOT)
+    assert str(err.value) == (
+        f"fleet file 'config/fleets/nope.yaml' not found (looked at "
+        f"{tmp_path / 'config/fleets/nope.yaml'} and {ROOT / 'config/fleets/nope.yaml'})")
+    (tmp_path / "mine.yaml").write_text("rigs:\n  - {name: here}\n")
+    assert [r.name for r in fleet(CWRU, faults="mine.yaml", share_dir=ROOT)] == ["here"]

@@ -9,12 +9,13 @@ import math
 import numpy as np
 import pytest
 
+from bearing_sim_ros.config import load_config
 from bearing_sim_ros.physics.defects import load_zone_fraction
 from bearing_sim_ros.physics.params import ParameterError
 from bearing_sim_ros.simulation import (IntegratorError, Session, SpeedCommandError,
                                         concatenate)
 
-from conftest import FS, paper_config
+from conftest import FS, ROOT, paper_config
 
 
 # -- commands on their limits ---------------------------------------------------------------
@@ -226,3 +227,35 @@ def test_a_session_makes_only_the_streams_its_parts_draw_from():
     assert sorted(noisy._rngs._made) == ["noise"]
     biased = Session(paper_config(sensor__bias_stddev=0.1, fault__type="none"))
     assert sorted(biased._rngs._made) == ["bias"]             # drawn at the chain's start
+
+
+def compiled_overloads():
+    """Every numba dispatcher of the package and how many signatures it has compiled."""
+    import sys
+
+    from numba.core.registry import CPUDispatcher
+
+    return {(name, attr): len(value.overloads)
+            for name, module in list(sys.modules.items())
+            if name.startswith("bearing_sim_ros") and module is not None
+            for attr, value in list(vars(module).items()) if isinstance(value, CPUDispatcher)}
+
+
+@pytest.mark.parametrize("preset", ["paper_jis6306", "cwru_realistic_12k"])
+def test_a_rig_warmed_up_compiles_nothing_in_its_first_blocks(preset):
+    """What a colcon install meets (no ahead-of-time twins; the suite's JIT run): every
+    compiled part of a block is compiled before the first paced block, and the rig has
+    not moved. With the twins in use the dispatchers stay as they were too."""
+    from bearing_sim_ros.rig import Rig
+
+    rig = Rig(load_config(ROOT / "config" / f"{preset}.yaml"))
+    fresh = Rig(rig.config)
+    rig.warm_up()
+    assert rig.session.sample == 0 and rig.session.seq == 0
+    before = compiled_overloads()
+    first, _ = rig.step()
+    rig.step()
+    assert compiled_overloads() == before
+    twin, _ = fresh.step()                     # the warm-up drew nothing from its streams
+    for name, values in first.channels.items():
+        assert np.array_equal(values, twin.channels[name]), name

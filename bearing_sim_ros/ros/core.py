@@ -131,7 +131,7 @@ class RigNodeCore:
             from ..scenario import load_scenario
             scenario = load_scenario(config.rig.scenario)     # ScenarioError stops start-up
         rig = Rig(config, hardware_id=self.get_fully_qualified_name(), scenario=scenario)
-        compile_time = rig.session.warm_up()
+        compile_time = rig.warm_up()
         if compile_time > 1.0:
             self.get_logger().info(f"compiled the stepping kernel in {compile_time:.1f} s "
                                    "(cached for later starts)")
