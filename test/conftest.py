@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from bearing_sim_ros.config import load_config
-from bearing_sim_ros.io import rerun_sink  # noqa: F401 - before rerun, as in the node (RUST_LOG)
+from bearing_sim_ros.io import rerun_server  # noqa: F401 - before rerun, as in the node (RUST_LOG)
 from bearing_sim_ros.simulation import Session, concatenate
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -28,9 +28,17 @@ import threading
 import time
 from pathlib import Path
 
-__all__ = ["RerunServer", "rerun_cli", "port_free", "SERVER_NICE"]
+__all__ = ["RerunServer", "ServerError", "rerun_cli", "port_free", "SERVER_NICE",
+           "QUIET_RUST_LOG"]
 
 SERVER_NICE = 10      # the served viewer buffer runs below the rig's priority
+
+# The SDK's own log lines for a connection that broke: the sink reports that itself, once,
+# in words (RerunError), so rerun's repeated ERROR lines stay out of the rig's log unless
+# the user set RUST_LOG. rerun reads it once, when first imported, and this module is
+# imported before rerun is (by the sink, which the node imports at start).
+QUIET_RUST_LOG = "warn,re_grpc_client=off,re_sdk::recording_stream=off"
+os.environ.setdefault("RUST_LOG", QUIET_RUST_LOG)
 
 
 class ServerError(RuntimeError):

@@ -32,7 +32,6 @@ from __future__ import annotations
 import functools
 import logging
 import math
-import os
 import socket
 from pathlib import Path
 
@@ -42,7 +41,8 @@ from .. import analysis
 from ..physics.kinematics import characteristic_frequencies
 from ..rig_params import RERUN_MODES
 from .messages import Decimator
-from .rerun_server import RerunServer, ServerError, rerun_cli  # noqa: F401 - rerun_cli re-exported
+from .rerun_server import (QUIET_RUST_LOG, RerunServer, ServerError,  # noqa: F401
+                           rerun_cli)   # re-exported
 
 __all__ = ["RerunSink", "RerunError", "MODES", "ENTITIES"]
 
@@ -51,12 +51,6 @@ log = logging.getLogger("bearing_sim_ros.rerun")
 MODES = RERUN_MODES
 BEARINGS = ("left", "right")
 TIMELINE = "sim_time"
-# The SDK's own log lines for a connection that broke: the sink reports that itself, once,
-# in words (RerunError), so rerun's repeated ERROR lines stay out of the rig's log unless
-# the user set RUST_LOG. Read when rerun is first imported.
-# rerun reads it once, when first imported: this module is imported before rerun is.
-QUIET_RUST_LOG = "warn,re_grpc_client=off,re_sdk::recording_stream=off"
-os.environ.setdefault("RUST_LOG", QUIET_RUST_LOG)
 
 # entity -> (channel, display scale, unit)
 SIGNALS = {
