@@ -33,7 +33,7 @@ venv: $(STAMP)
 # check otherwise): start-up to the first block in ~0.1 s instead of ~0.5 s. Without a
 # C compiler it says so and the JIT does the work.
 aot: $(STAMP)
-	@$(BIN)/python -m bearing_sim_ros.aot >/dev/null || \
+	@$(BIN)/python -m bearing_sim_ros.physics.aot >/dev/null || \
 	    echo "warning: no ahead-of-time kernel; numba's JIT compiles it at first use"
 
 $(STAMP): requirements.txt requirements-ros.txt setup.py

@@ -16,7 +16,7 @@ setup(
     name=package_name,
     version="0.1.0",
     packages=find_packages(exclude=["test", "test.*", "benchmarks"]),
-    package_data={"bearing_sim_ros.diagnosability": ["published.yaml"]},
+    package_data={"bearing_sim_ros.diagnosis.diagnosability": ["published.yaml"]},
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{package_name}"]),
         (f"share/{package_name}", ["package.xml"]),

@@ -33,9 +33,9 @@ def child(blocks: int, warmup: int) -> dict:
     """Measure in this process (the tree on sys.path); returns the figures."""
     import collections
 
-    from bearing_sim_ros.config import load_config
+    from bearing_sim_ros.rig.config import load_config
     from bearing_sim_ros.io import rerun_sink
-    from bearing_sim_ros.rig import Rig
+    from bearing_sim_ros.rig.frontend import Rig
 
     config = load_config(ROOT / "config" / "paper_jis6306.yaml")
     rig = Rig(config)

@@ -76,7 +76,7 @@ def main() -> None:
         trees = {"this tree": ROOT, label: other}
         for tree in trees.values():          # each tree as `make` runs it: twins built
             if (tree / "bearing_sim_ros" / "aot.py").is_file():
-                subprocess.run([sys.executable, "-m", "bearing_sim_ros.aot"], cwd=tree,
+                subprocess.run([sys.executable, "-m", "bearing_sim_ros.physics.aot"], cwd=tree,
                                env=dict(os.environ, PYTHONPATH=str(tree)), capture_output=True)
             end_to_end(tree, 40, a.seconds, a.workers, Path(tmp))   # caches, page cache
         walls = {name: [] for name in trees}

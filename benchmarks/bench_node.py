@@ -149,11 +149,11 @@ def main() -> None:
 
 def marker_cost(rounds: int = 200) -> tuple[float, float]:
     """(s per MarkerArray built and serialized, s of CPU per simulated second at 5 Hz)."""
-    from bearing_sim_ros.config import load_config
+    from bearing_sim_ros.rig.config import load_config
     from bearing_sim_ros.io.cdr import encode
     from bearing_sim_ros.io.messages import MARKER_ARRAY
     from bearing_sim_ros.io.scene import MarkerStream
-    from bearing_sim_ros.rig import Rig
+    from bearing_sim_ros.rig.frontend import Rig
 
     cfg = load_config(PAPER, {"markers": True})
     rig = Rig(cfg)

@@ -35,10 +35,10 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from bearing_sim_ros.config import load_config  # noqa: E402
+from bearing_sim_ros.rig.config import load_config  # noqa: E402
 from bearing_sim_ros.physics.defects import compression_drop, window_angle  # noqa: E402
 from bearing_sim_ros.physics.reference import ReferenceModel  # noqa: E402
-from bearing_sim_ros.simulation import Session, concatenate  # noqa: E402
+from bearing_sim_ros.rig.session import Session, concatenate  # noqa: E402
 from revision import revision_tree  # noqa: E402 - benchmarks/revision.py
 
 PAPER = ROOT / "config" / "paper_jis6306.yaml"
@@ -70,7 +70,7 @@ def session_rtf(cfg, seconds: float) -> float:
 def profile(cfg, seconds: float) -> dict:
     """Where a session's time goes: the kernel (per RK4 right-hand side), each realism
     part that is on, the accelerometer chain, and the rest of the session (s)."""
-    from bearing_sim_ros import simulation
+    from bearing_sim_ros.rig import session as simulation
     from bearing_sim_ros.physics import background, path, sensor
 
     parts = {"kernel": (simulation.kernel, "advance"),
@@ -116,7 +116,7 @@ def profile(cfg, seconds: float) -> dict:
 def recording_rate(cfg, seconds: float) -> tuple[float, float]:
     """(simulated s per wall s, MB per simulated s) of the CLI's --record path."""
     from bearing_sim_ros.io.recorder import BagRecorder, RecordingSink, recording_metadata
-    from bearing_sim_ros.rig import Rig
+    from bearing_sim_ros.rig.frontend import Rig
 
     with tempfile.TemporaryDirectory() as tmp:
         rig = Rig(cfg)
@@ -169,8 +169,8 @@ def startup(cache_dir: str | None) -> float:
     env = dict(os.environ)
     if cache_dir:
         env["NUMBA_CACHE_DIR"] = cache_dir
-    code = ("import time; t=time.perf_counter(); from bearing_sim_ros.simulation import Session;"
-            "from bearing_sim_ros.config import load_config;"
+    code = ("import time; t=time.perf_counter(); from bearing_sim_ros.rig.session import Session;"
+            "from bearing_sim_ros.rig.config import load_config;"
             f"Session(load_config({str(PAPER)!r})).advance(); print(time.perf_counter()-t)")
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
                          check=True, cwd=ROOT)
@@ -182,8 +182,8 @@ def startup(cache_dir: str | None) -> float:
 SESSION_RTF = """
 import os, sys, time
 os.sched_setaffinity(0, {{sorted(os.sched_getaffinity(0))[0]}})
-from bearing_sim_ros.config import load_config
-from bearing_sim_ros.simulation import Session
+from bearing_sim_ros.rig.config import load_config
+from bearing_sim_ros.rig.session import Session
 s = Session(load_config({config!r}, {overrides!r})); s.advance()
 t = time.perf_counter()
 for _ in s.run({seconds}):
@@ -193,8 +193,8 @@ print({seconds} / (time.perf_counter() - t))
 
 FIRST_BLOCK = """
 import time; t = time.perf_counter()
-from bearing_sim_ros.config import load_config
-from bearing_sim_ros.simulation import Session
+from bearing_sim_ros.rig.config import load_config
+from bearing_sim_ros.rig.session import Session
 Session(load_config({config!r}, {overrides!r})).advance(); print(time.perf_counter() - t)
 """
 
@@ -239,7 +239,7 @@ def against(rev: str, rounds: int, seconds: float, realism: bool = False) -> Non
             # without them, or whose build fails, runs on the JIT, as it would there).
             for tree in trees.values():
                 if (tree / "bearing_sim_ros" / "aot.py").is_file():
-                    subprocess.run([sys.executable, "-m", "bearing_sim_ros.aot"], cwd=tree,
+                    subprocess.run([sys.executable, "-m", "bearing_sim_ros.physics.aot"], cwd=tree,
                                    env=dict(os.environ, PYTHONPATH=str(tree)),
                                    capture_output=True)
         for name, tree in trees.items():   # compile each tree's kernel cache first
@@ -276,8 +276,8 @@ import os, statistics, sys, time
 os.sched_setaffinity(0, {{sorted(os.sched_getaffinity(0))[0]}})
 import importlib
 ours, theirs = (importlib.import_module(name) for name in ("bearing_sim_ros", {pkg!r}))
-from bearing_sim_ros.config import load_config
-from bearing_sim_ros.simulation import Session
+from bearing_sim_ros.rig.config import load_config
+from bearing_sim_ros.rig.session import Session
 other_config = importlib.import_module({pkg!r} + ".config")
 other_sim = importlib.import_module({pkg!r} + ".simulation")
 sessions = {{"this tree": Session(load_config({config!r}, {overrides!r})),

@@ -38,10 +38,10 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from bearing_sim_ros.config import load_config  # noqa: E402
+from bearing_sim_ros.rig.config import load_config  # noqa: E402
 from bearing_sim_ros.io.recorder import BagRecorder, RecordingSink, recording_metadata  # noqa: E402
 from bearing_sim_ros.io.sink_thread import ThreadedSink  # noqa: E402
-from bearing_sim_ros.rig import Rig  # noqa: E402
+from bearing_sim_ros.rig.frontend import Rig  # noqa: E402
 
 MODES = ("none", "cdr", "record-sync", "record", "rerun", "rerun-save")
 

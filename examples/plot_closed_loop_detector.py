@@ -3,7 +3,7 @@ The reference detector in closed loop
 =====================================
 
 The rig runs healthy, an inner-race fault appears at a time the detector is not
-told, and :class:`bearing_sim_ros.diagnosis.EnvelopeDetector` (the algorithm
+told, and :class:`bearing_sim_ros.diagnosis.detector.EnvelopeDetector` (the algorithm
 inside the ``envelope_detector`` node) judges each second of the accelerometer
 as the blocks arrive. The ground truth says when the fault began, so the
 detector's delay can be read off: it says ``inner`` once enough of its window
@@ -17,9 +17,7 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import numpy as np
 
-from bearing_sim_ros.config import load_config
-from bearing_sim_ros.diagnosis import EnvelopeDetector
-from bearing_sim_ros.rig import Rig
+from bearing_sim_ros import EnvelopeDetector, load_config, Rig
 
 SHORT = os.environ.get("BEARING_SIM_EXAMPLES_SHORT") == "1"
 ROOT = Path(__file__).resolve().parents[1] if "__file__" in globals() else Path.cwd().parent

@@ -23,9 +23,9 @@ import pandas as pd
 from sklearn.ensemble import RandomForestClassifier  # a docs extra
 from sklearn.metrics import ConfusionMatrixDisplay
 
-from bearing_sim_ros.analysis import envelope_spectrum, line_snr
+from bearing_sim_ros.dsp.analysis import envelope_spectrum, line_snr
 from bearing_sim_ros.datasets.design import loads_design
-from bearing_sim_ros.datasets.engine import run_design
+from bearing_sim_ros import run_design
 
 SHORT = os.environ.get("BEARING_SIM_EXAMPLES_SHORT") == "1"
 ROOT = Path(__file__).resolve().parents[1] if "__file__" in globals() else Path.cwd().parent

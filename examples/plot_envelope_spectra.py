@@ -5,7 +5,7 @@ Envelope spectra of inner-race, outer-race and ball faults
 The CWRU-like preset (``config/cwru_6205_de_12k.yaml``: a 6205 drive-end bearing
 sampled at 12 kHz, 1797 rpm) with each fault type in turn. The accelerometer is
 band-passed, demodulated, and its envelope's spectrum taken
-(:func:`bearing_sim_ros.analysis.envelope_spectrum`). Each fault shows its own
+(:func:`bearing_sim_ros.dsp.analysis.envelope_spectrum`). Each fault shows its own
 line family: BPFO for the outer race, BPFI with sidebands at f_R for the inner
 race (the defect turns through the load zone), and twice the ball spin
 frequency with sidebands at the cage frequency for a ball. The dashed lines
@@ -17,9 +17,8 @@ from pathlib import Path
 
 import matplotlib.pyplot as plt
 
-from bearing_sim_ros.analysis import envelope_spectrum
-from bearing_sim_ros.config import load_config
-from bearing_sim_ros.simulation import Session, concatenate
+from bearing_sim_ros.dsp.analysis import envelope_spectrum
+from bearing_sim_ros import concatenate, load_config, Session
 
 SHORT = os.environ.get("BEARING_SIM_EXAMPLES_SHORT") == "1"
 ROOT = Path(__file__).resolve().parents[1] if "__file__" in globals() else Path.cwd().parent

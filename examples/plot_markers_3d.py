@@ -20,9 +20,8 @@ import os
 import matplotlib.pyplot as plt
 import numpy as np
 
-from bearing_sim_ros.config import load_config
+from bearing_sim_ros import load_config, Rig
 from bearing_sim_ros.io import scene
-from bearing_sim_ros.rig import Rig
 
 try:
     from pathlib import Path

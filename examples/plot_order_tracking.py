@@ -18,9 +18,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from scipy.signal import butter, hilbert, sosfiltfilt
 
-from bearing_sim_ros.config import load_config
-from bearing_sim_ros.physics.kinematics import frequency_ratios
-from bearing_sim_ros.simulation import Session, concatenate
+from bearing_sim_ros import concatenate, frequency_ratios, load_config, Session
 
 SHORT = os.environ.get("BEARING_SIM_EXAMPLES_SHORT") == "1"
 ROOT = Path(__file__).resolve().parents[1] if "__file__" in globals() else Path.cwd().parent

@@ -4,7 +4,7 @@ The paper's Fig. 3: a journal's velocity with an inner-race defect
 
 The paper's case (``config/paper_jis6306.yaml``: the JIS 6306 rig at 300 rad/s,
 a 0.5 mm inner-race spall on the right bearing) run offline with
-:class:`bearing_sim_ros.simulation.Session`. The right journal's horizontal
+:class:`bearing_sim_ros.rig.session.Session`. The right journal's horizontal
 velocity carries an impact each time a ball passes the defect, at the inner-race
 defect frequency BPFI, modulated once per revolution as the defect turns through
 the load zone. The grey lines mark the instants theory gives: one ball passing
@@ -17,9 +17,7 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import numpy as np
 
-from bearing_sim_ros.config import load_config
-from bearing_sim_ros.physics.kinematics import characteristic_frequencies
-from bearing_sim_ros.simulation import Session, concatenate
+from bearing_sim_ros import characteristic_frequencies, concatenate, load_config, Session
 
 SHORT = os.environ.get("BEARING_SIM_EXAMPLES_SHORT") == "1"
 ROOT = Path(__file__).resolve().parents[1] if "__file__" in globals() else Path.cwd().parent

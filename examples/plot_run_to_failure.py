@@ -4,7 +4,7 @@ A run to failure: trends of a growing spall
 
 The healthy paper rig (``config/healthy_jis6306.yaml``) driven by the scenario
 ``scenarios/outer_growth.yaml``: an outer-race spall appears at 6 o'clock at 2 s
-and grows from 0.1 to 1.5 mm over 12 s. :class:`bearing_sim_ros.rig.Rig` plays
+and grows from 0.1 to 1.5 mm over 12 s. :class:`bearing_sim_ros.rig.frontend.Rig` plays
 the scenario block by block, and the ground truth says the defect's size at
 every block. The accelerometer's RMS and kurtosis, computed per quarter second,
 are the trends a condition monitor would plot. The kurtosis rises as soon as
@@ -19,9 +19,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from scipy.stats import kurtosis
 
-from bearing_sim_ros.config import load_config
-from bearing_sim_ros.rig import Rig
-from bearing_sim_ros.scenario import load_scenario
+from bearing_sim_ros import load_config, load_scenario, Rig
 
 SHORT = os.environ.get("BEARING_SIM_EXAMPLES_SHORT") == "1"
 ROOT = Path(__file__).resolve().parents[1] if "__file__" in globals() else Path.cwd().parent

@@ -4,7 +4,7 @@
     ros2 launch bearing_sim_ros fleet.launch.py faults:=/path/to/fleet.yaml record_dir:=/data/bags
     ros2 launch bearing_sim_ros fleet.launch.py count:=8 lifecycle:=true
 
-``faults`` is a YAML list of rigs (see bearing_sim_ros.fleet and
+``faults`` is a YAML list of rigs (see bearing_sim_ros.ros.fleet and
 config/fleets/cwru.yaml). Each rig is one process. At 48 kHz a rig whose every
 topic has a reader takes about 20 % of one core, and one core kept 12 rigs in
 real time when only one topic of each was read (docs: ROS integration, performance).
@@ -16,7 +16,7 @@ from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
 from launch_ros.actions import Node
 from launch_ros.substitutions import FindPackageShare
 
-from bearing_sim_ros.fleet import fleet
+from bearing_sim_ros.ros.fleet import fleet
 
 
 def _rigs(context, *args, **kwargs):

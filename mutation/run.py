@@ -112,7 +112,7 @@ def lane_env(lane: Path) -> dict:
 
 def build_twins(lane: Path) -> None:
     """``make aot`` in the lane, as ``make test`` does (a check once they are built)."""
-    subprocess.run([str(BIN / "python"), "-m", "bearing_sim_ros.aot"], cwd=lane,
+    subprocess.run([str(BIN / "python"), "-m", "bearing_sim_ros.physics.aot"], cwd=lane,
                    env=lane_env(lane), check=True, stdout=subprocess.DEVNULL)
 
 

@@ -9,9 +9,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from bearing_sim_ros.config import load_config
+from bearing_sim_ros.rig.config import load_config
 from bearing_sim_ros.io import rerun_server  # noqa: F401 - before rerun, as in the node (RUST_LOG)
-from bearing_sim_ros.simulation import Session, concatenate
+from bearing_sim_ros.rig.session import Session, concatenate
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / "config" / "paper_jis6306.yaml"
@@ -56,7 +56,7 @@ def rel_rms(a, b):
 
 def pytest_report_header(config):
     """Say which kernel path runs and how slow this machine is, at the top of every run."""
-    from bearing_sim_ros import compiled
+    from bearing_sim_ros.physics import compiled
     from timing import SLOWNESS
 
     path = ("numba's JIT (BEARING_SIM_NO_AOT is set)" if os.environ.get(compiled.NO_AOT)

@@ -18,7 +18,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from bearing_sim_ros.config import load_config
+from bearing_sim_ros.rig.config import load_config
 from bearing_sim_ros.io import messages
 from bearing_sim_ros.ros.convert import MSG_CLASSES
 from timing import bound

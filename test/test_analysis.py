@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from bearing_sim_ros import analysis
-from bearing_sim_ros.analysis import (DEFAULT_BAND, Spectrum, autocorrelation_period, envelope,
+from bearing_sim_ros.dsp import analysis
+from bearing_sim_ros.dsp.analysis import (DEFAULT_BAND, Spectrum, autocorrelation_period, envelope,
                                       envelope_spectrum, impact_modulation, line_amplitude,
                                       line_frequency, line_snr)
 

@@ -5,9 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from bearing_sim_ros.config import ConfigError
+from bearing_sim_ros.rig.config import ConfigError
 from bearing_sim_ros.physics.background import Background, BackgroundParams
-from bearing_sim_ros.simulation import Session, concatenate
+from bearing_sim_ros.rig.session import Session, concatenate
 
 from conftest import paper_config
 

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from bearing_sim_ros.physics import kernel
-from bearing_sim_ros.simulation import CHANNEL_COLUMNS, OUTPUT_CHANNELS, Session, concatenate
+from bearing_sim_ros.rig.session import CHANNEL_COLUMNS, OUTPUT_CHANNELS, Session, concatenate
 
 from conftest import paper_config
 
@@ -219,7 +219,7 @@ def test_faults_at_start_have_onset_zero_and_a_left_defect_its_own_load_zone():
 
 
 def test_a_kept_defect_keeps_its_onset_and_a_ball_defect_moved_to_another_ball_does_not():
-    from bearing_sim_ros.simulation import defects_from
+    from bearing_sim_ros.rig.session import defects_from
     inner = Session(paper_config())
     inner.advance(4800)
     inner.set_faults(defects_from(paper_config(fault__ball_index=3).fault))   # inner again

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from bearing_sim_ros.simulation import Session, concatenate
+from bearing_sim_ros.rig.session import Session, concatenate
 
 from conftest import paper_config
 

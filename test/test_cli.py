@@ -115,7 +115,7 @@ def test_unwritable_output_is_refused_before_simulating(tmp_path):
 
 
 def test_interrupt_leaves_no_partial_file(tmp_path, monkeypatch):
-    from bearing_sim_ros import simulation
+    from bearing_sim_ros.rig import session as simulation
 
     real = simulation.Session.advance
     calls = {"n": 0}

@@ -17,9 +17,10 @@ import numpy as np
 import pytest
 
 from bearing_sim_ros.physics import filters
-from bearing_sim_ros import aot, compiled
+from bearing_sim_ros.physics import aot
+from bearing_sim_ros.physics import compiled
 from bearing_sim_ros.physics import background, kernel, path
-from bearing_sim_ros.simulation import Session, concatenate
+from bearing_sim_ros.rig.session import Session, concatenate
 
 from conftest import ROOT, load_config
 from timing import bound
@@ -210,8 +211,8 @@ def fresh(code, **env):
 
 FIRST_BLOCK = (
     "import sys\n"
-    "from bearing_sim_ros.config import load_config\n"
-    "from bearing_sim_ros.simulation import Session\n"
+    "from bearing_sim_ros.rig.config import load_config\n"
+    "from bearing_sim_ros.rig.session import Session\n"
     "from bearing_sim_ros.physics import background, kernel, path\n"
     "Session(load_config('config/{name}.yaml')).advance()\n"
     "print('numba' in sys.modules, *(f.aot_calls + 10 * f.jit_calls for f in\n"

@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from bearing_sim_ros.config import Config, ConfigError, load_config, parse_overrides
+from bearing_sim_ros.rig.config import Config, ConfigError, load_config, parse_overrides
 
 from conftest import PAPER
 

@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 import yaml
 
-from bearing_sim_ros import config as cfgmod
-from bearing_sim_ros.config import Config, ConfigError
+from bearing_sim_ros.rig import config as cfgmod
+from bearing_sim_ros.rig.config import Config, ConfigError
 
 
 @pytest.fixture

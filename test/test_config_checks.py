@@ -7,9 +7,9 @@ import math
 import pytest
 import yaml
 
-from bearing_sim_ros import config as config_module
-from bearing_sim_ros.config import (Config, ConfigError, load_config, loads, parse_overrides,
-                                    parameter_table)
+from bearing_sim_ros.rig import config as config_module
+from bearing_sim_ros.rig.config import Config, ConfigError, load_config, loads, parse_overrides
+from bearing_sim_ros.rig.table import parameter_table
 
 FS = 48000.0
 

@@ -14,13 +14,13 @@ import bearing_sim_ros.physics.params, bearing_sim_ros.physics.kinematics
 import bearing_sim_ros.physics.defects, bearing_sim_ros.physics.kernel
 import bearing_sim_ros.physics.model, bearing_sim_ros.physics.drive
 import bearing_sim_ros.physics.sensor, bearing_sim_ros.physics.reference
-import bearing_sim_ros.simulation, bearing_sim_ros.analysis, bearing_sim_ros.config
+import bearing_sim_ros.rig.session, bearing_sim_ros.dsp.analysis, bearing_sim_ros.rig.config
 import bearing_sim_ros.cli, bearing_sim_ros.io
 import pkgutil, importlib, bearing_sim_ros.io as io_pkg
 for mod in pkgutil.iter_modules(io_pkg.__path__):
     importlib.import_module(f"bearing_sim_ros.io.{mod.name}")
-from bearing_sim_ros.simulation import Session
-from bearing_sim_ros.config import load_config
+from bearing_sim_ros.rig.session import Session
+from bearing_sim_ros.rig.config import load_config
 Session(load_config()).advance(10)
 print("ok")
 """

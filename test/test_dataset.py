@@ -15,12 +15,12 @@ import pyarrow.parquet as pq
 import pytest
 from rig_harness import default_sigint
 
-from bearing_sim_ros.config import loads
+from bearing_sim_ros.rig.config import loads
 from bearing_sim_ros.datasets.design import DesignError, load_design, loads_design
 from bearing_sim_ros.datasets.engine import cluster, run_design
 from bearing_sim_ros.datasets.writers import G
 from bearing_sim_ros.physics.kinematics import characteristic_frequencies
-from bearing_sim_ros.simulation import Session
+from bearing_sim_ros.rig.session import Session
 
 from conftest import ROOT
 from timing import bound
@@ -404,7 +404,7 @@ def test_ready_made_designs_are_valid(name, runs, seconds):
 
 
 def test_the_node_and_simulate_paths_never_import_dask():
-    code = ("import sys, bearing_sim_ros.cli, bearing_sim_ros.rig, "
+    code = ("import sys, bearing_sim_ros.cli, bearing_sim_ros.rig.frontend, "
             "bearing_sim_ros.datasets.design, bearing_sim_ros.datasets.runner, "
             "bearing_sim_ros.datasets.writers; "
             "print(sorted({m.split('.')[0] for m in sys.modules} & {'dask', 'distributed', "

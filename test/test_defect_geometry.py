@@ -12,14 +12,14 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from bearing_sim_ros import analysis
-from bearing_sim_ros.config import load_config
+from bearing_sim_ros.dsp import analysis
+from bearing_sim_ros.rig.config import load_config
 from bearing_sim_ros.physics.defects import (Defect, DefectTable, build_table,
                                               load_zone_fraction, parse_defect,
                                               window_angle)
 from bearing_sim_ros.physics.kinematics import characteristic_frequencies
 from bearing_sim_ros.physics.params import BearingParams, ParameterError
-from bearing_sim_ros.simulation import Session
+from bearing_sim_ros.rig.session import Session
 
 from conftest import FS, ROOT, SETTLE, simulate
 

@@ -34,7 +34,7 @@ def test_paper_and_geometric_angles():
 
 
 def test_geometric_mode_gives_longer_passages_and_same_rate():
-    from bearing_sim_ros import analysis
+    from bearing_sim_ros.dsp import analysis
     from conftest import FS
     results = {}
     for mode in ("paper", "geometric"):

@@ -70,8 +70,8 @@ import sys
 from pathlib import Path
 from bearing_sim_ros.physics import designs
 designs.cache_dir = lambda: Path({folder!r})
-from bearing_sim_ros.config import load_config
-from bearing_sim_ros.rig import Rig
+from bearing_sim_ros.rig.config import load_config
+from bearing_sim_ros.rig.frontend import Rig
 rig = Rig(load_config({config!r}, {{"fault.type": "ball"}}))
 block, messages = rig.step()
 print("scipy.signal" in sys.modules, block.channels["right/accel"].tobytes().hex()[:4000])

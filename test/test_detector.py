@@ -10,11 +10,11 @@ import pytest
 from scipy import signal, stats
 
 from bearing_sim_ros import cli
-from bearing_sim_ros.config import load_config
-from bearing_sim_ros import analysis
-from bearing_sim_ros.diagnosis import EnvelopeDetector, kurtogram
-from bearing_sim_ros.rig import Rig
-from bearing_sim_ros.scenario import loads_scenario
+from bearing_sim_ros.rig.config import load_config
+from bearing_sim_ros.dsp import analysis
+from bearing_sim_ros.diagnosis.detector import EnvelopeDetector, kurtogram
+from bearing_sim_ros.rig.frontend import Rig
+from bearing_sim_ros.rig.scenario import loads_scenario
 
 from conftest import PAPER, ROOT, paper_config
 from timing import bound, slowness

@@ -8,8 +8,8 @@ import sys
 
 import pytest
 
-from bearing_sim_ros import detector_bench as bench
-from bearing_sim_ros.detector_bench import Case, Result
+from bearing_sim_ros.diagnosis import detector_bench as bench
+from bearing_sim_ros.diagnosis.detector_bench import Case, Result
 
 from conftest import PAPER, ROOT, load_config
 
@@ -203,7 +203,7 @@ def test_the_paper_and_realistic_grids_in_full():
     assert sorted({c.speed for c in cases}) == [200.0, 300.0, 400.0]
     assert sorted({c.noise for c in cases}) == [0.05, 0.3]
     assert bench.default_cases() == cases
-    from bearing_sim_ros.diagnosability.benchmark import SIZES, SPEEDS
+    from bearing_sim_ros.diagnosis.diagnosability.benchmark import SIZES, SPEEDS
 
     full = bench.realistic_cases()
     assert len(full) == len(SPEEDS) * (1 + 3 * len(SIZES)) > len(bench.realistic_cases(True))

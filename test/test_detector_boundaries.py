@@ -11,11 +11,11 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from bearing_sim_ros import diagnosis
-from bearing_sim_ros.config import load_config
-from bearing_sim_ros.diagnosis import EnvelopeDetector, kurtogram_bands
+from bearing_sim_ros.diagnosis import detector as diagnosis
+from bearing_sim_ros.rig.config import load_config
+from bearing_sim_ros.diagnosis.detector import EnvelopeDetector, kurtogram_bands
 from bearing_sim_ros.physics.kinematics import frequency_ratios
-from bearing_sim_ros.simulation import Session, concatenate
+from bearing_sim_ros.rig.session import Session, concatenate
 
 from conftest import paper_config
 

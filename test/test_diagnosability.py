@@ -13,16 +13,16 @@ import math
 import numpy as np
 import pytest
 
-from bearing_sim_ros import detector_bench
-from bearing_sim_ros.config import load_config
-from bearing_sim_ros.diagnosability import benchmark, methods
+from bearing_sim_ros.diagnosis import detector_bench
+from bearing_sim_ros.rig.config import load_config
+from bearing_sim_ros.diagnosis.diagnosability import benchmark, methods
 
 from conftest import ROOT
 
 pytestmark = pytest.mark.slow
 
 REALISTIC = ROOT / "config" / "cwru_realistic_12k.yaml"
-BASELINE = "bearing_sim_ros.diagnosability.baseline:RawEnvelopeDetector"
+BASELINE = "bearing_sim_ros.diagnosis.diagnosability.baseline:RawEnvelopeDetector"
 
 
 @pytest.fixture(scope="module")

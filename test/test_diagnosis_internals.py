@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from bearing_sim_ros import diagnosis
-from bearing_sim_ros.diagnosis import (LEVELS, MAX_CHECKS, Band, EnvelopeDetector, kurtogram,
+from bearing_sim_ros.diagnosis import detector as diagnosis
+from bearing_sim_ros.diagnosis.detector import (LEVELS, MAX_CHECKS, Band, EnvelopeDetector, kurtogram,
                                        kurtogram_bands, spectral_kurtosis)
 from bearing_sim_ros.physics.kinematics import frequency_ratios
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from bearing_sim_ros.physics.drive import SpeedRamp
-from bearing_sim_ros.simulation import Session, SpeedCommandError, concatenate
+from bearing_sim_ros.rig.session import Session, SpeedCommandError, concatenate
 
 from conftest import paper_config
 

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from bearing_sim_ros import analysis
-from bearing_sim_ros.config import load_config
+from bearing_sim_ros.dsp import analysis
+from bearing_sim_ros.rig.config import load_config
 
 from conftest import FS, ROOT, paper_config, simulate
 
@@ -114,7 +114,7 @@ def test_two_defects_on_one_bearing_add_their_lines():
     ("spall left 1e-3", "fault.type = 'spall'"),
 ])
 def test_bad_additional_defects_are_named(entry, message):
-    from bearing_sim_ros.config import ConfigError
+    from bearing_sim_ros.rig.config import ConfigError
     with pytest.raises(ConfigError, match=message):
         paper_config(fault__additional=(entry,))
 

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from bearing_sim_ros.fleet import FleetError, fleet
+from bearing_sim_ros.ros.fleet import FleetError, fleet
 
 from conftest import PAPER
 

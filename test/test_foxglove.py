@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from bearing_sim_ros import cli
-from bearing_sim_ros.geometry import FRAMES, RIG_FRAME
+from bearing_sim_ros.physics.geometry import FRAMES, RIG_FRAME
 from bearing_sim_ros.io import messages
 
 from conftest import PAPER

@@ -15,10 +15,10 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from bearing_sim_ros import analysis
-from bearing_sim_ros.config import load_config
+from bearing_sim_ros.dsp import analysis
+from bearing_sim_ros.rig.config import load_config
 from bearing_sim_ros.physics import kernel
-from bearing_sim_ros.simulation import Session
+from bearing_sim_ros.rig.session import Session
 
 from conftest import FS, ROOT, SETTLE, paper_config, simulate
 

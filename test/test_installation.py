@@ -5,10 +5,10 @@ import math
 import numpy as np
 import pytest
 
-from bearing_sim_ros.config import load_config
+from bearing_sim_ros.rig.config import load_config
 from bearing_sim_ros.datasets.design import DesignError, loads_design
 from bearing_sim_ros.physics.installation import Installation
-from bearing_sim_ros.simulation import Session, concatenate
+from bearing_sim_ros.rig.session import Session, concatenate
 
 from conftest import ROOT
 
@@ -167,7 +167,8 @@ def test_a_rigid_mount_and_a_spall_that_does_not_wander_stay_as_configured():
 def test_the_installation_keys_and_their_documented_bounds():
     import dataclasses
 
-    from bearing_sim_ros.config import ConfigError, parameter_table
+    from bearing_sim_ros.rig.config import ConfigError
+    from bearing_sim_ros.rig.table import parameter_table
     from bearing_sim_ros.physics.installation import InstallationParams
 
     rows = {r["key"]: r for r in parameter_table()}

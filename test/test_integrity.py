@@ -14,7 +14,7 @@ import yaml
 from mcap.writer import CompressionType, Writer
 
 from bearing_sim_ros import cli
-from bearing_sim_ros.config import KNOWN_KEYS
+from bearing_sim_ros.rig.config import KNOWN_KEYS
 from bearing_sim_ros.io import bag as bagmod
 from bearing_sim_ros.io import recorder
 from bearing_sim_ros.io.bag import BagError, BagMessage, Pacer, open_bag
@@ -248,7 +248,7 @@ def test_metadata_yaml_of_the_size_limit_opens_and_one_byte_more_is_refused(inta
 def test_recording_stops_below_the_free_space_floor_and_not_at_it(tmp_path, monkeypatch):
     floor = KNOWN_KEYS["record_min_free_bytes"]
     default = 256 * 2 ** 20
-    from bearing_sim_ros.config import Config
+    from bearing_sim_ros.rig.config import Config
     assert Config().rig.record_min_free_bytes == default and floor["ge"] == 0
     rec = recorder.BagRecorder(tmp_path / "bag", {"config": "x"})
     sink = recorder.RecordingSink(rec, min_free_bytes=default)

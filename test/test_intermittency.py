@@ -8,10 +8,10 @@ import pytest
 from bearing_sim_ros.physics import kernel
 from bearing_sim_ros.physics.intermittency import (BallContact, drop_share, on_track_share,
                                                    track_half_angle)
-from bearing_sim_ros.simulation import Session
+from bearing_sim_ros.rig.session import Session
 
 from conftest import ROOT
-from bearing_sim_ros.config import load_config
+from bearing_sim_ros.rig.config import load_config
 
 CWRU = ROOT / "config" / "cwru_6205_de_12k.yaml"
 BALL = {"fault.type": "ball", "fault.diameter": 3.556e-4, "bearing.slip_stddev": 0.0,

@@ -16,10 +16,10 @@ import os
 import numpy as np
 import pytest
 
-from bearing_sim_ros.config import load_config
+from bearing_sim_ros.rig.config import load_config
 from bearing_sim_ros.physics import kernel
 from bearing_sim_ros.physics.reference import ReferenceModel
-from bearing_sim_ros.simulation import Session, concatenate
+from bearing_sim_ros.rig.session import Session, concatenate
 
 from conftest import FS, ROOT, paper_config
 

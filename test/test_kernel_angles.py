@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from bearing_sim_ros.physics import kernel
-from bearing_sim_ros.simulation import Session
+from bearing_sim_ros.rig.session import Session
 
 from conftest import paper_config
 

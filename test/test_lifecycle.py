@@ -199,6 +199,13 @@ def test_the_executable_is_managed_through_its_services_in_a_namespace(tmp_path)
             srv = Services(node, spin, "/rig3/bearing_sim")
             assert srv.get() == "unconfigured"
             assert srv.set(Transition.TRANSITION_CONFIGURE)
+            # The publishers exist from configure on, and the first block (seq 0) goes out
+            # at activation: discovery must have matched them by then, or the blocks sent
+            # before are not delivered (volatile). With many participants come and gone
+            # in the domain (a whole suite), matching can take longer than the two
+            # service calls, so wait on the graph, not on time.
+            for topic in ("right/accel", "ground_truth"):
+                spin(lambda t=topic: node.count_publishers(f"/rig3/bearing_sim/{t}") >= 1)
             assert srv.set(Transition.TRANSITION_ACTIVATE)
             spin(lambda: len(rec["/rig3/bearing_sim/right/accel"]) >= 20)
             # A params file that does not load: the node is up, configure fails, named.

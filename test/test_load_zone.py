@@ -7,9 +7,9 @@ import sys
 import numpy as np
 import pytest
 
-from bearing_sim_ros import analysis
+from bearing_sim_ros.dsp import analysis
 from bearing_sim_ros.io.messages import MessageStream
-from bearing_sim_ros.simulation import Session
+from bearing_sim_ros.rig.session import Session
 
 from conftest import FS, paper_config, rel_rms, simulate
 from timing import bound

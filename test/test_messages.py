@@ -11,7 +11,7 @@ import pytest
 
 from bearing_sim_ros.io import blocks, messages as m
 from bearing_sim_ros.physics.kinematics import characteristic_frequencies
-from bearing_sim_ros.simulation import Session
+from bearing_sim_ros.rig.session import Session
 
 from conftest import paper_config
 

@@ -14,7 +14,7 @@ import pytest
 
 from bearing_sim_ros.physics.model import RotorBearingModel, rk4_stable_scale
 from bearing_sim_ros.physics.params import ParameterError
-from bearing_sim_ros.simulation import Session
+from bearing_sim_ros.rig.session import Session
 
 from conftest import paper_config
 
@@ -79,7 +79,7 @@ def test_rest_states_are_found_without_scipys_solver():
     code = (
         "import sys\n"
         "from conftest import paper_config\n"
-        "from bearing_sim_ros.simulation import Session\n"
+        "from bearing_sim_ros.rig.session import Session\n"
         f"for overrides in {list(LOADS.values())!r}:\n"
         "    Session(paper_config(**overrides))\n"
         "print('scipy.optimize' in sys.modules)\n")

@@ -9,7 +9,7 @@ from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from std_msgs.msg import Float64
 
-from bearing_sim_ros import analysis
+from bearing_sim_ros.dsp import analysis
 from bearing_sim_ros.io.blocks import decode
 from bearing_sim_ros.ros.convert import diagnostic_values
 

@@ -7,7 +7,7 @@ theory: kinematic frequencies, the static load, and converged runs.
 import numpy as np
 import pytest
 
-from bearing_sim_ros import analysis
+from bearing_sim_ros.dsp import analysis
 from bearing_sim_ros.physics.kinematics import frequency_ratios
 
 from conftest import FS, paper_config, simulate

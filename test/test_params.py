@@ -12,7 +12,7 @@ import re
 
 import pytest
 
-from bearing_sim_ros.config import Config
+from bearing_sim_ros.rig.config import Config
 from bearing_sim_ros.physics.params import (BearingParams, FaultParams, ParameterError,
                                             RotorParams, SamplingParams, SensorParams,
                                             SpeedParams)

@@ -9,7 +9,7 @@ from bearing_sim_ros.physics import kernel
 from bearing_sim_ros.physics.params import BearingParams
 from bearing_sim_ros.physics.path import (PathParams, TransmissionPath, delay_samples,
                                           location_gain)
-from bearing_sim_ros.simulation import Session
+from bearing_sim_ros.rig.session import Session
 
 from conftest import paper_config
 

@@ -18,7 +18,7 @@ from mcap.reader import make_reader
 from mcap.records import DataEnd, Footer
 from mcap.stream_reader import StreamReader
 
-from bearing_sim_ros.config import Config
+from bearing_sim_ros.rig.config import Config
 from bearing_sim_ros.io import recorder
 from bearing_sim_ros.io.recorder import (BagRecorder, RecorderError, RecordingSink,
                                          check_record_path, path_under_root)

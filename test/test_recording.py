@@ -15,7 +15,7 @@ from bearing_sim_ros import cli
 from bearing_sim_ros.io import cdr, messages as m
 from bearing_sim_ros.io.bag import open_bag
 from bearing_sim_ros.io.ros_types import SCHEMAS, TYPE_HASHES
-from bearing_sim_ros.simulation import Session, concatenate
+from bearing_sim_ros.rig.session import Session, concatenate
 
 from bag_helpers import block_arrays, mcap_messages, rosbags_messages
 from conftest import PAPER, paper_config
@@ -200,7 +200,7 @@ def test_bag_layout_metadata_and_readers(tmp_path):
 
 
 def test_metadata_record_regenerates_the_config(tmp_path):
-    from bearing_sim_ros.config import loads
+    from bearing_sim_ros.rig.config import loads
     bag = record(tmp_path, "0.2", "fault.diameter=7e-4", "sensor.seed=4")
     b = open_bag(bag)
     b.scan()

@@ -337,7 +337,7 @@ def test_a_kill_at_any_point_of_a_commit_leaves_a_readable_bag(tmp_path, monkeyp
     import shutil
 
     from bearing_sim_ros.io.recorder import BagRecorder, RecordingSink, recording_metadata
-    from bearing_sim_ros.rig import Rig
+    from bearing_sim_ros.rig.frontend import Rig
 
     cfg = __import__("conftest").paper_config()
     bag = tmp_path / "bag"

@@ -9,7 +9,7 @@ from scipy.integrate import solve_ivp
 from bearing_sim_ros.physics.defects import compression_drop, window_angle
 from bearing_sim_ros.physics.reference import ReferenceModel
 
-from bearing_sim_ros.simulation import Session
+from bearing_sim_ros.rig.session import Session
 
 from conftest import FS, paper_config, rel_rms, simulate
 

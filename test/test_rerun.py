@@ -8,7 +8,7 @@ import pytest
 from bearing_sim_ros import cli
 from bearing_sim_ros.io.rerun_sink import ENTITIES, SIGNALS, RerunError, RerunSink
 from bearing_sim_ros.physics.kinematics import characteristic_frequencies
-from bearing_sim_ros.simulation import Session, concatenate
+from bearing_sim_ros.rig.session import Session, concatenate
 
 from conftest import PAPER, paper_config
 from timing import bound
@@ -234,7 +234,7 @@ def test_a_dashboard_asked_for_at_launch_gets_the_first_block(monkeypatch, delay
     import time
 
     from bearing_sim_ros.io import rerun_sink
-    from bearing_sim_ros.ros import core as node   # the pacing lives in core
+    from bearing_sim_ros.ros import pacing as node   # the pacing lives in pacing
     from rig_harness import in_process_rig
 
     monkeypatch.setattr(rerun_sink, "RerunSink", SlowViewer)

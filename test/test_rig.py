@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from bearing_sim_ros.physics.params import ParameterError
-from bearing_sim_ros.rig import RUNTIME_KEYS, Rig, replay
-from bearing_sim_ros.scenario import loads_scenario
-from bearing_sim_ros.simulation import SpeedCommandError
+from bearing_sim_ros.rig.frontend import RUNTIME_KEYS, Rig, replay
+from bearing_sim_ros.rig.scenario import loads_scenario
+from bearing_sim_ros.rig.session import SpeedCommandError
 
 from conftest import paper_config
 
@@ -147,7 +147,7 @@ def test_a_rig_read_block_by_block_never_loads_the_message_stream():
 
     code = ("import sys\n"
             "from conftest import paper_config\n"
-            "from bearing_sim_ros.rig import Rig\n"
+            "from bearing_sim_ros.rig.frontend import Rig\n"
             "rig = Rig(paper_config())\n"
             "block, messages = rig.step(messages=False)\n"
             "print(messages, 'bearing_sim_ros.io.messages' in sys.modules)\n"

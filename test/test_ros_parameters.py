@@ -10,7 +10,7 @@ import pytest
 from rcl_interfaces.msg import ParameterType
 from rclpy.parameter import Parameter
 
-from bearing_sim_ros.config import KNOWN_KEYS, Config
+from bearing_sim_ros.rig.config import KNOWN_KEYS, Config
 from bearing_sim_ros.physics.params import ParameterError, allowed
 from bearing_sim_ros.ros import parameters
 

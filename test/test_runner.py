@@ -61,7 +61,7 @@ def test_the_label_is_the_first_fault_when_a_scenario_adds_another(tmp_path):
 
 def test_a_failed_run_reports_the_first_line_and_leaves_no_partial_file(tmp_path, monkeypatch):
     spec, = specs("duration: 0.1\n", tmp_path)
-    from bearing_sim_ros import simulation
+    from bearing_sim_ros.rig import session as simulation
     real = simulation.Session.advance
     calls = []
 

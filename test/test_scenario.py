@@ -7,8 +7,8 @@ import pytest
 
 from bearing_sim_ros import cli
 from bearing_sim_ros.io.bag import open_bag
-from bearing_sim_ros.rig import Rig
-from bearing_sim_ros.scenario import ScenarioError, loads_scenario
+from bearing_sim_ros.rig.frontend import Rig
+from bearing_sim_ros.rig.scenario import ScenarioError, loads_scenario
 
 from conftest import PAPER, paper_config
 

@@ -6,8 +6,8 @@ import math
 
 import pytest
 
-from bearing_sim_ros.rig import Rig
-from bearing_sim_ros.scenario import ScenarioError, loads_scenario
+from bearing_sim_ros.rig.frontend import Rig
+from bearing_sim_ros.rig.scenario import ScenarioError, loads_scenario
 
 from conftest import paper_config
 
@@ -248,6 +248,6 @@ def test_what_each_event_reports():
 def test_file_errors_name_the_line_and_the_file(tmp_path):
     with pytest.raises(ScenarioError, match="malformed YAML at line 3"):
         loads_scenario("events:\n  - {at: 1, speed: 3}\n  - {at: 2 speed: 4}\n")
-    from bearing_sim_ros.scenario import load_scenario
+    from bearing_sim_ros.rig.scenario import load_scenario
     with pytest.raises(ScenarioError, match="cannot read scenario .*nope.yaml"):
         load_scenario(tmp_path / "nope.yaml")

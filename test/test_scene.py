@@ -10,9 +10,9 @@ import pytest
 import yaml
 
 from bearing_sim_ros import cli
-from bearing_sim_ros.geometry import FRAMES, MODEL_AXES
+from bearing_sim_ros.physics.geometry import FRAMES, MODEL_AXES
 from bearing_sim_ros.io import scene
-from bearing_sim_ros.rig import Rig
+from bearing_sim_ros.rig.frontend import Rig
 
 from bag_helpers import mcap_messages, rosbags_messages
 from conftest import PAPER, paper_config
@@ -270,7 +270,7 @@ def test_the_geometry_keys_are_what_the_docs_table_says():
     """docs/ros-integration.md lists the geometry keys by hand: defaults and ranges."""
     import dataclasses
 
-    from bearing_sim_ros.config import Config
+    from bearing_sim_ros.rig.config import Config
     from conftest import ROOT
 
     text = (ROOT / "docs" / "ros-integration.md").read_text()

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from bearing_sim_ros.physics.kinematics import cage_ratio
-from bearing_sim_ros.simulation import concatenate, Session
+from bearing_sim_ros.rig.session import concatenate, Session
 
 from conftest import paper_config, simulate
 
@@ -62,7 +62,7 @@ def test_clipping_and_quantisation():
 
 
 def test_daq_bits_need_a_range():
-    from bearing_sim_ros.config import ConfigError
+    from bearing_sim_ros.rig.config import ConfigError
     with pytest.raises(ConfigError, match="sensor.daq_bits = 12: needs sensor.daq_range"):
         paper_config(sensor__daq_bits=12)
 

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from bearing_sim_ros import analysis
+from bearing_sim_ros.dsp import analysis
 from bearing_sim_ros.physics.params import FaultParams, ParameterError
-from bearing_sim_ros.simulation import IntegratorError, Session, concatenate
+from bearing_sim_ros.rig.session import IntegratorError, Session, concatenate
 
 from conftest import FS, paper_config
 

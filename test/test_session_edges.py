@@ -9,10 +9,10 @@ import math
 import numpy as np
 import pytest
 
-from bearing_sim_ros.config import load_config
+from bearing_sim_ros.rig.config import load_config
 from bearing_sim_ros.physics.defects import load_zone_fraction
 from bearing_sim_ros.physics.params import ParameterError
-from bearing_sim_ros.simulation import (IntegratorError, Session, SpeedCommandError,
+from bearing_sim_ros.rig.session import (IntegratorError, Session, SpeedCommandError,
                                         concatenate)
 
 from conftest import FS, ROOT, paper_config
@@ -92,7 +92,7 @@ def test_the_step_taken_is_the_shorter_of_max_step_and_one_sample():
 
 @pytest.mark.parametrize("index", range(6))
 def test_a_block_that_leaves_the_range_in_any_position_is_refused(monkeypatch, index):
-    from bearing_sim_ros import simulation
+    from bearing_sim_ros.rig import session as simulation
 
     session = Session(paper_config())
     before = session.state.copy()
@@ -246,7 +246,7 @@ def test_a_rig_warmed_up_compiles_nothing_in_its_first_blocks(preset):
     """What a colcon install meets (no ahead-of-time twins; the suite's JIT run): every
     compiled part of a block is compiled before the first paced block, and the rig has
     not moved. With the twins in use the dispatchers stay as they were too."""
-    from bearing_sim_ros.rig import Rig
+    from bearing_sim_ros.rig.frontend import Rig
 
     rig = Rig(load_config(ROOT / "config" / f"{preset}.yaml"))
     fresh = Rig(rig.config)

@@ -8,7 +8,7 @@ import pytest
 from bearing_sim_ros.physics import kernel
 from bearing_sim_ros.physics.model import RotorBearingModel, rk4_stable_scale
 from bearing_sim_ros.physics.params import ParameterError
-from bearing_sim_ros.simulation import Session
+from bearing_sim_ros.rig.session import Session
 
 from conftest import paper_config
 

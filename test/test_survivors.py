@@ -13,7 +13,7 @@ import pytest
 from bearing_sim_ros.io.blocks import decode
 from bearing_sim_ros.io.messages import Decimator
 from bearing_sim_ros.ros.convert import diagnostic_values
-from bearing_sim_ros.simulation import Session
+from bearing_sim_ros.rig.session import Session
 
 from conftest import paper_config
 

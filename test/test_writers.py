@@ -16,7 +16,7 @@ import pytest
 
 from bearing_sim_ros.datasets import writers
 from bearing_sim_ros.datasets.writers import ChannelSpool, NpzWriter, write_mat
-from bearing_sim_ros.simulation import CHANNEL_COLUMNS, Session
+from bearing_sim_ros.rig.session import CHANNEL_COLUMNS, Session
 
 from conftest import ROOT, paper_config
 

@@ -42,11 +42,11 @@ from typing import Any
 import numpy as np
 import yaml
 
-from ..config import ConfigError, KNOWN_KEYS, loads
+from ..rig.config import ConfigError, KNOWN_KEYS, loads
 from ..physics.names import ParameterError
-from ..scenario import ScenarioError, loads_scenario
-from ..simulation import OUTPUT_CHANNELS
-from ..yaml_text import malformed
+from ..rig.scenario import ScenarioError, loads_scenario
+from ..rig.session import OUTPUT_CHANNELS
+from ..rig.yaml_text import malformed
 
 __all__ = ["Design", "RunSpec", "DesignError", "load_design", "loads_design", "FORMATS",
            "CHANNEL_NAMES"]

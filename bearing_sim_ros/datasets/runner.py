@@ -25,7 +25,7 @@ import numpy as np
 
 from .. import __version__
 from .design import _JSON, RunSpec
-from ..simulation import CHANNEL_COLUMNS
+from ..rig.session import CHANNEL_COLUMNS
 from .writers import G, ChannelSpool, NpzWriter, write_mat, write_record
 
 __all__ = ["execute", "execute_batch", "sha256_of", "simulated_rate", "TRUTH_COLUMNS"]
@@ -57,7 +57,7 @@ def base_row(spec: RunSpec) -> dict:
 def _base(text: str):
     """The design's base config, parsed and validated once per worker process (a Config
     is frozen, so every run may share it; each run's overrides make a new one)."""
-    from ..config import loads
+    from ..rig.config import loads
 
     return loads(text, source="base")
 
@@ -94,8 +94,8 @@ def _mkdir(path: str) -> None:
 def execute(spec: RunSpec, out_dir: str) -> dict:
     """Simulate ``spec`` into ``out_dir``/runs and return its manifest row."""
     from ..physics.kinematics import characteristic_frequencies
-    from ..rig import Rig
-    from ..scenario import loads_scenario
+    from ..rig.frontend import Rig
+    from ..rig.scenario import loads_scenario
 
     out = os.fspath(out_dir)        # plain strings: pathlib's objects cost a run some 10 us
     row = base_row(spec)

@@ -36,7 +36,10 @@ from mcap.well_known import MessageEncoding, SchemaEncoding
 from mcap.writer import CompressionType, Writer
 
 from .. import __version__
-from .ros_types import SCHEMAS, TRANSIENT_LOCAL_TOPICS, TYPE_HASHES, qos_profiles, qos_yaml
+from .bag_metadata import (file_lines, metadata_text, recording_metadata,  # noqa: F401
+                           resolve_topic, static_messages)
+from .record_paths import RecorderError, check_record_path, path_under_root  # noqa: F401
+from .ros_types import SCHEMAS, TYPE_HASHES, qos_yaml
 
 __all__ = ["BagRecorder", "RecorderError", "RecordingSink", "COMPRESSIONS", "check_record_path",
            "path_under_root", "free_bytes",
@@ -49,13 +52,6 @@ METADATA_PERIOD = 1.0   # s of wall time between metadata.yaml refreshes
 #: libyaml's safe dumper where PyYAML has it (about 4x faster: metadata.yaml is written
 #: every second while recording), else the pure-Python one; both write the same text.
 SAFE_DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
-
-
-class RecorderError(OSError):
-    """The recording cannot be created or written; the message names the path."""
-
-    def __str__(self) -> str:
-        return self.strerror if self.strerror else super().__str__()   # no "[Errno N]" prefix
 
 
 def _trailer() -> bytes:
@@ -186,45 +182,6 @@ class _File:
     start: int | None = None                       # first log time (ns)
     end: int = 0
     count: int = 0
-
-
-def check_record_path(path) -> None:
-    """Raise RecorderError unless ``path`` could become a new bag directory."""
-    p = Path(path)
-    parent = p.parent if str(p.parent) else Path(".")
-    if p.exists() and (not p.is_dir() or any(p.iterdir())):
-        raise RecorderError(errno.EEXIST, f"cannot record to {str(p)!r}: it exists and is not "
-                            "an empty directory (recordings are never overwritten)")
-    if not p.exists():
-        if not parent.is_dir():
-            raise RecorderError(errno.ENOENT, f"cannot record to {str(p)!r}: parent directory "
-                                f"{str(parent)!r} does not exist")
-        if not os.access(parent, os.W_OK | os.X_OK):
-            raise RecorderError(errno.EACCES, f"cannot record to {str(p)!r}: parent directory "
-                                f"{str(parent)!r} is not writable")
-
-
-def path_under_root(path, root) -> Path:
-    """``path`` resolved (relative paths are taken inside ``root``), if it stays under ``root``.
-
-    Symbolic links are resolved on both sides, so neither ``..`` nor a link can
-    lead out; a target that is itself a link is refused outright.
-
-    Raises:
-        RecorderError: naming both paths.
-    """
-    root_path = Path(root or os.getcwd()).resolve()
-    p = Path(path)
-    joined = p if p.is_absolute() else root_path / p
-    if joined.is_symlink():
-        raise RecorderError(errno.EPERM, f"record path {str(path)!r} is a symbolic link; give a "
-                            f"new directory under record_root = {str(root_path)!r}")
-    resolved = joined.resolve()
-    if resolved != root_path and root_path not in resolved.parents:
-        raise RecorderError(errno.EPERM, f"record path {str(path)!r} (resolves to "
-                            f"{str(resolved)!r}) leaves record_root = {str(root_path)!r}; "
-                            "runtime paths must lie under it")
-    return resolved
 
 
 def free_bytes(path) -> int:
@@ -440,7 +397,7 @@ class BagRecorder:
         f.stream = None
         f.channels = {}
         f.schemas = {}
-        names, entries = self._yaml_file_entries(f)
+        names, entries = file_lines(f)
         self._finished_names += names
         self._finished_entries += entries
 
@@ -451,66 +408,9 @@ class BagRecorder:
         self._finish(self.current)
         self.closed = True
         self._write_metadata_yaml("complete")
-
-    # -- metadata.yaml ------------------------------------------------------------------
-
-    @staticmethod
-    def _file_entry(f: _File) -> dict:
-        return {
-            "path": f.name,
-            "starting_time": {"nanoseconds_since_epoch": f.start or 0},
-            "duration": {"nanoseconds": max(0, f.end - (f.start or 0))},
-            "message_count": f.count,
-        }
-
-    @staticmethod
-    def _dump(info: dict) -> str:
-        return yaml.dump({"rosbag2_bagfile_information": info}, Dumper=SAFE_DUMPER,
-                         sort_keys=False)
-
-    def _yaml_file_entries(self, f: _File) -> tuple[str, str]:
-        """metadata.yaml's lines for ``f``: its item in relative_file_paths, and in files."""
-        text = self._dump({"relative_file_paths": [f.name], "files": [self._file_entry(f)]})
-        lines = text.splitlines(keepends=True)
-        at = lines.index(_FILES_KEY)
-        return "".join(lines[2:at]), "".join(lines[at + 1:])
-
     def _write_metadata_yaml(self, state: str) -> None:
         self._yaml_written = time.monotonic()
-        starts = [f.start for f in self.files if f.start is not None]
-        start = min(starts) if starts else 0
-        end = max((f.end for f in self.files), default=0)
-        info = {
-            "version": 9,
-            "storage_identifier": "mcap",
-            "duration": {"nanoseconds": max(0, end - start)},
-            "starting_time": {"nanoseconds_since_epoch": start},
-            "message_count": sum(self.counts.values()),
-            "topics_with_message_count": [{
-                "topic_metadata": {
-                    "name": topic, "type": kind, "serialization_format": "cdr",
-                    "offered_qos_profiles": qos_profiles(
-                        self.qos_depth, transient_local=topic in TRANSIENT_LOCAL_TOPICS),
-                    "type_description_hash": TYPE_HASHES[kind],
-                },
-                "message_count": self.counts[topic],
-            } for topic, kind in self.topics.items()],
-            "compression_format": "",
-            "compression_mode": "",
-            "relative_file_paths": [],      # spliced in below
-            "files": [],
-            "custom_data": {"bearing_sim.state": state, "bearing_sim.version": __version__},
-            "ros_distro": "jazzy",
-        }
-        # Both lists: the finished files' lines (dumped once each), then the open file's.
-        names, entries = self._finished_names, self._finished_entries
-        if self.current.stream is not None:
-            more = self._yaml_file_entries(self.current)
-            names, entries = names + more[0], entries + more[1]
-        text = self._dump(info)
-        if names:
-            text = text.replace("  relative_file_paths: []\n", _NAMES_KEY + names, 1)
-            text = text.replace("  files: []\n", _FILES_KEY + entries, 1)
+        text = metadata_text(self, state)
         tmp = self.path / ".metadata.yaml.tmp"
         try:
             tmp.write_text(text)
@@ -520,42 +420,6 @@ class BagRecorder:
             # metadata.yaml stays, and the MCAP files are authoritative.
             if tmp.exists():
                 tmp.unlink()
-
-
-_NAMES_KEY = "  relative_file_paths:\n"
-_FILES_KEY = "  files:\n"
-
-
-def recording_metadata(config, *, source: str, node: str, start_sample: int = 0,
-                       scenario: str = "") -> dict:
-    """The ``bearing_sim`` metadata record: enough to regenerate the recording."""
-    import datetime
-
-    return {
-        "config": config.to_yaml(),
-        "scenario": scenario,
-        "version": __version__,
-        "seed": str(config.sensor.seed),
-        "sample_rate": str(config.sampling.rate),
-        "block_size": str(config.sampling.block_size),
-        "start_sample": str(start_sample),
-        "node": node,
-        "source": source,
-        "created_utc": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
-    }
-
-
-def static_messages(config, time: float = 0.0) -> list[tuple[str, str, bytes]]:
-    """What every file of a recording of ``config`` starts with: ``/tf_static``."""
-    from .scene import tf_static
-
-    tf = tf_static(config, time)
-    return [(tf.topic, tf.type, tf.cdr)]
-
-
-def resolve_topic(topic: str, node: str) -> str:
-    """Absolute name of a rig topic: ``right/accel`` -> ``/bearing_sim/right/accel``."""
-    return topic if topic.startswith("/") else f"{node.rstrip('/')}/{topic}"
 
 
 class RecordingSink:

@@ -28,10 +28,12 @@ import threading
 import time
 from pathlib import Path
 
-__all__ = ["RerunServer", "ServerError", "rerun_cli", "port_free", "SERVER_NICE",
+__all__ = ["RerunServer", "ServerError", "RERUN_MODES", "rerun_cli", "port_free", "SERVER_NICE",
            "QUIET_RUST_LOG"]
 
 SERVER_NICE = 10      # the served viewer buffer runs below the rig's priority
+#: The values of the ``rerun`` key (the dashboard's modes).
+RERUN_MODES = ("off", "serve", "save", "connect")
 
 # The SDK's own log lines for a connection that broke: the sink reports that itself, once,
 # in words (RerunError), so rerun's repeated ERROR lines stay out of the rig's log unless

@@ -1,6 +1,6 @@
 """The rig in 3D: its frames on ``/tf_static`` and its parts as markers on ``~/markers``.
 
-Frames come from the ``geometry`` group (see :mod:`bearing_sim_ros.geometry`
+Frames come from the ``geometry`` group (see :mod:`bearing_sim_ros.physics.geometry`
 for the axes). The markers draw, in the bearings' and the disk's frames:
 
 - ``shaft``: a cylinder through both bearings, and ``shaft_mark``, an arrow on
@@ -32,8 +32,8 @@ import math
 
 import numpy as np
 
-from ..geometry import FRAMES, RIG_FRAME, frame_poses
-from .messages import BEARINGS, MARKER_ARRAY, TF_MESSAGE, OutMessage, stamp
+from ..physics.geometry import FRAMES, RIG_FRAME, frame_poses
+from .topics import BEARINGS, MARKER_ARRAY, TF_MESSAGE, OutMessage, stamp
 
 __all__ = ["TF_MESSAGE", "MARKER_ARRAY", "MARKER_RATE", "ORBIT_SECONDS", "tf_static",
            "MarkerStream", "CYLINDER", "ARROW", "LINE_STRIP", "SPHERE", "SPHERE_LIST",

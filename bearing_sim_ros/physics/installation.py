@@ -29,7 +29,7 @@ keeps the seed, and regenerating draws the same installation again. The ranges::
     | sensor mounting           | sensor.mount_frequency (if > 0)                | U(0.75, 1.25)            | stud, adhesive or magnet, and its surface |
     | ball spall off the track  | fault.ball_track_offset (added, rad)           | U(0, 0.3)                | where on the ball the spall was seeded |
 
->>> from bearing_sim_ros.config import load_config
+>>> from bearing_sim_ros.rig.config import load_config
 >>> cfg = load_config(None, {"installation.seed": 3, "path.enabled": True})
 >>> a, b = Installation(cfg).apply(cfg), Installation(cfg).apply(cfg)
 >>> a.path == b.path and a.path != cfg.path       # the same seed, the same installation

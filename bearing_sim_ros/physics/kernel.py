@@ -52,7 +52,7 @@ def _cache_dir_fallback() -> None:
 _cache_dir_fallback()
 
 import numpy as np  # noqa: E402
-from ..compiled import lazy_njit  # noqa: E402  (numba itself loads at the first call)
+from .compiled import lazy_njit  # noqa: E402  (numba itself loads at the first call)
 
 __all__ = ["advance", "rhs_forces", "fresh_angles", "N_ANGLES", "N_OUT", "OUT", "P"]
 

@@ -3,7 +3,7 @@
 Every field carries its unit, its allowed range and a one-line description in
 its dataclass metadata. That one table drives three things: validation here,
 the ROS parameter descriptors of the node, and the docs' key table
-(``config.parameter_table``).
+(``rig.table.parameter_table``).
 
 Errors name the dotted key, the offending value and what is allowed::
 

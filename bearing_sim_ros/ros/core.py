@@ -11,16 +11,13 @@ reported on ``/diagnostics`` and in the log, never hidden.
 from __future__ import annotations
 
 import collections
-import functools
 import gc
-import math
 import os
 import sys
 import threading
 import time
 from pathlib import Path
 
-import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
@@ -33,48 +30,30 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import Float64
 from visualization_msgs.msg import MarkerArray
 
-from ..config import Config, KNOWN_KEYS, from_flat
+from ..rig.config import Config, KNOWN_KEYS, from_flat
 from ..io import messages
-from ..io.recorder import (BagRecorder, RecorderError, RecordingSink, check_record_path,
-                           path_under_root, recording_metadata, static_messages)
-from ..io.rerun_sink import RerunError, check_target
-from ..io.sink_thread import ThreadedSink, name_os_thread
+from ..io.recorder import RecorderError, RecordingSink, path_under_root
+from ..io.rerun_sink import RerunError
 from ..physics.params import ParameterError
-from ..rig import Rig
-from ..simulation import IntegratorError, SpeedCommandError
-from .convert import MSG_CLASSES, to_msg
+from ..rig.frontend import Rig
+from ..rig.session import IntegratorError, SpeedCommandError
+from .convert import MSG_CLASSES
 from .dashboard import Dashboard
+from .diagnostics import Diagnostics
 from .lifecycle import context_down
+from .pacing import Pacing, _between_blocks
+from .sinks import SINK_BATCH, Sinks
 
 __all__ = ["RigNodeCore", "PUBLISHER_QOS", "check_params_files"]
 
 PUBLISHER_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE,
                            history=HistoryPolicy.KEEP_LAST, depth=10)
 
-MAX_CATCH_UP = 5      # blocks per tick when behind
-MAX_LAG = 1.0         # wall seconds behind before pacing is re-anchored
-BURST = 0.02          # wall seconds of work per tick when real_time_factor is 0
-YIELD = 2e-4          # s the pacing thread sleeps between bursts, so callbacks get the lock
-IDLE = 0.5            # s between looks while streaming is stopped (a change wakes it sooner)
-#: Blocks handed to a writer thread at once (0.1 s at 50 blocks/s): it wakes ten
-#: times a second, not a hundred, and every wake-up costs both threads a trip
-#: through the GIL. A SIGKILL loses at most these few blocks more.
-SINK_BATCH = 5
-STARTUP_WAIT = 10.0   # s the first block waits at most for a dashboard asked for at launch
 LATENCY_WINDOW = 3000  # blocks kept for latency percentiles
 SWITCH_INTERVAL = 5e-4  # s, the most the pacing thread waits for the GIL at a hand-over
 
 
-def _between_blocks(method):
-    """Run ``method`` under the node's lock, so between two blocks of the pacing thread."""
-    @functools.wraps(method)
-    def locked(self, *args, **kwargs):
-        with self._lock:
-            return method(self, *args, **kwargs)
-    return locked
-
-
-class RigNodeCore:
+class RigNodeCore(Pacing, Sinks, Diagnostics):
     """What the plain node and the lifecycle node share: everything but the start-up order.
 
     Mixed into ``rclpy.node.Node`` (:class:`~bearing_sim_ros.ros.node.BearingSimNode`)
@@ -128,7 +107,7 @@ class RigNodeCore:
         """Make the rig for ``config`` and compile its kernel (ParameterError, ScenarioError)."""
         scenario = None
         if config.rig.scenario:
-            from ..scenario import load_scenario
+            from ..rig.scenario import load_scenario
             scenario = load_scenario(config.rig.scenario)     # ScenarioError stops start-up
         rig = Rig(config, hardware_id=self.get_fully_qualified_name(), scenario=scenario)
         compile_time = rig.warm_up()
@@ -238,13 +217,6 @@ class RigNodeCore:
     def real_time_factor(self) -> float:
         return self.config.rig.real_time_factor
 
-    def _anchor(self) -> None:
-        """Tie the current simulation sample to the current wall time."""
-        first = self._anchor_wall is None
-        self._anchor_wall = self._wall()
-        self._anchor_sample = self.session.sample
-        if first:    # the achieved rate is measured from the first block on
-            self._window = (self._anchor_wall, self.session.time)
 
     def _say(self, level: str, text: str) -> None:
         """Log through ROS while the context lives, to stderr after shutdown.
@@ -264,100 +236,11 @@ class RigNodeCore:
         else:
             print(f"[{level.upper()}] [bearing_sim]: {text}", file=sys.stderr)
 
-    def _begin(self) -> None:
-        """First spin of the executor: start the pacing thread."""
-        with self._lock:
-            if self._begin_timer is not None:
-                self.destroy_timer(self._begin_timer)
-                self._begin_timer = None
-            if self._pacer is None and not self._halt.is_set():
-                self._start_pacing()
 
-    def _start_pacing(self) -> None:
-        """Start streaming: the pacing thread, from the current state."""
-        self._halt.clear()
-        self._pacer = threading.Thread(target=self._pace, name="pacing", daemon=True)
-        self._pacer.start()
 
-    def _pace(self) -> None:
-        """The pacing thread: each block when it is due, and no wake-up in between."""
-        name_os_thread("pacing")
-        # A dashboard asked for at launch is up before the first block: the viewer sees
-        # the run from t = 0, and importing rerun and starting its server (about a
-        # second of the GIL) do not compete with the first blocks' deadlines. Bounded,
-        # so a viewer that hangs delays the stream by STARTUP_WAIT at most.
-        end = time.monotonic() + STARTUP_WAIT
-        while not self._halt.is_set() and not self.dashboard.wait_opening(0.1):
-            if time.monotonic() > end:
-                self._say("warning", f"rerun {self.dashboard.mode} still opening after "
-                                     f"{STARTUP_WAIT:g} s; streaming starts without it")
-                break
-        while not self._halt.is_set():
-            try:
-                with self._lock:
-                    delay = self.tick()
-            except Exception as exc:  # noqa: BLE001 - reported, and a change retries
-                with self._lock:
-                    self.integrator_error = f"the pacing thread failed: {exc!r}"
-                self._say("error", f"{self.integrator_error}; streaming stopped; a parameter "
-                                   "change or speed command retries")
-                delay = None
-            if delay is None:
-                delay = IDLE
-            if delay > 0.0:
-                self._wake.wait(delay)
-                self._wake.clear()
-            else:
-                time.sleep(YIELD)
 
-    def _stop_pacing(self) -> None:
-        self._halt.set()
-        self._wake.set()
-        pacer, self._pacer = self._pacer, None
-        if pacer is not None and pacer is not threading.current_thread():
-            pacer.join()
 
-    def _due_wall(self, sample: int) -> float:
-        """Wall time at which ``sample`` is due under the current anchor (s)."""
-        if self._anchor_wall is None:
-            self._anchor()
-        fs = self.config.sampling.rate
-        return self._anchor_wall + (sample - self._anchor_sample) / (fs * self.real_time_factor)
 
-    def tick(self) -> float | None:
-        """Produce the blocks that are due (the pacing thread calls it under the lock).
-
-        Returns:
-            Wall seconds until the next block is due (0: go on at once), or None
-            while streaming is stopped.
-        """
-        if self.integrator_error:
-            return None
-        if self._anchor_wall is None:
-            self._anchor()
-        n = self.config.sampling.block_size
-        if self.real_time_factor == 0:
-            deadline = self._wall() + BURST
-            while self._wall() < deadline:
-                if self.step() is None:
-                    return None
-            return 0.0
-        produced = 0
-        while self._due_wall(self.session.sample + n) <= self._wall():
-            if produced == MAX_CATCH_UP:
-                return 0.0
-            if self.step() is None:
-                return None
-            produced += 1
-        lag = self._wall() - self._due_wall(self.session.sample + n)
-        if lag > MAX_LAG:
-            self.re_anchors += 1
-            self.get_logger().warning(
-                f"{lag:.2f} s behind real time at real_time_factor {self.real_time_factor:g}; "
-                "re-anchoring pacing (the stream stays contiguous, simulation time falls "
-                "behind wall time)")
-            self._anchor()
-        return max(0.0, self._due_wall(self.session.sample + n) - self._wall())
 
     def step(self):
         """Advance one block and hand it to every publisher and sink; returns the block."""
@@ -505,20 +388,6 @@ class RigNodeCore:
             return SetParametersResult(successful=False, reason=str(exc))
         return SetParametersResult(successful=True)
 
-    def _check_sink_targets(self, new: Config, names: set) -> None:
-        """What a DDS peer may point the sinks at: paths under record_root, loopback viewers.
-
-        Raises:
-            RecorderError, RerunError: naming the value and the limit it breaks.
-        """
-        r = new.rig
-        if "record_path" in names and r.record_path and r.record_path != self.config.rig.record_path:
-            check_record_path(path_under_root(r.record_path, self.record_root))
-        if r.rerun == "save" and ({"rerun", "rerun_target"} & names) and r.rerun_target:
-            path_under_root(r.rerun_target, self.record_root)
-        if r.rerun == "connect" and ({"rerun", "rerun_target", "rerun_port"} & names):
-            check_target(r.rerun_target or f"rerun+http://127.0.0.1:{r.rerun_port}/proxy",
-                         r.rerun_allow_remote)
 
     @_between_blocks
     def _apply_parameters(self, params) -> None:
@@ -569,157 +438,14 @@ class RigNodeCore:
                 self.set_parameters([Parameter(name, value=value)])
         timer = self.create_timer(0.0, update, clock=self._steady)
 
-    # -- recording ----------------------------------------------------------------------
 
-    @_between_blocks
-    def start_recording(self, path: str) -> bool:
-        """Record every rig topic from the next block into a new bag at ``path``.
 
-        A path that cannot be written is logged with the reason; the rig keeps
-        streaming either way. Returns whether recording started.
-        """
-        c = self.config.rig
-        fqn = self.get_fully_qualified_name()
-        try:
-            recorder = BagRecorder(
-                path, recording_metadata(self.config, source="node", node=fqn,
-                                         start_sample=self.session.sample,
-                                         scenario=(self.rig.scenario.text
-                                                   if self.rig.scenario else "")),
-                chunk_size=c.record_chunk_size, compression=c.record_compression,
-                max_bytes=c.record_max_bytes, max_duration=c.record_max_duration,
-                static=static_messages(self.config, self.session.time))
-        except RecorderError as exc:
-            self.recording_error = str(exc)
-            self.get_logger().error(f"{exc}; streaming goes on without recording")
-            return False
-        for event in self.rig.events:       # what happened before the recording began
-            recorder.add_event(event)
-        # Chunk writes and metadata.yaml go to a writer thread: the pacing thread only
-        # queues each block (and waits, counted, if the disk falls behind).
-        self.recording = ThreadedSink(
-            RecordingSink(recorder, node=fqn, min_free_bytes=c.record_min_free_bytes),
-            name="record-writer", batch=SINK_BATCH)
-        self.sinks.append(self.recording)
-        self.recording_error = ""
-        rate = 6 * self.config.sampling.rate * 2 * 8 / 1e6
-        self.get_logger().info(f"recording to {path} (about {rate:.1f} MB/s before "
-                               "compression) until record_path is cleared or the node stops")
-        return True
 
-    @_between_blocks
-    def start_rerun(self, background: bool = True) -> None:
-        """Open the rerun dashboard (off the pacing thread unless ``background=False``)."""
-        sink = self.dashboard.start(self.config, background)
-        if sink is not None:
-            self.sinks.append(sink)
 
-    @_between_blocks
-    def stop_rerun(self, wait: bool = False) -> None:
-        """Close the dashboard; its last flush runs off the pacing thread unless ``wait``."""
-        sink = self.dashboard.stop(wait)
-        if sink is not None and sink in self.sinks:
-            self.sinks.remove(sink)
 
-    @property
-    def viewer(self):
-        """The rerun sink in use, or None."""
-        return self.dashboard.sink
 
-    @property
-    def viewer_error(self) -> str:
-        return self.dashboard.error
 
-    @_between_blocks
-    def stop_recording(self) -> None:
-        """Finalise the current recording, if any; the last block in it is the last one
-        published before the call."""
-        if self.recording is None:
-            return
-        sink, self.recording = self.recording, None
-        if sink in self.sinks:
-            self.sinks.remove(sink)
-        try:
-            sink.close()
-            self._say("info", f"recording {sink.recorder.path} finalised "
-                              f"({sum(sink.recorder.counts.values())} messages)")
-        except RecorderError as exc:
-            self.recording_error = str(exc)
-            self._say("error", str(exc))
 
-    # -- diagnostics --------------------------------------------------------------------
-
-    def latency_percentiles(self) -> tuple[float, float]:
-        """(p50, p99) of block latency over the recent window (s), NaN before any block."""
-        if not self._latency:
-            return math.nan, math.nan
-        arr = np.asarray(self._latency)
-        return float(np.percentile(arr, 50)), float(np.percentile(arr, 99))
-
-    @_between_blocks
-    def publish_diagnostics(self) -> None:
-        """The 1 Hz ``/diagnostics`` status: pacing, losses, rejections, integrator."""
-        now, sim = self._wall(), self.session.time
-        w0, s0 = self._window
-        achieved = math.nan
-        if self._anchor_wall is not None and now - w0 >= 0.5:   # too short a window is noise
-            achieved = (sim - s0) / (now - w0)
-            self._window = (now, sim)
-        p50, p99 = self.latency_periods()
-        target = self.real_time_factor
-        lag = (now - self._due_wall(self.session.sample)
-               if target > 0 and self._anchor_wall is not None
-               and self.streaming_state == "on" else 0.0)
-        behind = (target > 0 and math.isfinite(achieved) and achieved < 0.95 * target
-                  and self.streaming_state == "on")
-        if self.streaming_state == "inactive":
-            level, text = messages.OK, "inactive (lifecycle): configured, not streaming"
-        elif self.integrator_error:
-            level, text = messages.ERROR, (f"streaming stopped: {self.integrator_error}; a "
-                                           "parameter change or speed command retries")
-        elif self.recording_error:
-            level, text = messages.WARN, f"recording failed: {self.recording_error}"
-        elif behind or lag > 2.0 / self.config.sampling.block_rate:
-            level, text = messages.WARN, (f"behind real time: achieved {achieved:.3f} of "
-                                          f"{target:g}, lag {lag:.3f} s")
-        else:
-            level, text = messages.OK, "streaming"
-        if level == messages.WARN and now - self._behind_logged > 10.0:
-            self._behind_logged = now
-            self.get_logger().warning(text)
-        hw = self.get_fully_qualified_name()
-        values = {
-            "real_time_factor_target": target, "real_time_factor_achieved": achieved,
-            "sim_time_s": sim, "lag_s": lag, "blocks_published": self.blocks_published,
-            "dropped_blocks": self.dropped, "overruns": self.overruns,
-            "re_anchors": self.re_anchors, "latency_p50_blocks": p50,
-            "latency_p99_blocks": p99, "rejected_speed_commands": self.rejected_commands,
-            "integrator_steps": self.session.steps,
-            "streaming": ("stopped" if self.integrator_error else self.streaming_state),
-            "integrator_error": self.integrator_error or "none",
-            "sinks": ",".join(type(s).__name__ for s in self.sinks) or "none",
-            "recording": (str(self.recording.recorder.path) if self.recording else
-                          (f"failed: {self.recording_error}" if self.recording_error else "off")),
-            "record_root": str(self.record_root),
-            "record_min_free_bytes": self.config.rig.record_min_free_bytes,
-            "record_free_bytes": self.recording.free if self.recording else -1,
-            "rerun": self.dashboard.status(self.config.rig.rerun),
-            # Blocks for which the pacing thread had to wait for a sink's writer thread.
-            "record_writer_waits": self.recording.waits if self.recording else 0,
-            "rerun_writer_waits": getattr(self.viewer, "waits", 0),
-        }
-        out = messages.diagnostics(hw, sim, [(level, f"{hw}: rig", text, values)])
-        try:
-            self._pubs["/diagnostics"].publish(to_msg(out))
-        except Exception:  # noqa: BLE001
-            if not context_down(self):
-                raise
-
-    def latency_periods(self) -> tuple[float, float]:
-        """(p50, p99) block latency in block periods."""
-        p50, p99 = self.latency_percentiles()
-        period = 1.0 / self.config.sampling.block_rate
-        return p50 / period, p99 / period
 
     # -- shutdown -----------------------------------------------------------------------
 
@@ -746,7 +472,7 @@ def check_params_files(argv) -> None:
     rcl reports a malformed file as "Error parsing a event near line N"; this
     names the file, line, column and problem, and unknown or invalid keys too.
     """
-    from ..config import load_config
+    from ..rig.config import load_config
 
     argv = list(argv)
     for i, arg in enumerate(argv[:-1]):

@@ -3,7 +3,7 @@
     ros2 run bearing_sim_ros envelope_detector --ros-args -p rig:=/bearing_sim
 
 It subscribes to ``<rig>/<b>/accel`` (SensorDataQoS) and ``<rig>/shaft/joint_state``,
-runs :class:`bearing_sim_ros.diagnosis.EnvelopeDetector` over a sliding window
+runs :class:`bearing_sim_ros.diagnosis.detector.EnvelopeDetector` over a sliding window
 for each bearing, and publishes its verdict (no fault, outer, inner or ball,
 with confidence and line SNRs) on ``~/diagnosis``. It evaluates every ``hop``
 seconds of *data*, not of wall time, so it works unchanged in real time, flat
@@ -24,7 +24,7 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from ..diagnosis import EnvelopeDetector
+from ..diagnosis.detector import EnvelopeDetector
 from ..io import messages
 from ..io.blocks import BlockFormatError, decode_cdr
 from ..physics.kinematics import Frequencies, frequency_ratios

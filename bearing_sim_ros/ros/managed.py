@@ -36,7 +36,7 @@ import time
 import rclpy
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 
-from ..config import Config, ConfigError, from_flat
+from ..rig.config import Config, ConfigError, from_flat
 from ..physics.params import ParameterError
 from .core import PUBLISHER_QOS, RigNodeCore, check_params_files
 from .lifecycle import construct, finished, init, serve

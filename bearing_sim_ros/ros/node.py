@@ -15,7 +15,7 @@ import time
 import rclpy
 from rclpy.node import Node
 
-from ..config import ConfigError, Config, from_flat
+from ..rig.config import ConfigError, Config, from_flat
 from ..physics.params import ParameterError
 from .core import PUBLISHER_QOS, RigNodeCore, check_params_files
 from .lifecycle import construct, finished, init, serve

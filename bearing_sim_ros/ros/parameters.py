@@ -13,8 +13,8 @@ from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescr
                                 ParameterType)
 from rclpy.parameter import Parameter
 
-from ..config import KNOWN_KEYS
-from ..rig import RUNTIME_KEYS
+from ..rig.config import KNOWN_KEYS
+from ..rig.frontend import RUNTIME_KEYS
 from ..physics.params import ParameterError, allowed, check, coerce
 
 __all__ = ["RUNTIME", "declare_all", "descriptor", "check_unknown_overrides"]

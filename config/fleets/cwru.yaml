@@ -1,8 +1,8 @@
 # A fleet for launch/fleet.launch.py: the CWRU-like drive-end rig with one
 # fault per namespace, as a plant's condition-monitoring system would see it.
 #   ros2 launch bearing_sim_ros fleet.launch.py \
-#       config:=$(ros2 pkg prefix bearing_sim_ros)/share/bearing_sim_ros/config/cwru_6205_de_12k.yaml \
-#       faults:=$(ros2 pkg prefix bearing_sim_ros)/share/bearing_sim_ros/config/fleets/cwru.yaml
+#       config:=$(ros2 pkg prefix bearing_sim_ros)/share/bearing_sim_ros/rig/config/cwru_6205_de_12k.yaml \
+#       faults:=$(ros2 pkg prefix bearing_sim_ros)/share/bearing_sim_ros/rig/config/fleets/cwru.yaml
 rigs:
   - name: healthy
     set: {fault.type: none}

@@ -2,7 +2,7 @@
 
 At ``builder-inited`` it writes ``docs/_generated/parameters.md``: the table of
 every config key (default, unit, allowed range, meaning), made by
-:func:`bearing_sim_ros.config.parameter_table` from the parameter dataclasses,
+:func:`bearing_sim_ros.rig.table.parameter_table` from the parameter dataclasses,
 the same source as the ROS parameter descriptors and the validation.
 """
 
@@ -10,7 +10,7 @@ from pathlib import Path
 
 
 def _write_tables(app) -> None:
-    from bearing_sim_ros.config import parameter_table_markdown
+    from bearing_sim_ros.rig.table import parameter_table_markdown
 
     out = Path(app.srcdir) / "_generated"
     out.mkdir(exist_ok=True)

@@ -16,10 +16,10 @@ import json
 from typing import TYPE_CHECKING, Callable
 
 from .config import Config, from_flat, with_kind_defaults
-from .simulation import Block, Session
+from .session import Block, Session
 
 if TYPE_CHECKING:                   # imported at first use: simulate --out never needs it
-    from .io.messages import MessageStream, OutMessage
+    from ..io.messages import MessageStream, OutMessage
 
 __all__ = ["Rig", "RUNTIME_KEYS", "EVENT_KINDS", "replay"]
 
@@ -66,7 +66,7 @@ class Rig:
     def stream(self) -> MessageStream:
         """The rig's message stream, made at first use (``simulate --out`` never needs it)."""
         if self._stream is None:
-            from .io.messages import MessageStream
+            from ..io.messages import MessageStream
 
             self._stream = MessageStream(self.config, hardware_id=self.hardware_id)
         return self._stream

@@ -24,9 +24,9 @@ from importlib import resources
 import numpy as np
 import yaml
 
-from ..config import Config
-from ..physics.kinematics import characteristic_frequencies
-from ..simulation import Session, concatenate
+from ...rig.config import Config
+from ...physics.kinematics import characteristic_frequencies
+from ...rig.session import Session, concatenate
 from . import methods
 
 __all__ = ["Case", "CaseGrade", "cwru_cases", "grade_case", "run_grid", "format_table",
@@ -127,7 +127,7 @@ def grade_case(base: Config, case: Case) -> CaseGrade:
 
 
 def _grade_task(case: Case, base_yaml: str) -> CaseGrade:
-    from ..config import loads
+    from ...rig.config import loads
 
     return grade_case(loads(base_yaml, source="base"), case)
 
@@ -138,7 +138,7 @@ def run_grid(base: Config, cases=None, *, workers: int | None = 0,
     cases = cwru_cases() if cases is None else list(cases)
     if workers == 0:
         return [grade_case(base, c) for c in cases]
-    from ..datasets.engine import cluster
+    from ...datasets.engine import cluster
 
     with cluster(workers, scheduler) as (client, _):
         futures = client.map(_grade_task, cases, base_yaml=base.to_yaml(), pure=False)

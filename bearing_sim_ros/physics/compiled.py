@@ -10,7 +10,7 @@ waits for its first block. Two things here avoid it:
   the module's globals point at the dispatchers), so jitted functions that
   call one another compile as before.
 * An entry point listed in :data:`ENTRY_POINTS` may have an ahead-of-time
-  twin, built by ``python -m bearing_sim_ros.aot`` with numba's pycc
+  twin, built by ``python -m bearing_sim_ros.physics.aot`` with numba's pycc
   into an extension module beside its source, compiled for this machine's
   CPU as the JIT is. The module's name carries a hash of that source and of
   the CPU, so a build is used only for the exact code it was built from, on

@@ -1,7 +1,7 @@
 """Build the ahead-of-time twins of the compiled entry points.
 
-    python -m bearing_sim_ros.aot          # build what is missing or stale
-    python -m bearing_sim_ros.aot --check  # say what is built, build nothing
+    python -m bearing_sim_ros.physics.aot          # build what is missing or stale
+    python -m bearing_sim_ros.physics.aot --check  # say what is built, build nothing
 
 Each module of :data:`compiled.ENTRY_POINTS` gets one extension module
 ``_<stem>_aot_<hash>`` beside its source (or in ``NUMBA_CACHE_DIR`` when that
@@ -133,7 +133,7 @@ def build(module_name: str) -> Path:
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m bearing_sim_ros.aot",
+    parser = argparse.ArgumentParser(prog="python -m bearing_sim_ros.physics.aot",
                                      description=__doc__.split("\n\n")[0])
     parser.add_argument("--check", action="store_true",
                         help="report which twins are current, build nothing (exit 1 if any "

@@ -24,17 +24,16 @@ from typing import Any, Iterable, Mapping
 
 import yaml
 
-from .geometry import GeometryParams
-from .physics.background import BackgroundParams
-from .physics.installation import InstallationParams
-from .physics.params import (BearingParams, FaultParams, ParameterError, RotorParams,
+from ..physics.geometry import GeometryParams
+from ..physics.background import BackgroundParams
+from ..physics.installation import InstallationParams
+from ..physics.params import (BearingParams, FaultParams, ParameterError, RotorParams,
                              SamplingParams, SensorParams, SpeedParams, coerce, check)
-from .physics.path import PathParams
-from .rig_params import RigParams
+from ..physics.path import PathParams
+from .params import RigParams
 from .yaml_text import malformed
 
-__all__ = ["Config", "ConfigError", "load_config", "loads", "parse_overrides", "GROUPS",
-           "parameter_table", "parameter_table_markdown"]
+__all__ = ["Config", "ConfigError", "load_config", "loads", "parse_overrides", "GROUPS"]
 
 # Group name -> dataclass, in the order they are written out.
 GROUPS = {
@@ -290,46 +289,6 @@ def _number_text(value) -> str:
         mantissa, exponent = f"{v:.11e}".split("e")
         return f"{mantissa.rstrip('0').rstrip('.')}e{int(exponent)}"
     return f"{v:.12g}"
-
-
-def _default_text(value) -> str:
-    if isinstance(value, str):
-        return value if value else '""'
-    if isinstance(value, (list, tuple)):
-        return "[]" if not value else ", ".join(map(str, value))
-    return _number_text(value)
-
-
-def _allowed_text(meta: dict) -> str:
-    if meta["choices"]:
-        return "one of " + ", ".join(f"`{c}`" for c in meta["choices"])
-    if meta["kind"] is bool:
-        return "true, false"
-    parts = [f"{op} {_number_text(meta[key])}" for key, op in
-             (("gt", ">"), ("ge", ">="), ("lt", "<"), ("le", "<=")) if meta[key] is not None]
-    return ", ".join(parts) if parts else "any"
-
-
-def parameter_table() -> list[dict[str, str]]:
-    """Every config key as the docs list it: ``key``, ``default``, ``unit``, ``allowed``
-    and ``meaning``, made from the parameter dataclasses (the source the validation and
-    the ROS parameter descriptors use too), in the order the groups are written out."""
-    defaults = Config().flat()
-    return [{"key": key, "default": _default_text(defaults[key]), "unit": meta["unit"],
-             "allowed": _allowed_text(meta), "meaning": meta["doc"]}
-            for key, meta in KNOWN_KEYS.items()]
-
-
-def parameter_table_markdown() -> str:
-    """:func:`parameter_table` as a Markdown table (the docs' configuration page)."""
-    def cell(text: str) -> str:
-        return text.replace("|", "\\|")
-
-    lines = ["| key | default | unit | allowed | meaning |", "|---|---|---|---|---|"]
-    for row in parameter_table():
-        lines.append(f"| `{row['key']}` | {cell(row['default'])} | {cell(row['unit'])} | "
-                     f"{row['allowed']} | {cell(row['meaning'])} |")
-    return "\n".join(lines)
 
 
 def _check_keys(flat: Mapping[str, Any]) -> dict[str, Any]:

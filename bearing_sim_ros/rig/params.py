@@ -8,11 +8,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .physics.params import Validated, spec
+from ..physics.params import Validated, spec
 
 __all__ = ["RigParams", "RERUN_MODES", "COMPRESSIONS"]
 
-RERUN_MODES = ("off", "serve", "save", "connect")
+from ..io.rerun_server import RERUN_MODES
 COMPRESSIONS = ("zstd", "lz4", "none")
 
 

@@ -26,7 +26,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .physics.params import ParameterError, Validated, spec
+from .params import ParameterError, Validated, spec
 
 __all__ = ["GeometryParams", "RIG_FRAME", "FRAMES", "MODEL_AXES", "frame_poses"]
 

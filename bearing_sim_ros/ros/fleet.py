@@ -26,8 +26,8 @@ from pathlib import Path
 
 import yaml
 
-from .config import ConfigError, load_config
-from .physics.params import ParameterError
+from ..rig.config import ConfigError, load_config
+from ..physics.params import ParameterError
 
 __all__ = ["FleetError", "FleetRig", "fleet", "find_fleet_file", "load_fleet_file"]
 

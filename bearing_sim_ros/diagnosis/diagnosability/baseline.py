@@ -10,7 +10,7 @@ mean speed. The family whose mean line SNR is largest wins if it reaches
 On the clean presets it finds almost everything; on the realistic ones the
 machine's background and the housing's path bury what it looks for
 (``bearing-sim benchmark-detector --grid realistic --detector
-bearing_sim_ros.diagnosability.baseline:RawEnvelopeDetector``).
+bearing_sim_ros.diagnosis.diagnosability.baseline:RawEnvelopeDetector``).
 """
 
 from __future__ import annotations
@@ -21,9 +21,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .. import analysis
-from ..diagnosis import _families
-from ..physics.kinematics import Frequencies
+from ...dsp import analysis
+from ..detector import _families
+from ...physics.kinematics import Frequencies
 from .methods import squared_envelope_spectrum
 
 __all__ = ["RawEnvelopeDetector", "RawVerdict"]

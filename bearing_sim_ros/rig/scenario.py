@@ -31,8 +31,8 @@ from pathlib import Path
 
 import yaml
 
-from .physics.defects import Defect
-from .physics.params import ParameterError
+from ..physics.defects import Defect
+from ..physics.params import ParameterError
 from .yaml_text import malformed
 
 __all__ = ["Scenario", "ScenarioError", "load_scenario", "loads_scenario", "KINDS"]

@@ -29,11 +29,11 @@ import statistics
 import time
 from dataclasses import dataclass
 
-from .config import Config
-from .diagnosis import KINDS, EnvelopeDetector
-from .physics.kinematics import frequency_ratios
-from .rig import Rig
-from .scenario import loads_scenario
+from ..rig.config import Config
+from .detector import KINDS, EnvelopeDetector
+from ..physics.kinematics import frequency_ratios
+from ..rig.frontend import Rig
+from ..rig.scenario import loads_scenario
 
 __all__ = ["Case", "run_case", "run_benchmark", "load_detector", "format_report"]
 
@@ -151,7 +151,7 @@ def default_cases(quick: bool = False, grid: str = "paper") -> list[Case]:
 def _run_case_task(case: Case, base_yaml: str, detector: str | None, seconds: float,
                    onset: float) -> Result:
     """One case on a Dask worker: plain data in, plain data out."""
-    from .config import loads
+    from ..rig.config import loads
 
     return run_case(loads(base_yaml, source="base"), case, load_detector(detector),
                     seconds=seconds, onset=onset)
@@ -168,7 +168,7 @@ def run_benchmark(base: Config, detector: str | None, cases, *, seconds=4.0, ons
     if workers == 0:
         factory = load_detector(detector)
         return [run_case(base, c, factory, seconds=seconds, onset=onset) for c in cases]
-    from .datasets.engine import cluster
+    from ..datasets.engine import cluster
 
     with cluster(workers, scheduler) as (client, _):
         futures = client.map(_run_case_task, cases, base_yaml=base.to_yaml(),

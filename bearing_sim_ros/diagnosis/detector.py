@@ -62,8 +62,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import signal, special, stats
 
-from . import analysis
-from .physics.kinematics import Frequencies, frequency_ratios
+from ..dsp import analysis
+from ..physics.kinematics import Frequencies, frequency_ratios
 
 __all__ = ["EnvelopeDetector", "Verdict", "Band", "KINDS", "kurtogram", "kurtogram_bands",
            "spectral_kurtosis"]

@@ -45,9 +45,9 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import signal
 
-from .. import analysis
-from ..diagnosis import kurtogram
-from ..physics.kinematics import Frequencies
+from ...dsp import analysis
+from ..detector import kurtogram
+from ...physics.kinematics import Frequencies
 
 __all__ = ["METHODS", "squared_envelope_spectrum", "prewhiten", "method_spectrum", "lines",
            "grade", "Grade", "Y_FUNDAMENTAL", "SUPPORT", "P_LINE", "FAMILIES"]

@@ -1,0 +1,146 @@
+"""Room ``cli``: ``bearing-sim``, the offline rig, no ROS runtime needed.
+
+One module per command family: ``simulate`` (``frequencies``, ``simulate``),
+``regenerate``, ``benchmarks`` (``benchmark-detector``, ``benchmark-diagnosability``)
+and ``dataset``; ``common`` holds what they share. This module builds the parser
+and runs a command (:func:`main`; the console script is :func:`script`).
+
+May import: every room but ``ros``. Each command imports what it needs when it
+runs, so ``bearing-sim frequencies`` loads no simulation.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+
+from .. import __version__
+from ..rig.config import ConfigError
+from ..physics.params import ParameterError
+from ..rig.session import IntegratorError
+
+from .benchmarks import cmd_benchmark_detector, cmd_benchmark_diagnosability
+from .common import CliError
+from .dataset import _engine_options, cmd_dataset
+from .regenerate import cmd_regenerate
+from .simulate import cmd_frequencies, cmd_simulate
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="bearing-sim", description="Offline virtual bearing test rig (no ROS needed).")
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    def common(p):
+        p.add_argument("--config", "-c", metavar="F",
+                       help="ROS params YAML (default: built-in defaults)")
+        p.add_argument("--set", nargs="+", action="append", metavar="KEY=VALUE",
+                       help="override dotted keys, e.g. --set fault.diameter=1e-3 "
+                            "speed.initial=200 (repeatable)")
+
+    p = sub.add_parser("frequencies", help="characteristic frequencies (Table 1, corrected)")
+    common(p)
+    p.add_argument("--speed", type=float, help="shaft speed in rad/s (default speed.initial)")
+    p.set_defaults(func=cmd_frequencies)
+
+    p = sub.add_parser("simulate", help="run faster than real time and write the signals")
+    common(p)
+    p.add_argument("--duration", "-d", type=float, required=True, metavar="S",
+                   help="simulated time in seconds")
+    p.add_argument("--sample-rate", type=int, metavar="HZ",
+                   help="output sample rate (overrides sampling.rate)")
+    p.add_argument("--out", "-o", metavar="run.npz", help="write all channels to NPZ")
+    p.add_argument("--plot", metavar="fig.png",
+                   help="the paper's Fig. 3 analogue with the envelope spectrum")
+    p.add_argument("--scenario", metavar="F", help="scenario file of timed events "
+                   "(overrides the config's scenario key)")
+    p.add_argument("--record", metavar="BAG_DIR",
+                   help="record every topic of the live node into a new rosbag2 directory")
+    p.add_argument("--rrd", metavar="FILE", help="save the rerun dashboard to an .rrd file")
+    p.add_argument("--rerun", choices=("serve", "connect"),
+                   help="serve the dashboard on 127.0.0.1 (kept up after the run until "
+                        "Ctrl-C), or push it to a running viewer")
+    p.add_argument("--rerun-target", metavar="URL", help="viewer URL for --rerun connect")
+    p.add_argument("--rerun-port", type=int, default=9876, metavar="PORT")
+    p.add_argument("--rerun-web-port", type=int, default=0, metavar="PORT",
+                   help="with --rerun serve: also serve the web viewer on 127.0.0.1:PORT")
+    p.add_argument("--rerun-decimation", type=int, default=8, metavar="N",
+                   help="send every N-th sample to rerun after anti-aliasing (1 = full rate)")
+    p.add_argument("--quiet", "-q", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_simulate)
+
+    p = sub.add_parser("benchmark-detector",
+                       help="score a fault detector over faults, sizes, speeds and noise")
+    common(p)
+    p.add_argument("--detector", metavar="MODULE:CLASS",
+                   help="your detector class (default: the reference envelope detector)")
+    p.add_argument("--seconds", type=float, default=4.0, help="length of each run (s)")
+    p.add_argument("--onset", type=float, default=1.5, help="fault onset in each run (s)")
+    p.add_argument("--quick", action="store_true", help="one speed and noise level only")
+    p.add_argument("--grid", choices=("paper", "cwru", "realistic"), default="paper",
+                   help="sizes and speeds: paper (0.2, 0.5 mm; 200-400 rad/s), cwru "
+                        "(0.007-0.021 in; 1797-1730 rpm), or realistic (cwru's, one "
+                        "installation per fault and size, the config's own noise: give "
+                        "--config config/cwru_realistic_12k.yaml)")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--workers", "-j", type=int, metavar="N",
+                   help="Dask worker processes (default: one per core; 0 = in this process)")
+    g.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler")
+    p.set_defaults(func=cmd_benchmark_detector)
+
+    p = sub.add_parser("benchmark-diagnosability",
+                       help="grade the CWRU grid Y/P/N by three methods, beside the published "
+                            "grades (Smith & Randall 2015)")
+    common(p)
+    p.add_argument("--cases", action="store_true", help="also list every case's grades")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--workers", "-j", type=int, metavar="N",
+                   help="Dask worker processes (default: one per core; 0 = in this process)")
+    g.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler")
+    p.set_defaults(func=cmd_benchmark_diagnosability)
+
+    p = sub.add_parser("dataset", help="generate a labelled dataset from a design, on Dask")
+    p.add_argument("design", metavar="DESIGN.yaml", help="the design file")
+    p.add_argument("--out", "-o", required=True, metavar="DIR", help="dataset directory "
+                   "(created; a rerun resumes it)")
+    _engine_options(p)
+    p.add_argument("--quiet", "-q", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_dataset)
+
+    p = sub.add_parser("regenerate", help="re-run a recording from its embedded config")
+    p.add_argument("bag", metavar="DIR", help="a recording of this rig")
+    p.add_argument("out", metavar="OUT", help="the new bag directory")
+    p.set_defaults(func=cmd_regenerate)
+    return parser
+
+
+def main(argv=None) -> int:
+    logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except (CliError, ConfigError, ParameterError, IntegratorError) as exc:
+        print(f"bearing-sim: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("bearing-sim: interrupted; nothing written", file=sys.stderr)
+        return 130
+
+
+def script() -> int:
+    """Console script ``bearing-sim``: :func:`main`, then a quick exit.
+
+    The process ends right after: freezing the garbage collector first spares the
+    interpreter's last collections over numba's and numpy's objects, about 0.1 s
+    of a ``simulate --out`` that takes 1 s. Files are closed and atexit handlers
+    still run; :func:`main` itself (called in-process by tests) never freezes.
+    """
+    code = main()
+    import gc
+
+    gc.freeze()
+    return code
+
