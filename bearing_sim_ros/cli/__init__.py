@@ -76,6 +76,11 @@ def build_parser() -> argparse.ArgumentParser:
     common(p)
     p.add_argument("--detector", metavar="MODULE:CLASS",
                    help="your detector class (default: the reference envelope detector)")
+    p.add_argument("--real", metavar="DIR",
+                   help="also score it on the real CWRU .mat records in DIR (by their "
+                        "published names), beside the rig's realistic grid")
+    p.add_argument("--real-only", action="store_true",
+                   help="with --real: the real records alone, no rig grid")
     p.add_argument("--seconds", type=float, default=4.0, help="length of each run (s)")
     p.add_argument("--onset", type=float, default=1.5, help="fault onset in each run (s)")
     p.add_argument("--quick", action="store_true", help="one speed and noise level only")

@@ -235,5 +235,6 @@ def main_benchmark(base: Config, detector: str | None, seconds: float, onset: fl
     start = time.perf_counter()
     results = run_benchmark(base, detector, cases, seconds=seconds, onset=onset,
                             workers=workers, scheduler=scheduler)
-    print(format_report(results, seconds, onset, time.perf_counter() - start), file=out)
+    if out is not None:
+        print(format_report(results, seconds, onset, time.perf_counter() - start), file=out)
     return results
