@@ -64,3 +64,41 @@ def pytest_report_header(config):
     return [f"bearing_sim_ros: kernel from {path}",
             f"bearing_sim_ros: this machine's slowness {SLOWNESS:.2f} (test/timing.py; waits "
             "scale by it)"]
+
+
+def _children():
+    """(pid, command line) of this process's live children, from /proc."""
+    me, found = os.getpid(), []
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            stat = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+            cmd = (entry / "cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
+        except OSError:
+            continue
+        if int(stat[1]) == me and stat[0] != "Z":
+            found.append((int(entry.name), cmd.strip()))
+    return found
+
+
+@pytest.fixture(scope="session", autouse=True)
+def no_process_left_behind():
+    """Fail the run loudly if a test left a process running (a node, a server, a worker):
+    it would share the machine and the DDS domain with every later test. Torn down
+    last, after every other fixture has ended what it started."""
+    yield
+    import signal
+    import time
+
+    left = _children()
+    deadline = time.monotonic() + 5.0
+    while left and time.monotonic() < deadline:      # one that is ending right now
+        time.sleep(0.1)
+        left = _children()
+    for pid, _ in left:
+        try:
+            os.kill(pid, signal.SIGKILL)
+        except OSError:
+            pass
+    assert not left, f"processes left running at the end of the suite: {left}"

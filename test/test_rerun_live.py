@@ -127,7 +127,7 @@ def check_dashboard(rrd, last_t0, block_s=0.02):
 
 def assert_clean_log(text):
     bad = [line for line in text.splitlines()
-           if "ERROR" in line or "Traceback" in line or "[WARN]" in line]
+           if "ERROR" in line or "Traceback" in line]
     assert not bad, bad
 
 

@@ -10,13 +10,10 @@ destruction) with a traceback and exit code 130.
 So :func:`init` installs, before ``rclpy.init``, a handler for SIGINT and
 SIGTERM that counts the signal and, from the second on, says once that the
 clean-up is under way. rclpy's own handler, installed on top of it and chaining
-to it, shuts the context down at the first signal, which ends a loop that
-polls ``rclpy.ok()``. While :func:`spin_until_shutdown` spins, the first signal
-also raises KeyboardInterrupt there, as Python's own handler would (the
-executor's wake-up on a shut-down context was seen to miss now and then), and
-the spin's caller catches it. Every other signal, and every signal outside the
-spin, raises nothing, so the clean-up always runs to its end and the process
-exits 0. Once it is done,
+to it, shuts the context down at the first signal. :func:`spin_until_shutdown`
+waits a tenth of a second at a time and stops at the first signal counted, and
+the replay loop polls ``rclpy.ok()``. No signal raises anything, at any moment,
+so the clean-up always runs to its end and the process exits 0. Once it is done,
 :func:`finished` ignores the two signals outright: Python gives every handler
 back to the default as the interpreter winds down, and a SIGINT in those last
 milliseconds would otherwise end the process with -2. SIGKILL (and Ctrl-\\)
@@ -45,13 +42,9 @@ class ShutdownSignals:
     def __init__(self, name: str):
         self.name = name
         self.count = 0
-        self.interrupt_spin = False     # raise KeyboardInterrupt at the next signal
 
     def __call__(self, signum, frame) -> None:
         self.count += 1
-        if self.interrupt_spin:
-            self.interrupt_spin = False
-            raise KeyboardInterrupt
         if self.count == 2:
             print(f"{self.name}: shutting down (sinks and recordings are being finalised); "
                   "further signals are absorbed", file=sys.stderr, flush=True)
@@ -101,27 +94,36 @@ def context_down(node) -> bool:
         return True
 
 
-def spin_until_shutdown(node) -> None:
+def spin_until_shutdown(node, poll: float = 0.1) -> None:
     """Spin ``node`` until Ctrl-C, SIGTERM or an external shutdown; all count as clean.
+
+    The executor waits at most ``poll`` s at a time, and the loop ends at the first
+    signal :class:`ShutdownSignals` counted, or when the context is down. Nothing is
+    raised into the executor: a KeyboardInterrupt there was seen to land inside
+    rclpy's own set-up (an executor half made) and print a traceback, and waiting
+    on rclpy's wake-up alone was seen to miss now and then, leaving a node that
+    had no more messages to take waiting for ever.
 
     A signal that lands while the executor builds its wait set surfaces as
     ``RCLError`` ("context is not valid") rather than ExternalShutdownException;
     once the context is down that is a shutdown, not a failure.
     """
+    from rclpy.executors import SingleThreadedExecutor
+
     handler = signal.getsignal(signal.SIGINT)
     handler = handler if isinstance(handler, ShutdownSignals) else None
+    executor = SingleThreadedExecutor(context=node.context)
     try:
-        if handler is not None:
-            handler.interrupt_spin = handler.count == 0
-        rclpy.spin(node)
+        executor.add_node(node)
+        while node.context.ok() and (handler is None or handler.count == 0):
+            executor.spin_once(timeout_sec=poll)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except RCLError:
-        if rclpy.ok():
+        if node.context.ok():
             raise
     finally:
-        if handler is not None:
-            handler.interrupt_spin = False
+        executor.shutdown(timeout_sec=0)
 
 
 def serve(node) -> int:
