@@ -66,8 +66,14 @@ def pytest_report_header(config):
             "scale by it)"]
 
 
+#: Helpers that multiprocessing (Dask's LocalCluster) starts for the life of the
+#: interpreter, and that end when it does: not left behind by a test.
+INTERPRETER_HELPERS = ("multiprocessing.resource_tracker", "multiprocessing.forkserver")
+
+
 def _children():
-    """(pid, command line) of this process's live children, from /proc."""
+    """(pid, command line) of this process's live children, from /proc, but the helpers
+    multiprocessing keeps for the interpreter's life."""
     me, found = os.getpid(), []
     for entry in Path("/proc").iterdir():
         if not entry.name.isdigit():
@@ -77,7 +83,8 @@ def _children():
             cmd = (entry / "cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
         except OSError:
             continue
-        if int(stat[1]) == me and stat[0] != "Z":
+        if int(stat[1]) == me and stat[0] != "Z" and not any(h in cmd for h in
+                                                              INTERPRETER_HELPERS):
             found.append((int(entry.name), cmd.strip()))
     return found
 
