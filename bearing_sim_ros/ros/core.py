@@ -112,8 +112,8 @@ class RigNodeCore(Pacing, Sinks, Diagnostics):
         rig = Rig(config, hardware_id=self.get_fully_qualified_name(), scenario=scenario)
         compile_time = rig.warm_up()
         if compile_time > 1.0:
-            self.get_logger().info(f"compiled the stepping kernel in {compile_time:.1f} s "
-                                   "(cached for later starts)")
+            self.get_logger().info(f"compiled the kernel and the sensor chain in "
+                                   f"{compile_time:.1f} s (cached for later starts)")
         self.rig = rig
         self.session = rig.session
         self.rig.listeners.append(self._on_rig_event)
