@@ -16,7 +16,7 @@ import pytest
 from lifecycle_msgs.msg import Transition
 from std_msgs.msg import Float64MultiArray
 
-from bearing_sim_ros import cli
+from bearing_sim_ros import Rig, cli, load_config
 from bearing_sim_ros.io.bag import open_bag
 from bearing_sim_ros.io.blocks import decode
 
@@ -80,6 +80,9 @@ def stop_all(procs):
 def test_a_recording_rig_stops_cleanly_on_two_signals_at_any_gap(tmp_path, executable):
     from test_lifecycle import Services
 
+    # Compiled here first (a no-op with the ahead-of-time twins): on numba's JIT with a
+    # cold cache, five rigs would otherwise each compile at once on a shared machine.
+    Rig(load_config(PAPER)).warm_up()
     with probe_node() as (node, spin):
         seen = {name: [] for name in PATTERNS}
         procs, bags = {}, {}
