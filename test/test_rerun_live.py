@@ -27,6 +27,15 @@ from timing import bound
 pytestmark = pytest.mark.ros
 
 SETTLE_S = 10.0        # the issue's wait after the sink reports ready
+
+
+@pytest.fixture(scope="module", autouse=True)
+def compiled():
+    """The rig compiled in process first (a no-op with the ahead-of-time twins), so a node
+    on numba's JIT with a cold cache does not spend the test's waits compiling."""
+    from bearing_sim_ros import Rig, load_config
+
+    Rig(load_config(PAPER)).warm_up()
 NS = "/bearing_sim"
 
 
