@@ -34,6 +34,7 @@ setup(
         "rerun": ["rerun-sdk"],
         "plot": ["matplotlib"],
         "datasets": ["dask[distributed]", "pyarrow"],
+        "sim2real": ["scikit-learn", "dask[distributed]", "pyarrow"],
     },
     python_requires=">=3.10",
     zip_safe=True,

@@ -24,6 +24,7 @@ from .benchmarks import cmd_benchmark_detector, cmd_benchmark_diagnosability
 from .common import CliError
 from .dataset import _engine_options, cmd_dataset
 from .regenerate import cmd_regenerate
+from .sim2real import cmd_benchmark_sim2real, cmd_calibrate
 from .simulate import cmd_frequencies, cmd_simulate
 
 
@@ -113,6 +114,28 @@ def build_parser() -> argparse.ArgumentParser:
     _engine_options(p)
     p.add_argument("--quiet", "-q", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_dataset)
+
+    p = sub.add_parser("calibrate", help="calibrate the realistic preset against real records")
+    p.add_argument("recordings", nargs="+", metavar="RECORDING",
+                   help="CWRU .mat files by their published names, or directories of them")
+    p.add_argument("--base", metavar="F", help="the preset to start from "
+                   "(default: the shipped config/cwru_realistic_12k.yaml)")
+    p.add_argument("--out", "-o", required=True, metavar="PRESET.yaml")
+    p.set_defaults(func=cmd_calibrate)
+
+    p = sub.add_parser("benchmark-sim2real",
+                       help="train on the rig's dataset, score on held-out rig runs and real records")
+    p.add_argument("--design", required=True, metavar="DESIGN.yaml",
+                   help="e.g. designs/sim2real_cwru_12k.yaml")
+    p.add_argument("--real", required=True, metavar="DIR", help="real CWRU .mat records")
+    p.add_argument("--out", "-o", metavar="DIR",
+                   help="the dataset's directory (default data/sim2real_<design>; reused)")
+    p.add_argument("--no-anchor", action="store_true",
+                   help="skip the real-on-real anchor (trained on one size, scored on the other)")
+    p.add_argument("--verbose", "-v", action="store_true", help="list the real records missed")
+    p.add_argument("--quiet", "-q", action="store_true", help="no progress bar")
+    _engine_options(p)
+    p.set_defaults(func=cmd_benchmark_sim2real)
 
     p = sub.add_parser("regenerate", help="re-run a recording from its embedded config")
     p.add_argument("bag", metavar="DIR", help="a recording of this rig")

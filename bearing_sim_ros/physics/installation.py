@@ -21,8 +21,8 @@ keeps the seed, and regenerating draws the same installation again. The ranges::
     | severe looseness          | background.looseness_subharmonic               | max(0, (s - 0.7) / 0.3)  | only the loosest rattle at 1/2x |
     | path across the ring      | path.far_side_gain (at most 1)                 | log-uniform 0.7 ... 1.4  | how the outer ring sits in the housing |
     | path across the balls     | path.interface_gain (at most 1)                | log-uniform 0.7 ... 1.4  | fits and film at the ball contacts |
-    | housing modes             | path.mode{1,2,3}_frequency                     | U(0.85, 1.15)            | the housing, its bolts and its base |
-    | housing mode gains        | path.mode{1,2,3}_gain                          | log-uniform 0.7 ... 1.4  | the same |
+    | housing modes             | path.mode{1,2,3}_frequency                     | U(1 - s, 1 + s), s = mode_frequency_spread (0.15) | the housing, its bolts and its base |
+    | housing mode gains        | path.mode{1,2,3}_gain                          | log-uniform 1/s ... s, s = mode_gain_spread (1.41) | the same |
     | background lines          | background.unbalance/misalignment/electrical/slot/slot_sideband levels | log-uniform 1/2 ... 2 | the motor and coupling as refitted |
     | background noise          | background.random_force_stddev, running_noise_level | log-uniform 1/2 ... 2 | the machine's running around the rig |
     | non-bearing impacts       | background.impact_rate                         | log-uniform 1/4 ... 4    | loose parts come and go |
@@ -58,6 +58,10 @@ class InstallationParams(Validated):
                      ge=-1, le=2**63 - 1)
     variability: float = spec(1.0, "", "width of every installation range (0 = all alike, "
                               "1 = as documented)", ge=0, le=3)
+    mode_frequency_spread: float = spec(0.15, "", "half-width of the housing modes' "
+                                        "frequency factor U(1 - s, 1 + s)", ge=0, le=0.5)
+    mode_gain_spread: float = spec(math.sqrt(2.0), "", "largest housing-mode gain factor "
+                                   "(log-uniform 1/s ... s)", ge=1, le=10)
 
 
 #: The draws, in a fixed order: each takes the child stream of its index.
@@ -96,8 +100,9 @@ class Installation:
         self.factors["subharmonic"] = (1.0 - v) + v * max(0.0, (severity - 0.7) / 0.3)
         self.factors["far_side_gain"] = float(log_factor(r["far_side_gain"], math.sqrt(2.0)))
         self.factors["interface_gain"] = float(log_factor(r["interface_gain"], math.sqrt(2.0)))
-        self.factors["mode_frequencies"] = 1.0 + v * r["mode_frequencies"].uniform(-0.15, 0.15, 3)
-        self.factors["mode_gains"] = log_factor(r["mode_gains"], math.sqrt(2.0), 3)
+        fs = p.mode_frequency_spread
+        self.factors["mode_frequencies"] = 1.0 + v * r["mode_frequencies"].uniform(-fs, fs, 3)
+        self.factors["mode_gains"] = log_factor(r["mode_gains"], p.mode_gain_spread, 3)
         self.factors["background_lines"] = log_factor(r["background_lines"], 2.0,
                                                       len(_LINE_LEVELS))
         self.factors["random_force"] = float(log_factor(r["random_force"], 2.0))

@@ -1,0 +1,108 @@
+"""``bearing-sim calibrate`` and ``bearing-sim benchmark-sim2real``."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from .common import CliError
+
+
+def _records(paths, what: str):
+    """Real records from files and directories (CWRU names, or .npz/.csv/.wav with --rate...)."""
+    from ..io.recordings import RecordingError, read_cwru, read_directory
+
+    records = []
+    try:
+        for p in paths:
+            path = Path(p)
+            if path.is_dir():
+                found, skipped = read_directory(path)
+                for line in skipped:
+                    print(f"bearing-sim: skipped {line}", file=sys.stderr)
+                records += found
+            elif path.exists():
+                records.append(read_cwru(path))
+            else:
+                raise CliError(f"{what} {p!r}: no such file or directory")
+    except RecordingError as exc:
+        raise CliError(str(exc)) from None
+    for r in records:
+        if r.note:
+            print(f"bearing-sim: {r.path}: {r.note}", file=sys.stderr)
+    if not records:
+        raise CliError(f"{what}: no readable records in {' '.join(map(str, paths))}")
+    return records
+
+
+def cmd_calibrate(args) -> int:
+    """Calibrate a realistic preset against real records; write it with each value's source."""
+    from ..diagnosis.calibrate import CalibrationError, calibrate, write_preset
+    from ..rig.config import load_config
+
+    from .benchmarks import _preset
+
+    records = _records(args.recordings, "RECORDING")
+    base = Path(args.base or _preset("cwru_realistic_12k.yaml"))
+    if not base.is_file():
+        raise CliError(f"--base {args.base!r}: no such file")
+    out = Path(args.out)
+    if not out.resolve().parent.is_dir():
+        raise CliError(f"--out {args.out!r}: its directory does not exist")
+    try:
+        config, values = calibrate(records, load_config(base),
+                                   log=lambda line: print(line, file=sys.stderr))
+        write_preset(base, values, out, records)
+    except CalibrationError as exc:
+        raise CliError(str(exc)) from None
+    except OSError as exc:
+        raise CliError(f"--out {args.out!r}: {exc.strerror or exc}") from None
+    for v in values:
+        print(f"{v.key:40} {v.value!r:>12}   {v.source}")
+    print(f"wrote {out} ({len(values)} values calibrated from {len(records)} records; "
+          f"every other value as in {base})", file=sys.stderr)
+    return 0
+
+
+def cmd_benchmark_sim2real(args) -> int:
+    """Train the reference pipelines on the design's dataset; score on held-out rig and real."""
+    from ..datasets.design import load_design
+    from ..datasets.engine import EngineError, run_design
+    from ..diagnosis import sim2real
+    from ..rig.config import loads
+
+    records = _records([args.real], "--real")
+    design = load_design(args.design)
+    out = Path(args.out or Path("data") / f"sim2real_{Path(args.design).stem}")
+    if not out.resolve().parent.is_dir():
+        raise CliError(f"--out {str(out)!r}: its parent directory does not exist")
+    try:
+        summary = run_design(design, out, workers=args.workers, scheduler=args.scheduler,
+                             progress=not args.quiet)
+    except EngineError as exc:
+        raise CliError(str(exc)) from None
+    if summary.failed:
+        raise CliError(f"{summary.failed} runs of the design failed; see {out / 'manifest.csv'}")
+    print(f"dataset {out}: {summary.runs} runs ({summary.skipped} reused)", file=sys.stderr)
+    base = loads(design.runs[0].base_yaml)
+    train, test = sim2real.load_rig_runs(out, base)
+    if not train or not test:
+        raise CliError(f"the design {args.design} needs a train and a test split")
+    real = [sim2real.from_recording(r) for r in records]
+    results = {}
+    for pipeline in sim2real.PIPELINES:
+        print(f"training {pipeline} on {len(train)} rig runs ...", file=sys.stderr)
+        model = sim2real.train(pipeline, train)
+        results[pipeline] = {"rig held out": sim2real.score(model, pipeline, test),
+                             "real": sim2real.score(model, pipeline, real)}
+        if not args.no_anchor:
+            results[pipeline]["anchor (real, other size)"] = sim2real.anchor(records, pipeline)
+    print(f"trained on {len(train)} rig runs of {args.design}; held-out rig: {len(test)} runs "
+          f"(other installations); real: {len(real)} records in {args.real}")
+    print(sim2real.format_table(results))
+    if args.verbose:
+        for pipeline, res in results.items():
+            for name, label, pred in res["real"].verdicts:
+                if label != pred:
+                    print(f"  {pipeline}: {name}: {label} -> {pred}")
+    return 0

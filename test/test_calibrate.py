@@ -1,0 +1,142 @@
+"""``bearing-sim calibrate`` recovers what made a recording.
+
+The mechanism test: "recordings" are made by the rig itself from a known truth
+(housing modes, gains, background levels, the ball spall's place), handed to
+the calibration as real records would be, starting from a base preset whose
+values are all elsewhere; the calibrated values must land on the truth. Then
+the command line, and bad input.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from bearing_sim_ros.diagnosis import calibrate as cal
+from bearing_sim_ros.io.recordings import CWRU_BEARINGS, BearingGeometry, Recording
+from bearing_sim_ros.rig.config import load_config
+
+from conftest import ROOT
+
+pytestmark = pytest.mark.slow
+
+PRESET = ROOT / "config" / "cwru_realistic_12k.yaml"
+COMMON = {"background.impact_rate": 0.0, "installation.seed": -1}
+TRUTH = {**COMMON,
+         "path.mode1_frequency": 1200.0, "path.mode1_damping": 0.04, "path.mode1_gain": 0.1,
+         "path.mode2_frequency": 2600.0, "path.mode2_damping": 0.03, "path.mode2_gain": 0.3,
+         "path.mode3_frequency": 3700.0, "path.mode3_damping": 0.035, "path.mode3_gain": 0.15,
+         "background.unbalance_level": 0.02, "background.electrical_level": 0.05,
+         "background.running_noise_level": 0.3, "background.running_noise_corner": 400.0,
+         "background.random_force_stddev": 0.1, "sensor.noise_stddev": 0.1,
+         "fault.ball_track_offset": 0.0}
+BASE = {**COMMON,
+        "path.mode1_frequency": 1500.0, "path.mode1_damping": 0.06, "path.mode1_gain": 0.05,
+        "path.mode2_frequency": 2900.0, "path.mode2_damping": 0.06, "path.mode2_gain": 0.2,
+        "path.mode3_frequency": 3300.0, "path.mode3_damping": 0.06, "path.mode3_gain": 0.1,
+        "background.unbalance_level": 0.5, "background.electrical_level": 0.5,
+        "background.running_noise_level": 2.0, "background.running_noise_corner": 150.0,
+        "background.random_force_stddev": 1.0, "sensor.noise_stddev": 0.01,
+        "fault.ball_track_offset": 0.8}
+DRIVE = BearingGeometry(**CWRU_BEARINGS["drive"])
+INCH = 0.0254
+
+
+def record(config, name, fault, diameter, speed, seconds, position=""):
+    x = cal.simulate_like(config, Recording(name, np.ones(10), 1.0, speed, DRIVE, fault,
+                                            diameter, position), seconds)
+    return Recording(name, x, float(config.sampling.rate), speed, DRIVE, fault, diameter,
+                     position)
+
+
+@pytest.fixture(scope="module")
+def calibrated():
+    truth = load_config(PRESET, TRUTH)
+    fast = truth.with_overrides({"sampling.rate": 24000, "sampling.oversample": 2})
+    records = [record(fast, "healthy_24k", "none", 0.0, 188.1, 4.0)]
+    for kind, size, speed in (("inner", 0.007, 188.1), ("inner", 0.021, 183.3),
+                              ("outer", 0.007, 185.6), ("outer", 0.021, 181.2),
+                              ("ball", 0.014, 188.1), ("ball", 0.021, 185.6)):
+        records.append(record(truth, f"{kind}{size}", kind, size * INCH, speed, 3.0,
+                              "centred" if kind == "outer" else ""))
+    config, values = cal.calibrate(records, load_config(PRESET, BASE), seconds=2.0)
+    return config, {v.key: v for v in values}, records
+
+
+def test_the_housing_modes_are_found_where_they_are(calibrated):
+    config, values, _ = calibrated
+    for k in (1, 2, 3):
+        f = getattr(config.path, f"mode{k}_frequency")
+        assert f == pytest.approx(TRUTH[f"path.mode{k}_frequency"], rel=0.02 if k > 1 else 0.04), k
+        assert values[f"path.mode{k}_frequency"].source.startswith("F1")
+
+
+def test_the_strong_modes_damping_comes_from_their_bandwidth(calibrated):
+    """Half-power bandwidth of the median spectrum reads each mode's damping (the impact
+    combs of records at four speeds blur it by some tens of per cent)."""
+    config, _, _ = calibrated
+    for k in (1, 2, 3):
+        z = getattr(config.path, f"mode{k}_damping")
+        assert z == pytest.approx(TRUTH[f"path.mode{k}_damping"], rel=0.35), k
+
+
+def test_the_gains_and_the_background_come_back(calibrated):
+    config, values, _ = calibrated
+    for k in (2, 3):         # the strong modes; mode 1 shares its band with the others' skirts
+        g = getattr(config.path, f"mode{k}_gain")
+        assert g == pytest.approx(TRUTH[f"path.mode{k}_gain"], rel=0.3), k
+    bg = config.background
+    # The 1x line as measured also holds the rotor's own response: an upper bound.
+    assert 0.02 <= bg.unbalance_level < 0.06
+    assert bg.electrical_level == pytest.approx(0.05, rel=0.1)
+    assert bg.running_noise_level == pytest.approx(0.3, rel=0.35)
+    # The mode band also holds the bearing's own forces and the running noise's tail,
+    # subtracted only as well as B3 fitted it: within a factor of 2.
+    assert 0.05 <= bg.random_force_stddev <= 0.2
+    # Above the modes the housing passes the random force too: an upper bound (B2).
+    assert 0.1 <= config.sensor.noise_stddev <= 0.16
+    # Every value names its procedure and its records.
+    assert values["background.unbalance_level"].source == "B1 line amplitude, healthy_24k"
+    assert values["sensor.noise_stddev"].source.startswith("B2")
+
+
+def test_the_ball_spall_is_put_back_on_the_track(calibrated):
+    """The truth's spall sits on the track (offset 0): the struck passages (each 15-30 times
+    the envelope's median) are counted, and the offset solved from their share."""
+    config, values, _ = calibrated
+    assert abs(config.fault.ball_track_offset) < 0.12
+    assert values["fault.ball_track_offset"].source.startswith("F4")
+
+
+def test_the_written_preset_loads_and_names_each_source(calibrated, tmp_path):
+    _, values, records = calibrated
+    out = tmp_path / "mine.yaml"
+    cal.write_preset(PRESET, list(values.values()), out, records)
+    text = out.read_text()
+    cfg = load_config(out)
+    assert cfg.path.mode2_frequency == values["path.mode2_frequency"].value
+    line = next(ln for ln in text.splitlines() if "mode2_gain:" in ln)
+    assert "(m/s^2)/N [calibrated: F2" in line
+    assert "mode_gain_spread:" in text            # a key the base did not hold is added
+
+
+def test_records_that_cannot_calibrate_are_refused():
+    base = load_config(PRESET)
+    with pytest.raises(cal.CalibrationError, match="no labelled records"):
+        cal.calibrate([Recording("x", np.ones(100), 1.0, 188.0, DRIVE, "")], base)
+    with pytest.raises(cal.CalibrationError, match="path.enabled: false"):
+        cal.calibrate([], load_config(ROOT / "config" / "cwru_6205_de_12k.yaml"))
+
+
+def test_the_command_writes_a_preset_and_refuses_bad_input(tmp_path, capsys):
+    from bearing_sim_ros.cli import main
+
+    assert main(["calibrate", str(tmp_path / "nothing.mat"), "--out",
+                 str(tmp_path / "p.yaml")]) == 2
+    assert "no such file" in capsys.readouterr().err
+    bad = tmp_path / "12k_Drive_End_IR007_0_105.mat"
+    bad.write_bytes(b"MATLAB 5.0 truncated")
+    assert main(["calibrate", str(bad), "--out", str(tmp_path / "p.yaml")]) == 2
+    err = capsys.readouterr().err
+    assert "12k_Drive_End_IR007_0_105.mat" in err and "Traceback" not in err
+    assert not (tmp_path / "p.yaml").exists()
