@@ -1,5 +1,5 @@
 # Calibrated by `bearing-sim calibrate` against 25 records (1 healthy); each value's procedure
-# (B1-B4, F1-F3: bearing_sim_ros/diagnosis/calibrate.py, docs/sim-to-real.md) and records are noted.
+# (B1-B4, F1-F4: bearing_sim_ros/diagnosis/calibrate.py, docs/sim-to-real.md) and records are noted.
 # The 48 kHz twin of config/cwru_realistic_12k.yaml (CWRU also recorded its
 # drive-end faults at 48 kHz). The CWRU-like drive-end rig as a real installation reads it: the
 # accelerometer on the housing at 12 o'clock, the machine's own background, a
@@ -52,15 +52,15 @@
       wave_speed: 3000.0            # m/s [assumed: shear waves in cast iron]
       far_side_gain: 0.3            # [assumed]
       interface_gain: 0.8           # [assumed]
-      mode1_frequency: 1400.0   # Hz [calibrated: F1 median PSD peak, 24 records (12k_Drive_End_B007_0_118.mat, ...)]
-      mode1_damping: 0.05   # [calibrated: F1 half-power bandwidth, 24 records (12k_Drive_End_B007_0_118.mat, ...)]
-      mode1_gain: 0.0743   # (m/s^2)/N [calibrated: F2 band RMS real/rig, median of 24 records, 3 rounds]
-      mode2_frequency: 2840.0   # Hz [calibrated: F1 median PSD peak, 24 records (12k_Drive_End_B007_0_118.mat, ...)]
-      mode2_damping: 0.0528   # [calibrated: F1 half-power bandwidth, 24 records (12k_Drive_End_B007_0_118.mat, ...)]
-      mode2_gain: 0.42269   # (m/s^2)/N [calibrated: F2 band RMS real/rig, median of 24 records, 3 rounds]
-      mode3_frequency: 3400.0   # Hz [calibrated: F1 median PSD peak, 24 records (12k_Drive_End_B007_0_118.mat, ...)]
-      mode3_damping: 0.0412   # [calibrated: F1 half-power bandwidth, 24 records (12k_Drive_End_B007_0_118.mat, ...)]
-      mode3_gain: 0.08973   # (m/s^2)/N [calibrated: F2 band RMS real/rig, median of 24 records, 3 rounds]
+      mode1_frequency: 1440.0   # Hz [calibrated: F1 median PSD peak, 24 records (12k_Drive_End_B007_0_118.mat, ...)]
+      mode1_damping: 0.0208   # [calibrated: F1 half-power bandwidth, 24 records (12k_Drive_End_B007_0_118.mat, ...)]
+      mode1_gain: 0.03153   # (m/s^2)/N [calibrated: F2 band RMS real/rig, median of 24 records, 3 rounds]
+      mode2_frequency: 2880.0   # Hz [calibrated: F1 median PSD peak, 24 records (12k_Drive_End_B007_0_118.mat, ...)]
+      mode2_damping: 0.0486   # [calibrated: F1 half-power bandwidth, 24 records (12k_Drive_End_B007_0_118.mat, ...)]
+      mode2_gain: 0.38232   # (m/s^2)/N [calibrated: F2 band RMS real/rig, median of 24 records, 3 rounds]
+      mode3_frequency: 3420.0   # Hz [calibrated: F1 median PSD peak, 24 records (12k_Drive_End_B007_0_118.mat, ...)]
+      mode3_damping: 0.0351   # [calibrated: F1 half-power bandwidth, 24 records (12k_Drive_End_B007_0_118.mat, ...)]
+      mode3_gain: 0.08004   # (m/s^2)/N [calibrated: F2 band RMS real/rig, median of 24 records, 3 rounds]
     background:
       reference_speed: 188.5        # rad/s (1800 rpm)
       unbalance_level: 0.00431   # m/s^2 [calibrated: B1 line amplitude, normal_0_97.mat]
@@ -75,12 +75,12 @@
       slot_sideband_level: 0.04
       running_noise_level: 0.2866   # m/s^2 [calibrated: B3 PSD fit, normal_0_97.mat]
       running_noise_corner: 1000.0   # Hz [calibrated: B3 PSD fit, normal_0_97.mat]
-      random_force_stddev: 0.09594   # N [calibrated: B4 mode-band power, normal_0_97.mat]
+      random_force_stddev: 0.1015   # N [calibrated: B4 mode-band power, normal_0_97.mat]
       impact_rate: 1.0              # 1/s [assumed]
       impact_force: 10.0            # N [assumed]
       seed: 0
     installation:
-      mode_gain_spread: 3.2753   # [calibrated: F3 spread of the band gains over 6 installations]
-      mode_frequency_spread: 0.0453   # [calibrated: F3 spread of the mode peaks over 6 installations]
+      mode_gain_spread: 3.3456   # [calibrated: F3 spread of the band gains over 6 installations]
+      mode_frequency_spread: 0.0464   # [calibrated: F3 spread of the mode peaks over 6 installations]
       seed: 0
       variability: 1.0

@@ -149,3 +149,24 @@ def test_detector_rates_on_the_rig_transfer_to_the_real_records():
     (ref_real, ref_rig), (raw_real, raw_rig) = rates.values()
     for kind in ("inner", "outer", "ball", "all"):
         assert np.sign(ref_real[kind] - raw_real[kind]) == np.sign(ref_rig[kind] - raw_rig[kind])
+
+
+@pytest.mark.skipif(not CWRU.is_dir(), reason="the real development records are not here")
+def test_the_grades_of_real_records_match_the_rigs_case_for_case():
+    """The project's grader on the real records and on the rig's cases of the same sizes:
+    the Y counts per fault type within 2, and the command prints both."""
+    from bearing_sim_ros.diagnosis.diagnosability import benchmark, real
+    from bearing_sim_ros.io.recordings import read_directory
+    from bearing_sim_ros.rig.config import load_config
+
+    records, _ = read_directory(CWRU)
+    graded = real.grade_records(records)
+    rig = benchmark.run_grid(load_config(ROOT / "config" / "cwru_realistic_12k.yaml"), workers=2)
+    same = real.same_classes(rig, graded)
+    for kind in ("inner", "outer", "ball"):
+        n_real = sum(r.case.kind == kind for r in graded)
+        assert sum(r.case.kind == kind for r in same) == n_real
+        assert abs(benchmark.counts(same, kind)["Y"] - benchmark.counts(graded, kind)["Y"]) <= 2
+    assert benchmark.counts(graded, "none")["Y"] == 0
+    text = real.format_beside(rig, graded, str(CWRU))
+    assert "rig, sizes" in text and text.count("/") >= 24

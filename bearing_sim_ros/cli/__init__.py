@@ -101,6 +101,8 @@ def build_parser() -> argparse.ArgumentParser:
                             "grades (Smith & Randall 2015)")
     common(p)
     p.add_argument("--cases", action="store_true", help="also list every case's grades")
+    p.add_argument("--real", metavar="DIR", help="also grade the real CWRU .mat records in DIR "
+                   "and print their counts beside the rig's")
     g = p.add_mutually_exclusive_group()
     g.add_argument("--workers", "-j", type=int, metavar="N",
                    help="Dask worker processes (default: one per core; 0 = in this process)")

@@ -72,6 +72,23 @@ def cmd_benchmark_diagnosability(args) -> int:
     if not args.config:
         args.config = _preset("cwru_realistic_12k.yaml")
     cfg = _config(args)
-    diagnosability(cfg, sys.stdout, workers=args.workers, scheduler=args.scheduler,
-                   cases=args.cases)
+    real = None
+    if args.real:
+        from ..diagnosis.diagnosability.real import grade_records
+        from ..io.recordings import RecordingError, read_directory
+
+        try:
+            records, skipped = read_directory(args.real)
+        except RecordingError as exc:
+            raise CliError(str(exc)) from None
+        for line in skipped:
+            print(f"bearing-sim: skipped {line}", file=sys.stderr)
+        real = grade_records(records)
+    rig = diagnosability(cfg, sys.stdout, workers=args.workers, scheduler=args.scheduler,
+                         cases=args.cases)
+    if real is not None:
+        from ..diagnosis.diagnosability.real import format_beside
+
+        print()
+        print(format_beside(rig, real, args.real))
     return 0
