@@ -7,7 +7,6 @@ values are all elsewhere; the calibrated values must land on the truth. Then
 the command line, and bad input.
 """
 
-import math
 
 import numpy as np
 import pytest

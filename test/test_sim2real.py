@@ -8,7 +8,6 @@ detector rates per fault type against the real ones.
 """
 
 import math
-import shutil
 
 import numpy as np
 import pytest
