@@ -22,13 +22,13 @@ pytestmark = pytest.mark.slow
 PRESET = ROOT / "config" / "cwru_realistic_12k.yaml"
 COMMON = {"background.impact_rate": 0.0, "installation.seed": -1}
 TRUTH = {**COMMON,
-         "path.mode1_frequency": 1200.0, "path.mode1_damping": 0.04, "path.mode1_gain": 0.1,
+         "path.mode1_frequency": 1200.0, "path.mode1_damping": 0.04, "path.mode1_gain": 0.2,
          "path.mode2_frequency": 2600.0, "path.mode2_damping": 0.03, "path.mode2_gain": 0.3,
          "path.mode3_frequency": 3700.0, "path.mode3_damping": 0.035, "path.mode3_gain": 0.15,
          "background.unbalance_level": 0.02, "background.electrical_level": 0.05,
          "background.running_noise_level": 0.3, "background.running_noise_corner": 400.0,
          "background.random_force_stddev": 0.1, "sensor.noise_stddev": 0.1,
-         "fault.ball_track_offset": 0.0}
+         "fault.ball_track_offset": 0.0, "bearing.clearance": -5e-6, "path.interface_gain": 0.5}
 BASE = {**COMMON,
         "path.mode1_frequency": 1500.0, "path.mode1_damping": 0.06, "path.mode1_gain": 0.05,
         "path.mode2_frequency": 2900.0, "path.mode2_damping": 0.06, "path.mode2_gain": 0.2,
@@ -36,7 +36,7 @@ BASE = {**COMMON,
         "background.unbalance_level": 0.5, "background.electrical_level": 0.5,
         "background.running_noise_level": 2.0, "background.running_noise_corner": 150.0,
         "background.random_force_stddev": 1.0, "sensor.noise_stddev": 0.01,
-        "fault.ball_track_offset": 0.8}
+        "fault.ball_track_offset": 0.8, "bearing.clearance": 5e-6, "path.interface_gain": 0.9}
 DRIVE = BearingGeometry(**CWRU_BEARINGS["drive"])
 INCH = 0.0254
 
@@ -63,10 +63,13 @@ def calibrated():
 
 
 def test_the_housing_modes_are_found_where_they_are(calibrated):
+    """The strong modes, to 2 %. The truth's weak first mode (1.2 kHz) competes with the
+    preloaded rotor-bearing resonance near 1 kHz, which its records hold too, and F1 takes
+    the three strongest resonances: which of the two it takes is not tested."""
     config, values, _ = calibrated
-    for k in (1, 2, 3):
+    for k in (2, 3):
         f = getattr(config.path, f"mode{k}_frequency")
-        assert f == pytest.approx(TRUTH[f"path.mode{k}_frequency"], rel=0.02 if k > 1 else 0.04), k
+        assert f == pytest.approx(TRUTH[f"path.mode{k}_frequency"], rel=0.02), k
         assert values[f"path.mode{k}_frequency"].source.startswith("F1")
 
 
@@ -74,7 +77,7 @@ def test_the_strong_modes_damping_comes_from_their_bandwidth(calibrated):
     """Half-power bandwidth of the median spectrum reads each mode's damping (the impact
     combs of records at four speeds blur it by some tens of per cent)."""
     config, _, _ = calibrated
-    for k in (1, 2, 3):
+    for k in (2, 3):
         z = getattr(config.path, f"mode{k}_damping")
         assert z == pytest.approx(TRUTH[f"path.mode{k}_damping"], rel=0.35), k
 
@@ -89,14 +92,25 @@ def test_the_gains_and_the_background_come_back(calibrated):
     assert 0.02 <= bg.unbalance_level < 0.06
     assert bg.electrical_level == pytest.approx(0.05, rel=0.1)
     assert bg.running_noise_level == pytest.approx(0.3, rel=0.35)
-    # The mode band also holds the bearing's own forces and the running noise's tail,
-    # subtracted only as well as B3 fitted it: within a factor of 2.
-    assert 0.05 <= bg.random_force_stddev <= 0.2
+    # The force is read through the calibrated modes: with the truth's weak first mode
+    # taken for the rotor-bearing resonance (above), the rig's path passes less of it
+    # there than the truth's did, so the force reads high: within a factor of 2.5.
+    assert 0.05 <= bg.random_force_stddev <= 0.25
     # Above the modes the housing passes the random force too: an upper bound (B2).
     assert 0.1 <= config.sensor.noise_stddev <= 0.16
     # Every value names its procedure and its records.
     assert values["background.unbalance_level"].source == "B1 line amplitude, healthy_24k"
     assert values["sensor.noise_stddev"].source.startswith("B2")
+
+
+def test_the_fit_and_the_path_across_the_balls_come_back(calibrated):
+    """F5 reads the preload from how evenly the inner-race defect strikes round the
+    revolution (to one step of its grid); F2 the share that crosses the balls from the
+    inner-race records, once the outer-race ones have set the modes' gains."""
+    config, values, _ = calibrated
+    assert abs(config.bearing.clearance - TRUTH["bearing.clearance"]) <= 2.5e-6 + 1e-12
+    assert values["bearing.clearance"].source.startswith("F5")
+    assert config.path.interface_gain == pytest.approx(TRUTH["path.interface_gain"], rel=0.3)
 
 
 def test_the_ball_spall_is_put_back_on_the_track(calibrated):

@@ -29,24 +29,41 @@ B3. **Running noise.** The PSD from 20 Hz to 1 kHz, line bins left out, less
     band fitted), and the RMS that gives the band's measured power.
 B4. **Random force on the housing.** The power in the housing modes' band
     (from the lowest mode's lower to the highest's upper half-power edge,
-    widened by two bandwidths), less the sensor floor and the running noise's
-    tail there, over the power the rig's path makes there for a 1 N random
-    force (simulated at the record's speed).
+    widened by two bandwidths), less the sensor floor, the running noise's
+    tail and what the rig's healthy bearing itself puts there (its ball-pass
+    forces, simulated), over the power the rig's path makes there for a 1 N
+    random force (simulated at the record's speed).
 
 *From the fault records*, the housing and the impacts:
 
 F1. **Housing modes.** Each record's Welch PSD (20 Hz resolution) from 800 Hz
     to 0.4× the rig's rate (the DAQ's anti-alias band), normalised to its own
-    power there; the median over the records; the three highest peaks at
-    least 300 Hz apart: their frequencies, and their damping from the
+    power there; the median over the records; a running median over 140 Hz
+    (which removes lines, one or two bins wide, and keeps resonances, 2ζf wide);
+    its three highest peaks at least 300 Hz apart: their frequencies, and their damping from the
     half-power bandwidth of the (unsmoothed) median, ``ζ = Δf / 2f``.
-F2. **Impact strength (mode gains).** Every fault record's class (type, size,
-    position) is simulated at its measured speed on the typical installation;
-    each mode's gain is scaled by the median over the records of the real over
-    the rig's RMS in the mode's half-power band. The impact force itself is
-    the rig's physics (Hertz contact, the defect's geometry), so this sets the
-    inverse modal mass that carries it to the sensor; B4 follows the gains.
-    Three rounds (the modes' bands overlap).
+F5. **The bearing's fit (clearance or preload).** How evenly an inner-race
+    defect strikes round the revolution tells how far the load zone reaches
+    (:func:`.calib_housing.load_zone_evenness`: per BPFI period the band
+    envelope's largest value, per revolution their median over their largest).
+    ``bearing.clearance`` is the largest value of a grid from +5 to −20 µm
+    (negative: preloaded, every ball compressed at rest, as an interference fit
+    leaves a deep-groove bearing) whose inner-race runs come within 0.1 of the
+    real records' median evenness (else the nearest): beyond some preload every
+    ball strikes alike, so the records cannot tell more preload from that.
+    Done before F2, since the impacts' strength follows the fit.
+F2. **Impact strength (mode gains and the path across the balls).** Every
+    fault record's class (type, size, position) is simulated at its measured
+    speed on the typical installation. Each mode's gain is scaled by the median
+    over the outer-race records (whose impacts enter the outer ring directly;
+    all fault records if there are none) of the real over the rig's RMS in the
+    mode's half-power band; then ``path.interface_gain``, the share of an
+    inner-race defect's force change that crosses the balls, by the inner-race
+    records' median ratio (the geometric mean over the modes; at most 1). The
+    impact force itself is the rig's physics (Hertz contact, the defect's
+    geometry), so these set the inverse modal mass and the crossing that carry
+    it to the sensor; B4 follows the gains. Three rounds (the modes' bands
+    overlap).
 F3. **Installation spread.** CWRU fitted a new bearing for each fault and
     size, so the records of different classes are different installations.
     The spread of the per-record mode frequencies (the peak nearest each mode)
@@ -80,20 +97,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..io.recordings import Recording
+from .calib_background import _lines, _random_force, _running_noise, _sensor_floor
+from .calib_housing import (CalibrationError, _clearance, _gain_ratios, _modes,
+                            _record_peaks, _struck_share, _track_offset)
+from .calib_signals import SECONDS, at_rate, record_overrides, simulate_like
+from .preset_writer import write_preset
 
 __all__ = ["Calibrated", "calibrate", "record_overrides", "simulate_like", "at_rate",
            "write_preset", "CalibrationError"]
-
-#: fault.start_angle (rad) of CWRU's outer-race positions.
-OUTER_ANGLES = {"centred": 3 * math.pi / 2, "orthogonal": 0.0, "opposite": math.pi / 2,
-                "": 3 * math.pi / 2}
-SETTLE, SECONDS = 0.3, 2.0   # s of each simulated run discarded, and kept, per record
-IMPACT_THRESHOLD = 6.0   # F4: an impact stands this many times over the envelope's median
-
-
-class CalibrationError(ValueError):
-    """Records that cannot calibrate anything (the message says what is missing)."""
 
 
 @dataclass(frozen=True)
@@ -103,289 +114,6 @@ class Calibrated:
     key: str
     value: float
     source: str
-
-
-def at_rate(x: np.ndarray, fs: float, rate: float) -> np.ndarray:
-    """``x`` sampled at ``fs`` brought to ``rate`` Hz (polyphase, zero-phase anti-alias)."""
-    from fractions import Fraction
-
-    from scipy import signal
-
-    if abs(fs - rate) < 1e-9:
-        return np.asarray(x, dtype=float)
-    ratio = Fraction(rate / fs).limit_denominator(1000)
-    return signal.resample_poly(np.asarray(x, dtype=float), ratio.numerator, ratio.denominator)
-
-
-def record_overrides(record: Recording, seed: int = -1) -> dict:
-    """The rig's keys that make a run of the record's class at its measured speed."""
-    out = {"fault.type": record.fault if record.fault not in ("", "none") else "none",
-           "speed.initial": float(record.speed), "installation.seed": int(seed)}
-    if out["fault.type"] != "none":
-        out["fault.diameter"] = float(record.diameter)
-    if out["fault.type"] == "outer":
-        out["fault.start_angle"] = OUTER_ANGLES.get(record.position, 3 * math.pi / 2)
-    return out
-
-
-def simulate_like(config, record: Recording, seconds: float = SECONDS, seed: int = -1,
-                  extra: dict | None = None) -> np.ndarray:
-    """The right bearing's housing accelerometer (y, m/s²) for the record's class."""
-    from ..rig.frontend import Rig
-
-    cfg = config.with_overrides({**record_overrides(record, seed), **(extra or {})})
-    rig = Rig(cfg)
-    out = []
-    for _ in range(int(round((seconds + SETTLE) * cfg.sampling.block_rate))):
-        block, _ = rig.step(messages=False)
-        if block.t0 >= SETTLE - 1e-12:
-            out.append(np.array(block["right/accel"][:, 1]))
-    return np.concatenate(out)
-
-
-def _welch(x, fs, resolution):
-    from scipy import signal
-
-    n = int(round(fs / resolution))
-    return signal.welch(np.asarray(x) - np.mean(x), fs, window="hann", nperseg=n,
-                        noverlap=n // 2, detrend=False)
-
-
-def _band_power(f, p, lo, hi):
-    return float(p[(f >= lo) & (f < hi)].sum() * (f[1] - f[0]))
-
-
-def _line_amplitude(x, fs, freq):
-    """Peak amplitude of a line at ``freq`` Hz (Hann, the largest bin within ±1 Hz)."""
-    w = np.hanning(x.size)
-    spec = np.abs(np.fft.rfft((x - x.mean()) * w)) * 2.0 / w.sum()
-    f = np.fft.rfftfreq(x.size, 1.0 / fs)
-    m = np.abs(f - freq) <= max(1.0, 2.0 * fs / x.size)
-    return float(spec[m].max()) if m.any() else 0.0
-
-
-# --- the healthy records: the background -------------------------------------------------
-
-def _lines(records, bg):
-    """B1: {key: (value, note)} of the shaft and motor lines."""
-    per = {k: [] for k in ("unbalance_level", "misalignment_level", "looseness_level",
-                           "electrical_level", "slot_level")}
-    f_line = bg.line_frequency
-    for r in records:
-        x, fs, fr = r.signal, r.sample_rate, r.speed / (2 * math.pi)
-        scale = (bg.reference_speed / r.speed) ** 2
-
-        def clear(freq):
-            return f_line <= 0 or abs(freq / f_line - round(freq / f_line)) * f_line > 2.0
-        for key, k in (("unbalance_level", 1), ("misalignment_level", 2)):
-            per[key].append(_line_amplitude(x, fs, k * fr) * scale)
-        loose = [k * _line_amplitude(x, fs, k * fr) * scale
-                 for k in range(3, max(3, bg.looseness_harmonics) + 1) if clear(k * fr)]
-        if loose:
-            per["looseness_level"].append(float(np.median(loose)))
-        if f_line > 0:
-            per["electrical_level"].append(_line_amplitude(x, fs, 2 * f_line))
-        if bg.slot_count > 0:
-            per["slot_level"].append(_line_amplitude(x, fs, bg.slot_count * fr))
-    return {k: float(np.median(v)) for k, v in per.items() if v}
-
-
-def _line_mask(f, records, bg, width=3.0):
-    keep = np.ones(f.size, bool)
-    for r in records:
-        fr = r.speed / (2 * math.pi)
-        for k in range(1, 40):
-            keep &= np.abs(f - k * fr) > width
-    if bg.line_frequency > 0:
-        for k in range(1, 40):
-            keep &= np.abs(f - k * bg.line_frequency) > width
-    return keep
-
-
-def _sensor_floor(records, sim_rate):
-    """B2: (noise_stddev at sim_rate, floor PSD) from records sampled at 2x the rig or more."""
-    floors = []
-    for r in records:
-        f, p = _welch(r.signal, r.sample_rate, 10.0)
-        nyq = r.sample_rate / 2
-        floors.append(float(np.median(p[(f >= 0.6 * nyq) & (f < 0.75 * nyq)])))
-    if not floors:
-        return None, 0.0
-    s = float(np.median(floors))
-    return math.sqrt(s * sim_rate / 2.0), s
-
-
-def _running_noise(records, bg, floor_psd, rate):
-    """B3: (level RMS m/s², corner Hz) fitted to 20 Hz - 1 kHz."""
-    fits = []
-    for r in records:
-        x = at_rate(r.signal, r.sample_rate, min(rate, r.sample_rate))
-        f, p = _welch(x, min(rate, r.sample_rate), 1.0)
-        m = (f >= 20) & (f <= 1000) & _line_mask(f, [r], bg)
-        y = np.log(np.maximum(p[m] - floor_psd, 1e-3 * p[m]))
-        best = None
-        for fc in np.geomspace(30.0, 1000.0, 200):
-            shape = -np.log1p((f[m] / fc) ** 2)
-            log_s0 = float(np.mean(y - shape))
-            err = float(np.mean((y - shape - log_s0) ** 2))
-            if best is None or err < best[0]:
-                best = (err, fc)
-        fc = best[1]
-        power = float(np.maximum(p[m] - floor_psd, 0.0).sum() * (f[1] - f[0]))
-        lo, hi = float(f[m][0]), float(f[m][-1])
-        # level^2 = power of the whole spectrum; the band holds this share of it:
-        share = (math.atan(hi / fc) - math.atan(lo / fc)) / (math.pi / 2)
-        share *= float(m.sum()) / float(((f >= lo) & (f <= hi)).sum())   # lines left out
-        fits.append((math.sqrt(power / share), fc))
-    return float(np.median([a for a, _ in fits])), float(np.median([c for _, c in fits]))
-
-
-def _mode_band(path):
-    lo = min(getattr(path, f"mode{k}_frequency") * (1 - 3 * getattr(path, f"mode{k}_damping"))
-             for k in (1, 2, 3))
-    hi = max(getattr(path, f"mode{k}_frequency") * (1 + 3 * getattr(path, f"mode{k}_damping"))
-             for k in (1, 2, 3))
-    return lo, hi
-
-
-def _random_force(config, records, floor_psd, seconds):
-    """B4: the random force (N) whose response fills the healthy records' mode band."""
-    path, bg = config.path, config.background
-    lo, hi = _mode_band(path)
-    rate = config.sampling.rate
-    quiet = {"background.unbalance_level": 0.0, "background.misalignment_level": 0.0,
-             "background.looseness_level": 0.0, "background.looseness_subharmonic": 0.0,
-             "background.electrical_level": 0.0, "background.slot_level": 0.0,
-             "background.slot_sideband_level": 0.0, "background.running_noise_level": 0.0,
-             "background.impact_rate": 0.0, "background.random_force_stddev": 1.0,
-             "sensor.noise_stddev": 0.0}
-    out = []
-    for r in records:
-        common = min(rate, r.sample_rate)
-        x = at_rate(r.signal, r.sample_rate, common)
-        f, p = _welch(x, common, 10.0)
-        real = _band_power(f, p, lo, hi)
-        real -= floor_psd * (hi - lo)
-        fc, level = bg.running_noise_corner, bg.running_noise_level
-        s0 = level ** 2 / (math.pi * fc / 2.0)
-        real -= s0 * fc * (math.atan(hi / fc) - math.atan(lo / fc))
-        y = at_rate(simulate_like(config, r, seconds, extra=quiet), rate, common)
-        fs_, ps_ = _welch(y, common, 10.0)
-        unit = _band_power(fs_, ps_, lo, hi)
-        out.append(math.sqrt(max(real, 0.0) / unit) if unit > 0 else 0.0)
-    return float(np.median(out))
-
-
-# --- the fault records: the housing and the impacts ---------------------------------------
-
-def _modes(records, rate):
-    """F1: [(frequency Hz, damping)] of the three strongest peaks, by frequency."""
-    from scipy import signal
-
-    top = 0.4 * rate
-    spectra, f = [], None
-    for r in records:
-        common = min(rate, r.sample_rate)
-        x = at_rate(r.signal, r.sample_rate, common)
-        f_, p = _welch(x, common, 20.0)
-        m = (f_ >= 800.0) & (f_ <= min(top, 0.4 * common))
-        if f is None:
-            f = f_[m]
-        spectra.append(np.interp(f, f_, p) / p[m].sum())
-    med = np.median(spectra, axis=0)
-    smooth = np.convolve(med, np.ones(5) / 5, mode="same")
-    peaks, _ = signal.find_peaks(smooth, distance=max(1, int(300.0 / (f[1] - f[0]))))
-    if peaks.size == 0:
-        raise CalibrationError("the fault records show no spectral peak from 800 Hz up")
-    best = sorted(peaks[np.argsort(smooth[peaks])[::-1][:3]])
-    modes = []
-    for k in best:
-        k = int(k - 2 + np.argmax(med[max(0, k - 2):k + 3]))   # the raw peak near it
-        half = med[k] / 2.0
-        lo, hi = k, k
-        while lo > 0 and med[lo] > half:
-            lo -= 1
-        while hi < med.size - 1 and med[hi] > half:
-            hi += 1
-        zeta = float(np.clip((f[hi] - f[lo]) / (2.0 * f[k]), 0.005, 0.2))
-        modes.append((float(f[k]), zeta))
-    while len(modes) < 3:
-        modes.append(modes[-1])
-    return modes, f, spectra
-
-
-def _record_peaks(f, spectra, modes):
-    """The peak nearest each mode in each record's spectrum (F3): (records, 3) Hz."""
-    out = []
-    for s in spectra:
-        row = []
-        for fm, z in modes:
-            m = np.abs(f - fm) <= max(2 * z * fm, 60.0)
-            row.append(float(f[m][np.argmax(s[m])]) if m.any() else fm)
-        out.append(row)
-    return np.array(out)
-
-
-def _gain_ratios(config, records, seconds):
-    """F2: (records, 3) real over rig RMS in each mode's half-power band."""
-    path, rate = config.path, config.sampling.rate
-    out = []
-    for r in records:
-        common = min(rate, r.sample_rate)
-        x = at_rate(r.signal, r.sample_rate, common)
-        y = at_rate(simulate_like(config, r, seconds), rate, common)
-        fx, px = _welch(x, common, 10.0)
-        fy, py = _welch(y, common, 10.0)
-        row = []
-        for k in (1, 2, 3):
-            fm = getattr(path, f"mode{k}_frequency")
-            z = getattr(path, f"mode{k}_damping")
-            lo, hi = fm * (1 - z), fm * (1 + z)
-            row.append(math.sqrt(_band_power(fx, px, lo, hi) / max(_band_power(fy, py, lo, hi),
-                                                                    1e-300)))
-        out.append(row)
-    return np.array(out)
-
-
-def _struck_share(record, rate) -> float:
-    """F4: the share of a ball record's 2·BSF passages with an impact over the threshold."""
-    from scipy import signal
-
-    from ..physics.kinematics import frequency_ratios
-
-    b = record.bearing
-    ratios = frequency_ratios(b.pitch_diameter, b.ball_diameter, b.ball_count, b.contact_angle)
-    rate_2bsf = 2.0 * ratios.bsf * record.speed / (2 * math.pi)
-    common = min(rate, record.sample_rate)
-    x = at_rate(record.signal, record.sample_rate, common)
-    sos = signal.butter(4, [1000.0, 0.4 * common], "bandpass", fs=common, output="sos")
-    env = np.abs(signal.hilbert(signal.sosfiltfilt(sos, x - x.mean())))
-    peaks, _ = signal.find_peaks(env, height=IMPACT_THRESHOLD * np.median(env),
-                                 distance=max(1, int(0.8 * common / rate_2bsf)))
-    return peaks.size / (x.size / common * rate_2bsf)
-
-
-def _track_offset(config, record, share, rate, seconds) -> float:
-    """F4: the offset (rad) at which the rig's run of the record's class has the record's
-    struck share, counted the same way (bisection on the simulated share)."""
-    from ..physics.intermittency import track_half_angle
-
-    fault = config.fault
-    half = track_half_angle(fault.ball_track_width, record.diameter, record.bearing.ball_diameter)
-    lo, hi = 0.0, min(half + 4.0 * fault.ball_axis_wander, math.pi / 2)
-
-    def rig_share(offset):
-        x = simulate_like(config, record, seconds, extra={"fault.ball_track_offset": offset})
-        return _struck_share(Recording(record.path, x, float(rate), record.speed,
-                                       record.bearing, "ball", record.diameter), rate)
-    if rig_share(lo) <= share:
-        return lo
-    if rig_share(hi) >= share:
-        return hi
-    for _ in range(7):
-        mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if rig_share(mid) > share else (lo, mid)
-    return 0.5 * (lo + hi)
 
 
 def calibrate(records, config, *, seconds: float = SECONDS, rounds: int = 3, log=None):
@@ -445,22 +173,40 @@ def calibrate(records, config, *, seconds: float = SECONDS, rounds: int = 3, log
             put(f"path.mode{k}_frequency", round(fm, 1), f"F1 median PSD peak, {fn}")
             put(f"path.mode{k}_damping", round(z, 4), f"F1 half-power bandwidth, {fn}")
         config = config.with_overrides(changes)
-        ratios = None
+        inner = [r for r in faults if r.fault == "inner"]
+        outer = [r for r in faults if r.fault == "outer"]
+        if inner:
+            c, real, rig = _clearance(config, inner, rate, seconds)
+            put("bearing.clearance", c, f"F5 load-zone evenness {real:.2f} (rig {rig:.2f}), "
+                                        f"{names(inner)}")
+            config = config.with_overrides(changes)
+        direct = outer or faults
         for i in range(rounds):
             if healthy:
                 force = _random_force(config, healthy, floor_psd, seconds)
                 changes["background.random_force_stddev"] = round(force, 5)
                 config = config.with_overrides(changes)
-            ratios = _gain_ratios(config, faults, seconds)
-            scale = np.median(ratios, axis=0)
+            scale = np.median(_gain_ratios(config, direct, seconds), axis=0)
             say(f"round {i + 1}: mode gains x {', '.join(f'{s:.3f}' for s in scale)}")
             for k in (1, 2, 3):
                 changes[f"path.mode{k}_gain"] = round(
                     float(getattr(config.path, f"mode{k}_gain") * scale[k - 1]), 5)
             config = config.with_overrides(changes)
+            if inner and outer:
+                across = float(np.exp(np.mean(np.log(np.median(
+                    _gain_ratios(config, inner, seconds), axis=0)))))
+                changes["path.interface_gain"] = round(
+                    min(1.0, config.path.interface_gain * across), 4)
+                say(f"round {i + 1}: interface gain x {across:.3f}")
+                config = config.with_overrides(changes)
         for k in (1, 2, 3):
             put(f"path.mode{k}_gain", changes[f"path.mode{k}_gain"],
-                f"F2 band RMS real/rig, median of {len(faults)} records, {rounds} rounds")
+                f"F2 band RMS real/rig, median of {len(direct)} "
+                f"{'outer-race ' if outer else ''}records, {rounds} rounds")
+        if inner and outer:
+            put("path.interface_gain", changes["path.interface_gain"],
+                f"F2 band RMS real/rig, {len(inner)} inner-race records, {rounds} rounds")
+        ratios = _gain_ratios(config, faults, seconds)
         if healthy:
             force = _random_force(config, healthy, floor_psd, seconds)
             put("background.random_force_stddev", round(force, 5),
@@ -495,6 +241,3 @@ def calibrate(records, config, *, seconds: float = SECONDS, rounds: int = 3, log
             f"F4 struck share {float(np.median(shares)):.3f}, {names(balls)}")
         config = config.with_overrides(changes)
     return config, values
-
-
-from .preset_writer import write_preset  # noqa: E402  (re-exported: the command's writer)

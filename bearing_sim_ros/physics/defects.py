@@ -165,6 +165,8 @@ def load_zone_fraction(defect: Defect, x: float, y: float, clearance: float) -> 
     if defect.kind == "outer":
         return 1.0 if x * math.cos(defect.start_angle) + y * math.sin(defect.start_angle) \
             > clearance else 0.0
+    if r <= -clearance:                  # preloaded beyond the journal's offset: all round
+        return 1.0
     # r cos(theta - theta_load) > clearance over an arc of 2 acos(clearance / r).
     return math.acos(clearance / r) / math.pi
 

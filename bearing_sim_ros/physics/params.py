@@ -188,7 +188,8 @@ class BearingParams(Validated):
     ball_diameter: float = spec(0.0119, "m", "ball diameter d", gt=0)
     ball_count: int = spec(8, "", "number of balls N_b", ge=3, le=64)
     contact_angle: float = spec(0.0, "rad", "contact angle alpha", ge=0, lt=math.pi / 2)
-    clearance: float = spec(5.0e-6, "m", "radial clearance gamma", ge=0, le=1e-3)
+    clearance: float = spec(5.0e-6, "m", "radial clearance gamma (negative: preloaded, "
+                            "every ball compressed at rest)", ge=-2e-5, le=1e-3)
     contact_stiffness: float = spec(1.334e10, "N/m^1.5", "Hertz contact stiffness k_b",
                                     gt=0)
     inner_race_diameter: float = spec(0.0802, "m",

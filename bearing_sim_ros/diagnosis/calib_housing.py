@@ -1,0 +1,183 @@
+"""Calibration steps F1-F5: the housing, the impacts and the bearing's fit from fault
+records (see :mod:`.calibrate` for the procedures)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..io.recordings import Recording
+from .calib_signals import _band_power, _welch, at_rate, simulate_like
+
+IMPACT_THRESHOLD = 6.0   # F4: an impact stands this many times over the envelope's median
+
+
+class CalibrationError(ValueError):
+    """Records that cannot calibrate anything (the message says what is missing)."""
+
+
+def _modes(records, rate):
+    """F1: [(frequency Hz, damping)] of the three strongest peaks, by frequency."""
+    from scipy import signal
+
+    top = 0.4 * rate
+    spectra, f = [], None
+    for r in records:
+        common = min(rate, r.sample_rate)
+        x = at_rate(r.signal, r.sample_rate, common)
+        f_, p = _welch(x, common, 20.0)
+        m = (f_ >= 800.0) & (f_ <= min(top, 0.4 * common))
+        if f is None:
+            f = f_[m]
+        spectra.append(np.interp(f, f_, p) / p[m].sum())
+    med = np.median(spectra, axis=0)
+    # A running median over 7 bins (140 Hz) removes lines (one or two bins wide: shaft and
+    # ball-pass harmonics) and keeps resonances (2 zeta f wide, 100 Hz and more).
+    smooth = signal.medfilt(med, 7)
+    peaks, _ = signal.find_peaks(smooth, distance=max(1, int(300.0 / (f[1] - f[0]))))
+    if peaks.size == 0:
+        raise CalibrationError("the fault records show no spectral peak from 800 Hz up")
+    best = sorted(peaks[np.argsort(smooth[peaks])[::-1][:3]])
+    modes = []
+    for k in best:
+        k = int(k - 2 + np.argmax(med[max(0, k - 2):k + 3]))   # the raw peak near it
+        half = med[k] / 2.0
+        lo, hi = k, k
+        while lo > 0 and med[lo] > half:
+            lo -= 1
+        while hi < med.size - 1 and med[hi] > half:
+            hi += 1
+        zeta = float(np.clip((f[hi] - f[lo]) / (2.0 * f[k]), 0.005, 0.2))
+        modes.append((float(f[k]), zeta))
+    while len(modes) < 3:
+        modes.append(modes[-1])
+    return modes, f, spectra
+
+
+def _record_peaks(f, spectra, modes):
+    """The peak nearest each mode in each record's spectrum (F3): (records, 3) Hz."""
+    out = []
+    for s in spectra:
+        row = []
+        for fm, z in modes:
+            m = np.abs(f - fm) <= max(2 * z * fm, 60.0)
+            row.append(float(f[m][np.argmax(s[m])]) if m.any() else fm)
+        out.append(row)
+    return np.array(out)
+
+
+def _gain_ratios(config, records, seconds):
+    """F2: (records, 3) real over rig RMS in each mode's half-power band."""
+    path, rate = config.path, config.sampling.rate
+    out = []
+    for r in records:
+        common = min(rate, r.sample_rate)
+        x = at_rate(r.signal, r.sample_rate, common)
+        y = at_rate(simulate_like(config, r, seconds), rate, common)
+        fx, px = _welch(x, common, 10.0)
+        fy, py = _welch(y, common, 10.0)
+        row = []
+        for k in (1, 2, 3):
+            fm = getattr(path, f"mode{k}_frequency")
+            z = getattr(path, f"mode{k}_damping")
+            lo, hi = fm * (1 - z), fm * (1 + z)
+            row.append(math.sqrt(_band_power(fx, px, lo, hi) / max(_band_power(fy, py, lo, hi),
+                                                                    1e-300)))
+        out.append(row)
+    return np.array(out)
+
+
+def _struck_share(record, rate) -> float:
+    """F4: the share of a ball record's 2·BSF passages with an impact over the threshold."""
+    from scipy import signal
+
+    from ..physics.kinematics import frequency_ratios
+
+    b = record.bearing
+    ratios = frequency_ratios(b.pitch_diameter, b.ball_diameter, b.ball_count, b.contact_angle)
+    rate_2bsf = 2.0 * ratios.bsf * record.speed / (2 * math.pi)
+    common = min(rate, record.sample_rate)
+    x = at_rate(record.signal, record.sample_rate, common)
+    sos = signal.butter(4, [1000.0, 0.4 * common], "bandpass", fs=common, output="sos")
+    env = np.abs(signal.hilbert(signal.sosfiltfilt(sos, x - x.mean())))
+    peaks, _ = signal.find_peaks(env, height=IMPACT_THRESHOLD * np.median(env),
+                                 distance=max(1, int(0.8 * common / rate_2bsf)))
+    return peaks.size / (x.size / common * rate_2bsf)
+
+
+def _track_offset(config, record, share, rate, seconds) -> float:
+    """F4: the offset (rad) at which the rig's run of the record's class has the record's
+    struck share, counted the same way (bisection on the simulated share)."""
+    from ..physics.intermittency import track_half_angle
+
+    fault = config.fault
+    half = track_half_angle(fault.ball_track_width, record.diameter, record.bearing.ball_diameter)
+    lo, hi = 0.0, min(half + 4.0 * fault.ball_axis_wander, math.pi / 2)
+
+    def rig_share(offset):
+        x = simulate_like(config, record, seconds, extra={"fault.ball_track_offset": offset})
+        return _struck_share(Recording(record.path, x, float(rate), record.speed,
+                                       record.bearing, "ball", record.diameter), rate)
+    if rig_share(lo) <= share:
+        return lo
+    if rig_share(hi) >= share:
+        return hi
+    for _ in range(7):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if rig_share(mid) > share else (lo, mid)
+    return 0.5 * (lo + hi)
+
+
+#: F5: the clearances tried (m); negative = preloaded (every ball compressed at rest).
+CLEARANCES = (5e-6, 2.5e-6, 0.0, -2.5e-6, -5e-6, -7.5e-6, -1e-5, -1.5e-5, -2e-5)
+
+
+def load_zone_evenness(x, fs, speed, bpfi_ratio) -> float:
+    """F5: how evenly an inner-race defect strikes round the revolution (0 … 1).
+
+    The envelope of the band 1 kHz … 0.4 fs; its largest value in each BPFI period;
+    the periods in groups of round(BPFI/f_R) (about one revolution); the median over
+    the groups of the group's median over its largest. A defect that strikes only in
+    a narrow load zone gives a value near 0, one that strikes all round near 1.
+    """
+    from scipy import signal
+
+    sos = signal.butter(4, [1000.0, 0.4 * fs], "bandpass", fs=fs, output="sos")
+    env = np.abs(signal.hilbert(signal.sosfiltfilt(sos, x - np.mean(x))))
+    period = fs / (bpfi_ratio * speed / (2 * math.pi))
+    n = int(env.size // period)
+    peaks = np.array([env[int(i * period):int((i + 1) * period)].max() for i in range(n)])
+    per = max(1, int(round(bpfi_ratio)))
+    groups = peaks[:n // per * per].reshape(-1, per)
+    return float(np.median(np.median(groups, axis=1) / groups.max(axis=1)))
+
+
+EVENNESS_TOLERANCE = 0.1   # F5: a fit whose evenness is this near the records' explains them
+
+
+def _clearance(config, records, rate, seconds):
+    """F5: (clearance m, real evenness, rig evenness): the largest clearance (the least
+    preload) whose evenness comes within EVENNESS_TOLERANCE of the inner records' median,
+    else the nearest. Beyond some preload every ball strikes alike and the evenness stops
+    growing, so more preload than that is not told by the records."""
+    from ..physics.kinematics import frequency_ratios
+
+    def evenness(x, r):
+        b = r.bearing
+        bpfi = frequency_ratios(b.pitch_diameter, b.ball_diameter, b.ball_count,
+                                b.contact_angle).bpfi
+        return load_zone_evenness(x, min(rate, r.sample_rate), r.speed, bpfi)
+
+    real = float(np.median([evenness(at_rate(r.signal, r.sample_rate, min(rate, r.sample_rate)),
+                                     r) for r in records]))
+    best = None
+    for c in CLEARANCES:                       # from the most clearance to the most preload
+        sims = [evenness(at_rate(simulate_like(config, r, seconds, extra={"bearing.clearance": c}),
+                                 rate, min(rate, r.sample_rate)), r) for r in records]
+        rig = float(np.median(sims))
+        if abs(rig - real) <= EVENNESS_TOLERANCE:
+            return c, real, rig
+        if best is None or abs(rig - real) < abs(best[2] - real):
+            best = (c, real, rig)
+    return best
