@@ -22,7 +22,7 @@ from ..rig.session import IntegratorError
 
 from .benchmarks import cmd_benchmark_detector, cmd_benchmark_diagnosability
 from .common import CliError
-from .dataset import _engine_options, cmd_dataset
+from .dataset import _engine_options, cmd_dataset, cmd_dataset_check, cmd_dataset_export
 from .regenerate import cmd_regenerate
 from .sim2real import cmd_benchmark_sim2real, cmd_calibrate
 from .simulate import cmd_frequencies, cmd_simulate
@@ -117,6 +117,33 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quiet", "-q", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_dataset)
 
+    def window_options(p, required):
+        p.add_argument("dataset", metavar="DIR", help="a dataset made by bearing-sim dataset")
+        p.add_argument("--windows", type=int, required=required, metavar="N",
+                       help="samples per window (1024, 2048, 4096 are the presets)")
+        p.add_argument("--hop", type=int, metavar="N", help="samples between windows "
+                       "(default: the window's length, no overlap)")
+        p.add_argument("--split", metavar="RULE", help="design (default), by_run, "
+                       "by_installation[:test=F,val=F], by_condition:KEY=V1,V2, "
+                       "by_severity:D1,D2, or leaky_random_windows (for comparison only)")
+
+    p = sub.add_parser("dataset-export", help="a dataset's windows as Parquet shards "
+                       "(also: bearing-sim dataset export DIR ...)")
+    window_options(p, True)
+    p.add_argument("--format", default="parquet", help="parquet")
+    p.add_argument("--out", "-o", required=True, metavar="DIR", help="a new directory")
+    p.add_argument("--channels", nargs="+", default=["right/accel.y"], metavar="NAME",
+                   help="channels by name, e.g. right/accel.y left/accel.y shaft/speed")
+    p.add_argument("--normalise", default="none", help="none, 0-1, -1-1 or mean-std")
+    p.add_argument("--transform", default="none", help="none, fft, envelope or order")
+    p.add_argument("--quiet", "-q", action="store_true")
+    p.set_defaults(func=cmd_dataset_export)
+
+    p = sub.add_parser("dataset-check", help="audit a dataset's splits for leaks "
+                       "(also: bearing-sim dataset check DIR)")
+    window_options(p, False)
+    p.set_defaults(func=cmd_dataset_check)
+
     p = sub.add_parser("calibrate", help="calibrate the realistic preset against real records")
     p.add_argument("recordings", nargs="+", metavar="RECORDING",
                    help="CWRU .mat files by their published names, or directories of them")
@@ -149,6 +176,9 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     parser = build_parser()
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if len(argv) >= 2 and argv[0] == "dataset" and argv[1] in ("export", "check"):
+        argv = [f"dataset-{argv[1]}"] + argv[2:]        # bearing-sim dataset export DIR ...
     args = parser.parse_args(argv)
     try:
         return args.func(args)

@@ -48,3 +48,72 @@ def _engine_options(p) -> None:
     g.add_argument("--scheduler", metavar="ADDRESS",
                    help="an existing Dask scheduler, e.g. tcp://127.0.0.1:8786 (default: "
                         "$DASK_SCHEDULER_ADDRESS, else a LocalCluster on 127.0.0.1)")
+
+
+def _rule(text):
+    from ..datasets.splits import SplitError, SplitRule
+
+    if not text:
+        return None
+    try:
+        return SplitRule.parse(text)
+    except SplitError as exc:
+        raise CliError(str(exc)) from None
+
+
+def cmd_dataset_export(args) -> int:
+    """Windows of a dataset as Parquet shards (``bearing-sim dataset export``)."""
+    import warnings
+
+    from ..datasets.export import export_parquet
+    from ..datasets.splits import LeakWarning, SplitError
+    from ..datasets.windows import WindowError
+
+    if args.format != "parquet":
+        raise CliError(f"--format {args.format!r}: parquet")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", LeakWarning)
+        rule = _rule(args.split)
+    for w in caught:
+        print(f"bearing-sim: warning: {w.message}", file=sys.stderr)
+    last = [0.0]
+
+    def progress(split, i, n):
+        import time
+        now = time.monotonic()
+        if args.quiet or (now - last[0] < 5.0 and i < n):
+            return
+        last[0] = now
+        print(f"export {split}: {i} of {n} windows", file=sys.stderr, flush=True)
+    try:
+        counts = export_parquet(args.dataset, args.out, length=args.windows, hop=args.hop,
+                                channels=tuple(args.channels), rule=rule,
+                                normalise=args.normalise, transform=args.transform,
+                                progress=progress)
+    except (WindowError, SplitError) as exc:
+        raise CliError(str(exc)) from None
+    total = sum(counts.values())
+    print(f"{total} windows of {args.windows} samples in {args.out}: "
+          + ", ".join(f"{s} {n}" for s, n in counts.items()), file=sys.stderr)
+    return 0
+
+
+def cmd_dataset_check(args) -> int:
+    """Audit a dataset's splits; exit 1 if anything leaks."""
+    import warnings
+
+    from ..datasets.export import audit, format_audit
+    from ..datasets.splits import LeakWarning, SplitError
+    from ..datasets.windows import WindowError
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", LeakWarning)
+        rule = _rule(args.split)
+    for w in caught:
+        print(f"bearing-sim: warning: {w.message}", file=sys.stderr)
+    try:
+        result = audit(args.dataset, rule, args.windows, args.hop)
+    except (WindowError, SplitError) as exc:
+        raise CliError(str(exc)) from None
+    print(format_audit(result, args.dataset, args.split or "design"))
+    return 1 if result["leaks"] else 0
