@@ -95,6 +95,14 @@ class BackgroundParams(Validated):
                                "simulated sample (exponential)", ge=0, le=1e6)
     seed: int = spec(0, "", "random seed of the line phases, the random force and the impacts",
                      ge=0, le=2**63 - 1)
+    recording: str = spec("", "", "a healthy recording played at the drive-end sensor in the "
+                          "shaft's order instead of every synthetic part above (a CWRU .mat, "
+                          "or .npz/.csv/.wav with recording_rate and recording_speed; "
+                          "empty = off)")
+    recording_rate: float = spec(0.0, "Hz", "the recording's sample rate (0: from the file)",
+                                 ge=0, le=1e6)
+    recording_speed: float = spec(0.0, "rad/s", "the recording's shaft speed (0: from the "
+                                  "file)", ge=0, le=5000)
 
     @property
     def has_lines(self) -> bool:

@@ -228,10 +228,14 @@ class SensorChain:
         self.accelerometer.update(params)
         self.params = params
 
-    def measure(self, true_accel: np.ndarray) -> np.ndarray:
+    def measure(self, true_accel: np.ndarray, played: np.ndarray | None = None) -> np.ndarray:
+        """``played``: a measured signal (a recorded background) joining after the mount,
+        which it has already been through, and before the DAQ."""
         x = np.asarray(true_accel, dtype=np.float64)
         if self.mount is not None:
             x = self.mount.apply(x)
+        if played is not None:
+            x = x + played
         x = self.daq.decimate(x)
         x = self.accelerometer.measure(x)
         return self.daq.convert(x)

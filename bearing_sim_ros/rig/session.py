@@ -105,8 +105,10 @@ class Session:
         self._path = (TransmissionPath(config.path, config.bearing, self.sim_rate)
                       if config.path.enabled else None)
         bg = config.background
+        self._recorded = (_recorded_background(config, self.sim_rate) if bg.recording
+                          else None)
         self._background = (Background(bg, self.sim_rate, len(BEARING_NAMES))
-                            if bg.has_lines or bg.has_forces else None)
+                            if (bg.has_lines or bg.has_forces) and not bg.recording else None)
         self._contact = self._ball_contact(None)
         b = config.bearing
         self._slip = 0.0                   # cage slip at the next simulated sample
@@ -336,7 +338,9 @@ class Session:
         channels = {name: sampled[:, cols[0]] if len(cols) == 1
                     else sampled[:, cols[0]:cols[-1] + 1] for name, (cols, _) in CHANNELS.items()}
         true_acc = self._at_sensors(out, balls, hits, k)
-        measured = self._accel.measure(true_acc)
+        played = (self._recorded.lines(self.sample * k, out) if self._recorded is not None
+                  else None)
+        measured = self._accel.measure(true_acc, played)
         channels["left/accel"] = measured[:, 0:2]
         channels["right/accel"] = measured[:, 2:4]
         block = Block(self.seq, self.sample, self.sample_rate, channels)
@@ -427,3 +431,27 @@ def concatenate(blocks) -> dict[str, np.ndarray]:
            blocks[0].channels}
     out["t"] = np.concatenate([b.t for b in blocks])
     return out
+
+
+def _recorded_background(config, rate: float):
+    """The ``background.recording`` to play (physics/recorded_background.py), read once."""
+    from ..io.recordings import RecordingError, read_recording
+    from ..physics.recorded_background import RecordedBackground
+    from .config import ConfigError
+
+    bg, b = config.background, config.bearing
+    try:
+        rec = read_recording(bg.recording, sample_rate=bg.recording_rate or None,
+                             speed=bg.recording_speed or None,
+                             bearing={"pitch_diameter": b.pitch_diameter,
+                                      "ball_diameter": b.ball_diameter,
+                                      "ball_count": b.ball_count})
+    except RecordingError as exc:
+        raise ConfigError(f"background.recording = {bg.recording!r}: {exc} (a CWRU .mat, or "
+                          ".npz/.csv/.wav with background.recording_rate and "
+                          "background.recording_speed)") from None
+    if rec.fault not in ("none", ""):
+        raise ConfigError(f"background.recording = {bg.recording!r}: a {rec.label} record; "
+                          "the background must be a healthy machine's")
+    speed = bg.recording_speed or rec.speed
+    return RecordedBackground(rec.signal, rec.sample_rate, speed, rate, len(BEARING_NAMES))
