@@ -24,7 +24,7 @@ from .benchmarks import cmd_benchmark_detector, cmd_benchmark_diagnosability
 from .common import CliError
 from .dataset import _engine_options, cmd_dataset, cmd_dataset_check, cmd_dataset_export
 from .regenerate import cmd_regenerate
-from .sim2real import cmd_benchmark_sim2real, cmd_calibrate
+from .sim2real import cmd_benchmark_sim2real, cmd_benchmark_tasks, cmd_calibrate
 from .simulate import cmd_frequencies, cmd_simulate
 
 
@@ -165,6 +165,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quiet", "-q", action="store_true", help="no progress bar")
     _engine_options(p)
     p.set_defaults(func=cmd_benchmark_sim2real)
+
+    p = sub.add_parser("benchmark-tasks", help="the standard tasks' baseline scores "
+                       "(cross-speed, cross-installation, noise sweep, variable speed, sim2real)")
+    p.add_argument("--task", nargs="+", metavar="NAME",
+                   help="cross_speed, cross_installation, noise_sweep, variable_speed, sim2real "
+                        "(default: all)")
+    p.add_argument("--real", metavar="DIR", help="real CWRU records for the sim2real task")
+    p.add_argument("--out", "-o", metavar="DIR",
+                   help="where the tasks' datasets go (default data/; reused)")
+    p.add_argument("--quiet", "-q", action="store_true", help="no progress bar")
+    _engine_options(p)
+    p.set_defaults(func=cmd_benchmark_tasks)
 
     p = sub.add_parser("regenerate", help="re-run a recording from its embedded config")
     p.add_argument("bag", metavar="DIR", help="a recording of this rig")

@@ -106,3 +106,31 @@ def cmd_benchmark_sim2real(args) -> int:
                 if label != pred:
                     print(f"  {pipeline}: {name}: {label} -> {pred}")
     return 0
+
+
+def cmd_benchmark_tasks(args) -> int:
+    """The standard tasks' baseline table."""
+    from ..diagnosis import sim2real, tasks
+
+    names = args.task or list(tasks.TASKS)
+    real = None
+    if args.real:
+        real = [sim2real.from_recording(r) for r in _records([args.real], "--real")]
+    results = {}
+    for name in names:
+        try:
+            design = tasks.design_path(name)
+        except ValueError as exc:
+            raise CliError(str(exc)) from None
+        out = Path(args.out or "data") / f"task_{name}"
+        if not out.resolve().parent.is_dir():
+            raise CliError(f"--out {args.out!r}: no such directory")
+        print(f"task {name}: {tasks.TASKS[name][1]} ({design.name} -> {out})", file=sys.stderr)
+        try:
+            results[name] = tasks.run_task(design, out, workers=args.workers,
+                                           real=real if name == "sim2real" else None,
+                                           progress=not args.quiet)
+        except (RuntimeError, ValueError) as exc:
+            raise CliError(str(exc)) from None
+    print(tasks.format_tasks(results))
+    return 0

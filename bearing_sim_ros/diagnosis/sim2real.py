@@ -146,6 +146,18 @@ class Scores:
     windows: dict        # class -> (right, total) over windows
     records: dict        # class -> (right, total) over records
     verdicts: tuple      # (name, label, predicted) per record
+    truth: tuple = ()    # every window's class ...
+    predicted: tuple = ()   # ... and the model's
+
+    def macro_f1(self) -> float | None:
+        """Macro-averaged F1 over the windows' classes present in the truth (%)."""
+        if not self.truth:
+            return None
+        from sklearn.metrics import f1_score
+
+        labels = [c for c in CLASSES if c in set(self.truth)]
+        return 100.0 * float(f1_score(self.truth, self.predicted, labels=labels,
+                                      average="macro", zero_division=0))
 
     def rate(self, kind: str = "all", per: str = "records") -> float | None:
         right, total = getattr(self, per).get(kind, (0, 0))
@@ -155,8 +167,11 @@ class Scores:
 def score(model, pipeline: str, samples) -> Scores:
     win, rec, verdicts = Counter(), Counter(), []
     tot_w, tot_r = Counter(), Counter()
+    truth, predicted = [], []
     for s in samples:
         pred = model.predict(_features(pipeline, s))
+        truth += [s.label] * pred.size
+        predicted += list(pred)
         counts = Counter(pred)
         top = max(CLASSES, key=lambda c: (counts.get(c, 0), -CLASSES.index(c)))
         verdicts.append((s.name, s.label, top))
@@ -166,7 +181,8 @@ def score(model, pipeline: str, samples) -> Scores:
             rec[key] += int(top == s.label)
             tot_r[key] += 1
     return Scores({k: (win[k], tot_w[k]) for k in tot_w},
-                  {k: (rec[k], tot_r[k]) for k in tot_r}, tuple(verdicts))
+                  {k: (rec[k], tot_r[k]) for k in tot_r}, tuple(verdicts), tuple(truth),
+                  tuple(str(p) for p in predicted))
 
 
 def from_recording(r: Recording, group: str = "") -> Sample:
@@ -196,11 +212,15 @@ def load_rig_runs(dataset_dir, config) -> tuple[list[Sample], list[Sample]]:
         if path.suffix == ".mat":
             data = loadmat(path)
             x = next(v for k, v in data.items() if k.endswith("_DE_time")).reshape(-1) * G
+            speed = float(row["speed_rad_s"])
         else:
             with np.load(path) as data:
                 x = np.asarray(data["right/accel"])[:, 1]
+                # A run whose speed changes: its mean speed (the features assume one).
+                speed = float(np.mean(data["shaft/speed"])) if "shaft/speed" in data.files \
+                    else float(row["speed_rad_s"])
         split[row["split"]].append(Sample(row["run_id"], x, float(row["sample_rate_hz"]),
-                                          float(row["speed_rad_s"]), ratios, row["label"],
+                                          speed, ratios, row["label"],
                                           str(row.get("installation.seed", row["run_id"]))))
     return split["train"], split["test"]
 
@@ -234,7 +254,7 @@ def _add(a: Scores, b: Scores) -> Scores:
         return {k: (x.get(k, (0, 0))[0] + y.get(k, (0, 0))[0],
                     x.get(k, (0, 0))[1] + y.get(k, (0, 0))[1]) for k in set(x) | set(y)}
     return Scores(merge(a.windows, b.windows), merge(a.records, b.records),
-                  a.verdicts + b.verdicts)
+                  a.verdicts + b.verdicts, a.truth + b.truth, a.predicted + b.predicted)
 
 
 def format_table(results: dict) -> str:
