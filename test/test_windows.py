@@ -236,3 +236,23 @@ def test_bad_input_is_one_line_and_leaves_nothing(thousand, tmp_path, capsys, mo
     assert not out.exists()
     assert main(["dataset", "check", str(tmp_path)]) == 2
     assert "no manifest.parquet" in capsys.readouterr().err
+
+
+def test_progress_written_to_a_log_is_plain_lines(tmp_path, capsys):
+    """On a terminal a bar; to a file or a pipe (here: captured), a plain line every few
+    seconds and at the end, never a carriage return per run."""
+    design = tmp_path / "log.yaml"
+    design.write_text(f"""
+base: {CLEAN}
+duration: 0.1
+format: npz
+seed: 3
+repeats: 4
+grid:
+  fault.type: [none, inner]
+split: {{fractions: {{train: 0.5, test: 0.5}}}}
+""")
+    run_design(load_design(design), tmp_path / "ds", workers=1, progress=True)
+    err = capsys.readouterr().err
+    assert "\r" not in err
+    assert "ds: 8 of 8 runs" in err.splitlines()[-1]

@@ -32,6 +32,7 @@ import contextlib
 import logging
 import os
 import shutil
+import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -44,6 +45,8 @@ __all__ = ["cluster", "run_design", "write_manifest", "Summary", "EngineError"]
 
 log = logging.getLogger("bearing_sim_ros.datasets")
 
+#: Seconds between the plain progress lines written to a log (stderr not a terminal).
+LOG_EVERY = 5.0
 #: How long a client waits for an existing scheduler to have a worker (s).
 WORKER_WAIT = 60.0
 
@@ -242,8 +245,12 @@ def run_design(design: Design, out_dir, *, workers: int | None = None,
                 futures = client.map(execute_batch, tasks, out_dir=str(out), pure=False,
                                      key=[f"bearing-sim-runs-{b[0].run_id}-{len(b)}-"
                                           f"{b[0].digest()[:12]}" for b in tasks])
+                # A bar on a terminal; on a file or pipe (a log), a plain line every
+                # LOG_EVERY seconds and at the end, not one carriage return per run.
+                terminal = progress and sys.stderr.isatty()
+                count, last_line = skipped, time.perf_counter()
                 with tqdm(total=len(design.runs), initial=skipped, unit="run",
-                          disable=not progress, dynamic_ncols=True) as bar:
+                          disable=not terminal, dynamic_ncols=True) as bar:
                     for future in as_completed(futures):
                         done = future.result()
                         for row in done:
@@ -253,6 +260,14 @@ def run_design(design: Design, out_dir, *, workers: int | None = None,
                         elapsed = time.perf_counter() - started
                         bar.set_postfix_str(f"{simulated / max(elapsed, 1e-9):.1f} sim s/s")
                         bar.update(len(done))
+                        count += len(done)
+                        now = time.perf_counter()
+                        if progress and not terminal and (now - last_line >= LOG_EVERY
+                                                          or count == len(design.runs)):
+                            last_line = now
+                            print(f"dataset {out.name}: {count} of {len(design.runs)} runs, "
+                                  f"{simulated / max(elapsed, 1e-9):.1f} simulated s per "
+                                  f"wall s", file=sys.stderr, flush=True)
     finally:
         # A run a worker finished after the client stopped listening is on disk all the
         # same: its verified sidecar row stands; the rest are pending.
