@@ -56,6 +56,7 @@ def test_the_label_is_the_first_fault_when_a_scenario_adds_another(tmp_path):
     spec, = specs("duration: 0.04\nscenario: s.yaml\ngrid: {fault.type: [outer]}\n", tmp_path)
     row = run(spec, tmp_path)
     assert row["status"] == "ok" and row["fault_count"] == 2
+    assert row["faults"] == "outer@right,ball@left"          # every fault, for multi-label
     assert (row["label"], row["fault_bearing"]) == ("outer", "right")
 
 

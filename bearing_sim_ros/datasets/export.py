@@ -39,7 +39,7 @@ def _schema(channels, length, extra):
 
     types = {"run_id": pa.string(), "split": pa.string(), "start_sample": pa.int64(),
              "installation.seed": pa.int64(), "fault.type": pa.string(),
-             "fault.location": pa.string(), "domain": pa.string(),
+             "fault.location": pa.string(), "faults": pa.string(), "domain": pa.string(),
              "fault.present": pa.bool_()}
     fields = [pa.field(c, types.get(c, pa.float64())) for c in COLUMNS]
     fields.append(pa.field("samples", pa.list_(pa.float32())))

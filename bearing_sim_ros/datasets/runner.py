@@ -146,6 +146,8 @@ def execute(spec: RunSpec, out_dir: str) -> dict:
             "onset_s": first.onset if first else -1.0,
             "load_zone_fraction": first.load_fraction if first else 0.0,
             "fault_count": len(truth.faults),
+            # Every fault of a combined-fault run, for multi-label tasks: kind@bearing.
+            "faults": ",".join(f"{f.defect.kind}@{f.defect.bearing}" for f in truth.faults),
             "speed_rad_s": cfg.speed.initial, "speed_end_rad_s": truth.speed,
             "sample_rate_hz": cfg.sampling.rate, "samples": n_blocks * n,
             **{col: getattr(freqs, attr) for col, attr in TRUTH_COLUMNS.items()},

@@ -45,7 +45,7 @@ AXES = ("x", "y")
 G = 9.80665
 #: The labels of every window, from its run's manifest row (see docs/datasets.md).
 LABELS = ("run_id", "split", "start_sample", "installation.seed", "fault.type",
-          "fault.location", "fault.diameter_mm", "fault.start_angle", "fault.onset_s",
+          "fault.location", "faults", "fault.diameter_mm", "fault.start_angle", "fault.onset_s",
           "speed_rad_s", "sample_rate_hz", "f_r_hz", "ftf_hz", "bpfo_hz", "bpfi_hz",
           "two_bsf_hz", "domain")
 
@@ -273,6 +273,7 @@ class WindowDataset:
             "installation.seed": int(row.get("installation.seed", -1)),
             "fault.type": kind,
             "fault.location": row.get("fault_bearing", "") or "",
+            "faults": str(row.get("faults", "") or ""),
             "fault.diameter_mm": 1000.0 * float(row.get("fault_diameter_m", 0.0) or 0.0),
             "fault.start_angle": float(row.get("fault.start_angle", 0.0) or 0.0),
             "fault.onset_s": onset,
