@@ -58,18 +58,19 @@ split: {{fractions: {{train: 0.5, val: 0.25, test: 0.25}}}}
 def test_a_thousand_runs_give_exactly_their_windows_each_equal_to_its_samples(thousand):
     ds = WindowDataset(thousand, length=1024, hop=1024, channels=("right/accel.y", "shaft/speed"))
     assert len(ds.runs) == 1000 and len(ds) == 2000
-    seen = {}
+    seen, files = {}, {}
     for i in range(len(ds)):
         x, labels = ds[i]
         run, s0 = ds.window(i)
         assert (labels["run_id"], labels["start_sample"]) == (run, s0)
         seen.setdefault(run, []).append(s0)
         assert x.dtype == np.float32 and x.shape == (2, 1024)
-        if i % 97 == 0:               # against the file itself, read whole
+        if run not in files:          # against the file itself, read whole with numpy
             with np.load(thousand / "runs" / f"{run}.npz") as f:
-                want = np.stack([f["right/accel"][s0:s0 + 1024, 1],
-                                 f["shaft/speed"][s0:s0 + 1024]]).astype(np.float32)
-            np.testing.assert_array_equal(x, want)
+                files = {run: (f["right/accel"][:, 1], f["shaft/speed"][:])}
+        acc, speed = files[run]
+        want = np.stack([acc[s0:s0 + 1024], speed[s0:s0 + 1024]]).astype(np.float32)
+        np.testing.assert_array_equal(x, want)
     assert all(v == [0, 1024] for v in seen.values())
     # A hop of 512 gives three per run, overlapping, all in the run's own split.
     half = WindowDataset(thousand, length=1024, hop=512, split="test")
@@ -149,6 +150,61 @@ def test_no_split_rule_puts_a_run_or_an_installation_in_two_splits(seed):
     # by_installation never needs to refuse, and holds installations out whole.
     got = sp.assign(rows, rules[1])
     assert {s for s in got} <= {"train", "val", "test"}
+
+
+def _random_design(rng, tmp_path, k):
+    """A design of random grid keys, values, repeats and installation drawing."""
+    grid = {"fault.type": [str(v) for v in rng.choice(["none", "inner", "outer", "ball"],
+                                                        size=int(rng.integers(1, 5)), replace=False)]}
+    if rng.random() < 0.7:
+        grid["speed.initial"] = sorted({float(v) for v in rng.choice([150.0, 170.0, 190.0],
+                                                                     size=int(rng.integers(1, 4)))})
+    if rng.random() < 0.6:
+        grid["fault.diameter"] = sorted({float(v) for v in rng.choice([1e-4, 3e-4, 5e-4],
+                                                                      size=int(rng.integers(1, 4)))})
+    random = {}
+    how = str(rng.choice(["grid", "drawn", "none"]))
+    if how == "grid":
+        grid["installation.seed"] = list(range(int(rng.integers(2, 6))))
+    elif how == "drawn":
+        random["installation.seed"] = {"integers": [0, 50]}     # few: collisions happen
+    import yaml
+    text = yaml.safe_dump({"base": str(CLEAN), "duration": 0.1, "seed": int(k),
+                           "repeats": int(rng.integers(1, 4)), "grid": grid, "random": random,
+                           "split": {"fractions": {"train": 0.6, "val": 0.2, "test": 0.2}}})
+    path = tmp_path / f"random{k}.yaml"
+    path.write_text(text)
+    return path
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_random_designs_never_share_a_run_or_an_installation_across_splits(seed, tmp_path):
+    from bearing_sim_ros.datasets.design import DesignError
+    rng = np.random.default_rng(100 + seed)
+    try:
+        design = load_design(_random_design(rng, tmp_path, seed))
+    except DesignError as exc:                 # the design's own rule refused a shared bearing
+        assert "installation" in str(exc)
+        return
+    rows = [{"run_id": r.run_id, "split": r.split, **r.overrides} for r in design.runs]
+    rules = [sp.SplitRule("design"), sp.SplitRule("by_run", seed=seed),
+             sp.SplitRule.parse("by_condition:fault.type=inner")]
+    if any(r.get("installation.seed", -1) >= 0 for r in rows):
+        rules.append(sp.SplitRule("by_installation", {"train": 0.5, "val": 0.25, "test": 0.25},
+                                  seed=seed))
+    if "fault.diameter" in rows[0]:
+        rules.append(sp.SplitRule.parse(f"by_severity:{rows[0]['fault.diameter']}"))
+    for rule in rules:
+        try:
+            got = sp.assign(rows, rule)
+        except sp.SplitError as exc:
+            assert "installation.seed" in str(exc) or "no run has" in str(exc), exc
+            continue
+        where = {}
+        for row, s in zip(rows, got):
+            assert where.setdefault(("run", row["run_id"]), s) == s
+            if row.get("installation.seed", -1) >= 0:
+                assert where.setdefault(("inst", row["installation.seed"]), s) == s, rule
 
 
 def test_a_rule_that_would_split_an_installation_is_refused():
