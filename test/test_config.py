@@ -77,7 +77,7 @@ def test_unknown_key_suggests_the_closest(tmp_path):
     ("rotor.disk_mass", -1.0, r"rotor.disk_mass = -1.0: must be > 0 kg"),
     ("rotor.disk_mass", "heavy", r"rotor.disk_mass = 'heavy': expected float"),
     ("rotor.shaft_stiffness", math.nan, r"rotor.shaft_stiffness = nan: must be > 0 N/m"),
-    ("bearing.clearance", 0.01, r"bearing.clearance = 0.01: must be >= 0 m and <= 0.001 m"),
+    ("bearing.clearance", 0.01, r"bearing.clearance = 0.01: must be >= -2e-05 m and <= 0.001 m"),
     ("bearing.ball_count", 2.5, r"bearing.ball_count = 2.5: expected int"),
     ("bearing.ball_diameter", 0.06, r"bearing.ball_diameter = 0.06: must be < "
                                     r"bearing.pitch_diameter"),

@@ -136,7 +136,7 @@ def test_the_table_is_the_one_on_record():
     default, deliberate or not. This record does not: a change to the documented contract
     (a range a user's config relies on) must be made here too. To accept one, regenerate
     the record with
-    ``.venv/bin/python -c "from bearing_sim_ros.rig.config import parameter_table_markdown as t;
+    ``.venv/bin/python -c "from bearing_sim_ros.rig.table import parameter_table_markdown as t;
     print(t())" > test/parameter_table.md`` and say why in the commit."""
     record = (ROOT / "test" / "parameter_table.md").read_text().rstrip("\n").splitlines()
     current = parameter_table_markdown().splitlines()

@@ -68,8 +68,8 @@ def test_executable_streams_in_namespace_and_exits_cleanly(probe, sig):
 @pytest.mark.parametrize("text,message", [
     ("/**:\n  ros__parameters:\n    rotor:\n      disk_mas: 3.0\n",
      "unknown key 'rotor.disk_mas'; did you mean 'rotor.disk_mass'"),
-    ("/**:\n  ros__parameters:\n    bearing:\n      clearance: -1.0e-6\n",
-     "bearing.clearance = -1e-06: must be >= 0 m"),
+    ("/**:\n  ros__parameters:\n    bearing:\n      clearance: -3.0e-5\n",
+     "bearing.clearance = -3e-05: must be >= -2e-05 m"),
     ("/**:\n  ros__parameters:\n    fault:\n      type: crack\n",
      "fault.type = 'crack': one of none, inner, outer, ball"),
     ("/**:\n  ros__parameters:\n    rotor: {disk_mass: 3\n", "bearing_sim: error:"),
@@ -83,7 +83,12 @@ def test_bad_params_file_exits_2_with_message(tmp_path, text, message):
     p = tmp_path / "bad.yaml"
     p.write_text(text)
     proc = start_node("--params-file", str(p))
-    out, _ = proc.communicate(timeout=bound(60))
+    try:
+        out, _ = proc.communicate(timeout=bound(60))
+    finally:
+        if proc.poll() is None:         # a rig that took the file: never leave it running
+            proc.kill()
+            proc.communicate()
     assert proc.returncode == 2, out
     assert message in out
     assert "Traceback" not in out

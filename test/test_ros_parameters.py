@@ -104,17 +104,17 @@ def test_declare_all_declares_every_key_with_overrides_coerced():
 
 def test_a_bad_override_raises_or_with_an_error_list_is_noted_and_the_default_declared():
     defaults = Config().flat()
-    with pytest.raises(ParameterError, match="bearing.clearance = -1e-06: must be >= 0"):
-        parameters.declare_all(StandIn(**{"bearing.clearance": -1e-6}), defaults)
+    with pytest.raises(ParameterError, match="bearing.clearance = -3e-05: must be >= -2e-05"):
+        parameters.declare_all(StandIn(**{"bearing.clearance": -3e-5}), defaults)
     with pytest.raises(ParameterError, match="unknown parameter 'rotor.disk_mas'"):
         parameters.declare_all(StandIn(**{"rotor.disk_mas": 3.0}), defaults)
     errors = []
-    node = StandIn(**{"bearing.clearance": -1e-6, "rotor.disk_mas": 3.0,
+    node = StandIn(**{"bearing.clearance": -3e-5, "rotor.disk_mas": 3.0,
                       "speed.initial": 300.0})
     values = parameters.declare_all(node, defaults, errors)
     assert len(errors) == 2
     assert errors[0].startswith("unknown parameter 'rotor.disk_mas'")
-    assert errors[1].startswith("bearing.clearance = -1e-06")
+    assert errors[1].startswith("bearing.clearance = -3e-05")
     assert values["bearing.clearance"] == defaults["bearing.clearance"]
     assert values["speed.initial"] == 300.0             # the good override still applies
     assert len(node.declared) == len(KNOWN_KEYS)

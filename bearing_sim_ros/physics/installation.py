@@ -60,7 +60,7 @@ class InstallationParams(Validated):
                               "1 = as documented)", ge=0, le=3)
     mode_frequency_spread: float = spec(0.15, "", "half-width of the housing modes' "
                                         "frequency factor U(1 - s, 1 + s)", ge=0, le=0.5)
-    mode_gain_spread: float = spec(math.sqrt(2.0), "", "largest housing-mode gain factor "
+    mode_gain_spread: float = spec(1.41421356237, "", "largest housing-mode gain factor "
                                    "(log-uniform 1/s ... s)", ge=1, le=10)
 
 
