@@ -66,9 +66,11 @@ def test_the_summary_counts_the_runs_and_only_the_simulated_seconds_of_good_ones
 
 def test_the_progress_line_counts_the_runs_and_shows_the_rate(ran):
     _, _, s, err = ran
-    last = err.replace("\r", "\n").strip().splitlines()[-1]
-    assert re.search(r"\b3/3\b", last), last
-    rate = float(re.search(r"([0-9.]+) sim s/s", last).group(1))
+    # Written to a log (stderr is not a terminal here): plain lines, no carriage returns.
+    assert "\r" not in err
+    last = err.strip().splitlines()[-1]
+    assert "out: 3 of 3 runs" in last, last
+    rate = float(re.search(r"([0-9.]+) simulated s per wall s", last).group(1))
     # Simulated seconds over the time since the start, at the last of the three runs:
     # 2 s (the failed run's second does not count) over three clock steps.
     assert rate == pytest.approx(2.0 / (3 * SteppedClock.STEP), abs=0.05)
@@ -90,12 +92,12 @@ def test_leftovers_of_an_interrupted_run_are_cleaned_before_and_after(ran):
     (out / ".tmp").mkdir(exist_ok=True)
     (out / ".tmp" / ".spool-x").mkdir()
     # The failed run is retried (and fails again); the good ones are reused. The progress
-    # bar is on by default, and starts at the runs already done.
+    # is on by default, and starts at the runs already done.
     err = io.StringIO()
     with contextlib.redirect_stderr(err):
         s = run_design(design, out, workers=1)
     assert (s.skipped, s.ok, s.failed) == (2, 2, 1)
-    assert "2/3" in err.getvalue() and "3/3" in err.getvalue()
+    assert "2 of 3 runs (2 already there)" in err.getvalue() and "3 of 3 runs" in err.getvalue()
     assert not (out / ".tmp").exists()
     assert [p.name for p in (out / "runs").iterdir() if p.name.startswith(".")] == []
 

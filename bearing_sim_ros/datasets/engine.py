@@ -245,10 +245,18 @@ def run_design(design: Design, out_dir, *, workers: int | None = None,
                 futures = client.map(execute_batch, tasks, out_dir=str(out), pure=False,
                                      key=[f"bearing-sim-runs-{b[0].run_id}-{len(b)}-"
                                           f"{b[0].digest()[:12]}" for b in tasks])
-                # A bar on a terminal; on a file or pipe (a log), a plain line every
-                # LOG_EVERY seconds and at the end, not one carriage return per run.
+                # A bar on a terminal; on a file or pipe (a log), a plain line at the
+                # start, every LOG_EVERY seconds and at the end, not a carriage return
+                # per run. The clock is the one read for the rate (no extra reads).
                 terminal = progress and sys.stderr.isatty()
-                count, last_line = skipped, time.perf_counter()
+                count, last_line = skipped, 0.0
+
+                def line(rate):
+                    print(f"dataset {out.name}: {count} of {len(design.runs)} runs"
+                          + (f", {rate:.1f} simulated s per wall s" if rate is not None
+                             else f" ({skipped} already there)"), file=sys.stderr, flush=True)
+                if progress and not terminal and skipped:
+                    line(None)
                 with tqdm(total=len(design.runs), initial=skipped, unit="run",
                           disable=not terminal, dynamic_ncols=True) as bar:
                     for future in as_completed(futures):
@@ -258,16 +266,14 @@ def run_design(design: Design, out_dir, *, workers: int | None = None,
                             if row["status"] == "ok":
                                 simulated += row["duration_s"]
                         elapsed = time.perf_counter() - started
-                        bar.set_postfix_str(f"{simulated / max(elapsed, 1e-9):.1f} sim s/s")
+                        rate = simulated / max(elapsed, 1e-9)
+                        bar.set_postfix_str(f"{rate:.1f} sim s/s")
                         bar.update(len(done))
                         count += len(done)
-                        now = time.perf_counter()
-                        if progress and not terminal and (now - last_line >= LOG_EVERY
+                        if progress and not terminal and (elapsed - last_line >= LOG_EVERY
                                                           or count == len(design.runs)):
-                            last_line = now
-                            print(f"dataset {out.name}: {count} of {len(design.runs)} runs, "
-                                  f"{simulated / max(elapsed, 1e-9):.1f} simulated s per "
-                                  f"wall s", file=sys.stderr, flush=True)
+                            last_line = elapsed
+                            line(rate)
     finally:
         # A run a worker finished after the client stopped listening is on disk all the
         # same: its verified sidecar row stands; the rest are pending.
