@@ -1,5 +1,5 @@
 # Calibrated by `bearing-sim calibrate` against 25 records (1 healthy); each value's procedure
-# (B1-B4, F1-F4: bearing_sim_ros/diagnosis/calibrate.py, docs/sim-to-real.md) and records are noted.
+# (B1-B4, F1-F5: bearing_sim_ros/diagnosis/calibrate.py, docs/sim-to-real.md) and records are noted.
 # The 48 kHz twin of config/cwru_realistic_12k.yaml (CWRU also recorded its
 # drive-end faults at 48 kHz). The CWRU-like drive-end rig as a real installation reads it: the
 # accelerometer on the housing at 12 o'clock, the machine's own background, a
