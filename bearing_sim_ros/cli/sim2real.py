@@ -128,6 +128,7 @@ def cmd_benchmark_tasks(args) -> int:
         print(f"task {name}: {tasks.TASKS[name][1]} ({design.name} -> {out})", file=sys.stderr)
         try:
             results[name] = tasks.run_task(design, out, workers=args.workers,
+                                           scheduler=args.scheduler,
                                            real=real if name == "sim2real" else None,
                                            progress=not args.quiet)
         except (RuntimeError, ValueError) as exc:

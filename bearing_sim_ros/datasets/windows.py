@@ -241,7 +241,8 @@ class WindowDataset:
         if self.transformation == "order":
             angle = self._angle(arrays, run, s0)
         x = transform(normalise(x, self.normalisation), self.transformation, angle)
-        return x.astype(np.float32), self.labels(k, s0)
+        where = str(self._window_split[i]) if self._window_split is not None else None
+        return x.astype(np.float32), self.labels(k, s0, where)
 
     def __iter__(self):
         for i in range(len(self)):
@@ -252,7 +253,9 @@ class WindowDataset:
         k, s0 = (int(v) for v in self._index[i])
         return self.runs[k].row["run_id"], s0
 
-    def labels(self, k: int, s0: int) -> dict:
+    def labels(self, k: int, s0: int, split: str | None = None) -> dict:
+        """The labels of the window of run ``k`` from sample ``s0`` (``split``: the
+        window's own split, under the leaky rule; else its run's)."""
         row = self.runs[k].row
         fs = float(row["sample_rate_hz"])
         speed = float(row["speed_rad_s"])
@@ -264,10 +267,7 @@ class WindowDataset:
         scale = speed / float(row["speed_rad_s"]) if float(row["speed_rad_s"]) else 1.0
         kind = row.get("label", row.get("fault.type", "none")) or "none"
         onset = float(row.get("onset_s", -1.0))
-        where = row["split"]
-        if self._window_split is not None:
-            hit = np.nonzero((self._index[:, 0] == k) & (self._index[:, 1] == s0))[0]
-            where = str(self._window_split[hit[0]]) if hit.size else where
+        where = split or row["split"]
         return {
             "run_id": row["run_id"], "split": where, "start_sample": int(s0),
             "installation.seed": int(row.get("installation.seed", -1)),

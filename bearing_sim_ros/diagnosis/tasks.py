@@ -41,7 +41,8 @@ def design_path(name: str) -> Path:
     raise ValueError(f"task {name!r}: designs/{TASKS[name][0]} not found")
 
 
-def run_task(design, out_dir, *, workers=None, real=None, progress=False) -> dict:
+def run_task(design, out_dir, *, workers=None, scheduler=None, real=None,
+             progress=False) -> dict:
     """{pipeline: {"test": Scores, "real": Scores?}} for a task's design."""
     from ..datasets.design import load_design
     from ..datasets.engine import run_design
@@ -49,7 +50,7 @@ def run_task(design, out_dir, *, workers=None, real=None, progress=False) -> dic
     from . import sim2real
 
     d = load_design(design)
-    summary = run_design(d, out_dir, workers=workers, progress=progress)
+    summary = run_design(d, out_dir, workers=workers, scheduler=scheduler, progress=progress)
     if summary.failed:
         raise RuntimeError(f"{summary.failed} runs of {design} failed; see "
                            f"{Path(out_dir) / 'manifest.csv'}")
