@@ -118,6 +118,44 @@ split: {{fractions: {{train: 0.67, test: 0.33}}}}
     # Reused dataset, seeded forests: the same table.
     assert main(args) == 0
     assert capsys.readouterr().out == first
+    # Over two design seeds: the first seed's table as before, a second dataset beside
+    # the first, and cells that are the mean [lowest - highest] of the two seeds' rates.
+    assert main(args + ["--seeds", "2", "--no-anchor"]) == 0
+    spread = capsys.readouterr().out
+    assert (tmp_path / "ds_seed4" / "manifest.parquet").is_file()
+    design.with_name("seed4.yaml").write_text(design.read_text().replace("seed: 3", "seed: 4"))
+    assert main(["benchmark-sim2real", "--design", str(design.with_name("seed4.yaml")),
+                 "--real", str(real), "-j", "1", "-q", "--no-anchor",
+                 "--out", str(tmp_path / "ds_seed4")]) == 0
+    second = capsys.readouterr().out
+    assert "over 2 design seeds (3, 4):" in spread
+
+    def records_rate(table, pipeline, kind, column):
+        """The records' rate (%) in a cell of format_table (26 wide), None where '-'."""
+        row = next(ln for ln in table.splitlines() if ln.startswith(f"{pipeline:9} {kind:6} "))
+        cell = row[17 + 27 * column:17 + 27 * column + 26].strip()
+        return None if cell == "-" else float(cell.split("/")[1].split("%")[0])
+
+    tail = spread.split("over 2 design seeds")[1]
+    for pipeline in ("fft", "envelope"):
+        for kind in ("none", "inner", "outer", "all"):
+            for column, name in ((0, "rig held out"), (1, "real")):
+                rates = [r for r in (records_rate(t, pipeline, kind, column)
+                                     for t in (first, second)) if r is not None]
+                row = next(ln for ln in tail.splitlines()
+                           if ln.startswith(f"{pipeline:9} {kind:6} "))
+                cell = row[17 + 27 * column:17 + 27 * column + 26].strip()
+                if not rates:
+                    assert cell == "-", (pipeline, kind, name)
+                    continue
+                mean, lo, hi = (float(v) for v in
+                                cell.replace("%", " ").replace("[", " ").replace(" - ", " ")
+                                .replace("]", " ").split())
+                assert mean == pytest.approx(np.mean(rates), abs=0.051), (pipeline, kind, name)
+                assert (lo, hi) == (pytest.approx(min(rates), abs=0.051),
+                                    pytest.approx(max(rates), abs=0.051))
+    assert main(args + ["--seeds", "0"]) == 2
+    assert "--seeds 0: must be at least 1" in capsys.readouterr().err
     # A directory with nothing readable is one clear line.
     empty = tmp_path / "empty"
     empty.mkdir()

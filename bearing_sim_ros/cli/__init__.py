@@ -163,6 +163,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="skip the real-on-real anchor (trained on one size, scored on the other)")
     p.add_argument("--verbose", "-v", action="store_true", help="list the real records missed")
     p.add_argument("--quiet", "-q", action="store_true", help="no progress bar")
+    p.add_argument("--seeds", type=int, default=1, metavar="K",
+                   help="also make the design with its seed + 1 ... + K - 1 (datasets OUT_seedN) "
+                        "and print each pipeline's rates over the K seeds (default 1)")
     _engine_options(p)
     p.set_defaults(func=cmd_benchmark_sim2real)
 

@@ -64,18 +64,23 @@ def cmd_calibrate(args) -> int:
     return 0
 
 
-def cmd_benchmark_sim2real(args) -> int:
-    """Train the reference pipelines on the design's dataset; score on held-out rig and real."""
-    from ..datasets.design import load_design
+def _with_seed(text: str, seed: int) -> str:
+    """Design YAML text with its top-level ``seed`` set to ``seed`` (added if absent)."""
+    import re
+
+    line = f"seed: {int(seed)}"
+    if re.search(r"^seed:.*$", text, flags=re.M):
+        return re.sub(r"^seed:.*$", line, text, count=1, flags=re.M)
+    return text.rstrip("\n") + "\n" + line + "\n"
+
+
+def _score_design(design, out: Path, args, real, label: str) -> tuple[dict, int, int]:
+    """Make (or reuse) one design's dataset, train both pipelines, score them:
+    ({pipeline: {column: Scores}}, training runs, held-out runs)."""
     from ..datasets.engine import EngineError, run_design
     from ..diagnosis import sim2real
     from ..rig.config import loads
 
-    records = _records([args.real], "--real")
-    design = load_design(args.design)
-    out = Path(args.out or Path("data") / f"sim2real_{Path(args.design).stem}")
-    if not out.resolve().parent.is_dir():
-        raise CliError(f"--out {str(out)!r}: its parent directory does not exist")
     try:
         summary = run_design(design, out, workers=args.workers, scheduler=args.scheduler,
                              progress=not args.quiet)
@@ -87,17 +92,42 @@ def cmd_benchmark_sim2real(args) -> int:
     base = loads(design.runs[0].base_yaml)
     train, test = sim2real.load_rig_runs(out, base)
     if not train or not test:
-        raise CliError(f"the design {args.design} needs a train and a test split")
-    real = [sim2real.from_recording(r) for r in records]
+        raise CliError(f"the design {label} needs a train and a test split")
     results = {}
     for pipeline in sim2real.PIPELINES:
         print(f"training {pipeline} on {len(train)} rig runs ...", file=sys.stderr)
         model = sim2real.train(pipeline, train)
         results[pipeline] = {"rig held out": sim2real.score(model, pipeline, test),
                              "real": sim2real.score(model, pipeline, real)}
-        if not args.no_anchor:
-            results[pipeline]["anchor (real, other size)"] = sim2real.anchor(records, pipeline)
-    print(f"trained on {len(train)} rig runs of {args.design}; held-out rig: {len(test)} runs "
+    return results, len(train), len(test)
+
+
+def cmd_benchmark_sim2real(args) -> int:
+    """Train the reference pipelines on the design's dataset; score on held-out rig and real.
+
+    With ``--seeds K`` the design is also made with its seed + 1 ... + K - 1 (other
+    installations and noise, the same grid), each dataset beside the first
+    (``OUT_seedN``), and the rates over the K seeds are printed: one seed's figures
+    move by several records.
+    """
+    from ..datasets.design import DesignError, load_design, loads_design
+    from ..diagnosis import sim2real
+
+    if args.seeds < 1:
+        raise CliError(f"--seeds {args.seeds}: must be at least 1")
+    records = _records([args.real], "--real")
+    design = load_design(args.design)
+    out = Path(args.out or Path("data") / f"sim2real_{Path(args.design).stem}")
+    if not out.resolve().parent.is_dir():
+        raise CliError(f"--out {str(out)!r}: its parent directory does not exist")
+    real = [sim2real.from_recording(r) for r in records]
+    results, n_train, n_test = _score_design(design, out, args, real, args.design)
+    anchors = {}
+    if not args.no_anchor:
+        for pipeline in sim2real.PIPELINES:
+            anchors[pipeline] = sim2real.anchor(records, pipeline)
+            results[pipeline]["anchor (real, other size)"] = anchors[pipeline]
+    print(f"trained on {n_train} rig runs of {args.design}; held-out rig: {n_test} runs "
           f"(other installations); real: {len(real)} records in {args.real}")
     print(sim2real.format_table(results))
     if args.verbose:
@@ -105,6 +135,21 @@ def cmd_benchmark_sim2real(args) -> int:
             for name, label, pred in res["real"].verdicts:
                 if label != pred:
                     print(f"  {pipeline}: {name}: {label} -> {pred}")
+    if args.seeds > 1:
+        import re
+
+        m = re.search(r"^seed:\s*(\d+)", design.text, flags=re.M)
+        first = int(m.group(1)) if m else 0
+        per_seed = {first: results}
+        for seed in range(first + 1, first + args.seeds):
+            try:
+                other = loads_design(_with_seed(design.text, seed), Path(args.design))
+            except DesignError as exc:
+                raise CliError(str(exc)) from None
+            per_seed[seed], _, _ = _score_design(other, out.with_name(f"{out.name}_seed{seed}"),
+                                                 args, real, f"{args.design} (seed {seed})")
+        print(f"over {args.seeds} design seeds ({', '.join(map(str, per_seed))}):")
+        print(sim2real.format_spread(per_seed, anchors))
     return 0
 
 

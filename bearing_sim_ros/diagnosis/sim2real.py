@@ -38,7 +38,7 @@ from ..io.recordings import G, Recording
 from ..physics.kinematics import frequency_ratios
 
 __all__ = ["CLASSES", "PIPELINES", "Sample", "fft_features", "envelope_features",
-           "windows", "train", "score", "load_rig_runs", "format_table"]
+           "windows", "train", "score", "load_rig_runs", "format_table", "format_spread"]
 
 CLASSES = ("none", "inner", "outer", "ball")
 FFT_WINDOW = 1024
@@ -274,4 +274,30 @@ def format_table(results: dict) -> str:
                 cells.append(f"{'-':>26}" if w is None else
                              f"{w:6.1f} % / {r:5.1f} % of {n:<4}".rjust(26))
             lines.append(f"{pipeline:9} {kind:6} " + " ".join(cells))
+    return "\n".join(lines)
+
+
+def format_spread(per_seed: dict, anchors: dict | None = None) -> str:
+    """Per-record rates over several design seeds: ``per_seed[seed][pipeline][column]`` =
+    Scores. Each cell is the mean over the seeds and, in brackets, the lowest and highest
+    (%); the anchor does not depend on the rig's seed and is printed once."""
+    anchors = anchors or {}
+    columns = ("rig held out", "real")
+    head = f"{'pipeline':9} {'class':6} " + " ".join(f"{c + ', records':>26}" for c in columns)
+    lines = [head + (f" {'anchor':>8}" if anchors else "")]
+    pipelines = next(iter(per_seed.values()))
+    for pipeline in pipelines:
+        for kind in CLASSES + ("all",):
+            cells = []
+            for c in columns:
+                rates = [res[pipeline][c].rate(kind) for res in per_seed.values()]
+                rates = [r for r in rates if r is not None]
+                cells.append(f"{'-':>26}" if not rates else
+                             f"{np.mean(rates):5.1f} % [{min(rates):5.1f} - {max(rates):5.1f}]"
+                             .rjust(26))
+            line = f"{pipeline:9} {kind:6} " + " ".join(cells)
+            if anchors:
+                a = anchors[pipeline].rate(kind) if pipeline in anchors else None
+                line += f" {'-':>8}" if a is None else f" {a:6.1f} %"
+            lines.append(line)
     return "\n".join(lines)
