@@ -176,3 +176,27 @@ def test_a_signal_is_counted_and_the_context_stays_up_until_the_nodes_are_gone()
     assert "counted False True 2" in lines, out.stdout
     assert "up True True" in lines and "down False" in lines, out.stdout
     assert "Traceback" not in out.stderr
+
+
+def test_a_teardown_that_hangs_is_ended_with_every_threads_stack_and_one_that_ends_is_not():
+    """``watch_teardown``: a process whose teardown has not reached ``finished()`` within
+    the limit prints where every thread is and exits 1 (``time.sleep`` stands for a hung
+    DDS call); one that reaches it is not touched."""
+    import sys
+
+    def run(body):
+        script = ("import time\n"
+                  "from bearing_sim_ros.ros.lifecycle import watch_teardown, finished\n"
+                  "watch_teardown(0.5)\n" + body)
+        start = time.monotonic()
+        out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                             timeout=bound(60))
+        return out, time.monotonic() - start
+
+    hung, took = run("def destroy_node():\n    time.sleep(3600)\ndestroy_node()\n")
+    assert hung.returncode == 1 and took < bound(30), (hung.returncode, took)
+    assert "Timeout (0:00:00.500000)!" in hung.stderr, hung.stderr
+    assert 'line 5 in destroy_node' in hung.stderr and "(most recent call first)" in hung.stderr
+    ended, _ = run("finished()\ntime.sleep(1.5)\nprint('exited on its own')\n")
+    assert ended.returncode == 0 and ended.stdout.strip() == "exited on its own", ended
+    assert "Timeout" not in ended.stderr

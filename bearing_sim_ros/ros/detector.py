@@ -29,7 +29,8 @@ from ..io import messages
 from ..io.blocks import BlockFormatError, decode_cdr
 from ..physics.kinematics import Frequencies, frequency_ratios
 from .convert import diagnostic_values, to_msg
-from .lifecycle import construct, context_down, finished, init, spin_until_shutdown
+from .lifecycle import (construct, context_down, finished, init, spin_until_shutdown,
+                        watch_teardown)
 
 __all__ = ["EnvelopeDetectorNode", "main"]
 
@@ -214,6 +215,7 @@ def main(args=None) -> int:
     try:
         spin_until_shutdown(node)
     finally:
+        watch_teardown()
         node.destroy_node()
         rclpy.try_shutdown()
         finished()

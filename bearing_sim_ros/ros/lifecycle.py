@@ -36,9 +36,13 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
 __all__ = ["init", "finished", "construct", "spin_until_shutdown", "serve", "RCLError",
-           "ShutdownSignals", "context_down", "stopping"]
+           "ShutdownSignals", "context_down", "stopping", "watch_teardown", "TEARDOWN_LIMIT"]
 
 RCLError = _rclpy.RCLError
+
+#: Seconds the middleware's teardown (destroying the nodes, shutting the context down)
+#: may take once everything worth keeping is kept; normally a few milliseconds.
+TEARDOWN_LIMIT = 30.0
 
 
 class ShutdownSignals:
@@ -67,9 +71,29 @@ def stopping() -> bool:
                for h in (signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)))
 
 
+def watch_teardown(limit: float = TEARDOWN_LIMIT) -> None:
+    """Bound the middleware's teardown, which starts now: if the process has not reached
+    :func:`finished` within ``limit`` s, print every thread's stack to stderr and exit 1.
+
+    Called once the recordings are finalised and the sinks closed, so nothing is lost
+    by it. Destroying a node can hang for good inside CycloneDDS (rmw_cyclonedds#104:
+    seen after the context had gone, and once under ``make test-stress`` with it up,
+    an ``envelope_detector`` given two SIGINTs 10 ms apart, which never exited). A
+    call hung in C may hold the GIL, so the watch is faulthandler's own thread, which
+    needs none, and its dump says where the process hung.
+    """
+    import faulthandler
+
+    faulthandler.dump_traceback_later(limit, repeat=False, file=sys.stderr, exit=True)
+
+
 def finished() -> None:
     """The clean-up is done: ignore SIGINT and SIGTERM from here to the process's exit
-    (where :func:`init` handles them; a SIGINT ignored at start stays ignored)."""
+    (where :func:`init` handles them; a SIGINT ignored at start stays ignored), and
+    stop watching the teardown (:func:`watch_teardown`)."""
+    import faulthandler
+
+    faulthandler.cancel_dump_traceback_later()
     for sig in (signal.SIGINT, signal.SIGTERM):
         if isinstance(signal.getsignal(sig), ShutdownSignals):
             signal.signal(sig, signal.SIG_IGN)
@@ -147,6 +171,7 @@ def serve(node) -> int:
     finally:
         try:
             node.close()
+            watch_teardown()
             node.destroy_node()
             rclpy.try_shutdown()
         finally:

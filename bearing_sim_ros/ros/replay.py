@@ -24,7 +24,7 @@ from rosgraph_msgs.msg import Clock
 from ..io.bag import BagError, Pacer, open_bag
 from ..io.ros_types import TRANSIENT_LOCAL_TOPICS
 from .convert import MSG_CLASSES
-from .lifecycle import construct, context_down, finished, init, stopping
+from .lifecycle import construct, context_down, finished, init, stopping, watch_teardown
 
 __all__ = ["main", "Replayer"]
 
@@ -164,6 +164,7 @@ def main(args=None) -> int:
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        watch_teardown()
         node.destroy_node()
         rclpy.try_shutdown()
         finished()
