@@ -150,6 +150,18 @@ def stop(proc, sig=signal.SIGINT, timeout=bound(20.0)):
     try:
         out, _ = proc.communicate(timeout=timeout)
     except subprocess.TimeoutExpired:
+        out = abort(proc)
+    return proc.returncode, out
+
+
+def abort(proc) -> str:
+    """End a subprocess that would not stop, and return its output with where it hung:
+    SIGABRT first (the executables' faulthandler prints every thread's stack), then
+    SIGKILL if that did not end it."""
+    proc.send_signal(signal.SIGABRT)
+    try:
+        out, _ = proc.communicate(timeout=bound(5.0))
+    except subprocess.TimeoutExpired:
         proc.kill()
         out, _ = proc.communicate()
-    return proc.returncode, out
+    return (out or "") + "\n(did not exit: aborted)"

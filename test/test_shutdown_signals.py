@@ -21,7 +21,7 @@ from bearing_sim_ros.io.bag import open_bag
 from bearing_sim_ros.io.blocks import decode
 
 from bag_helpers import rosbags_messages
-from rig_harness import DEEP, PAPER, default_sigint, probe_node, start_node
+from rig_harness import DEEP, PAPER, abort, default_sigint, probe_node, start_node
 from timing import bound
 
 pytestmark = pytest.mark.ros
@@ -55,9 +55,7 @@ def signal_all(procs):
         try:
             out, _ = proc.communicate(timeout=bound(60))
         except subprocess.TimeoutExpired:
-            proc.kill()
-            out, _ = proc.communicate()
-            out += "\n(did not exit: killed)"
+            out = abort(proc)            # with every thread's stack, to say where it hung
         results[name] = (proc.returncode, out)
     return results
 
@@ -200,3 +198,22 @@ def test_a_teardown_that_hangs_is_ended_with_every_threads_stack_and_one_that_en
     ended, _ = run("finished()\ntime.sleep(1.5)\nprint('exited on its own')\n")
     assert ended.returncode == 0 and ended.stdout.strip() == "exited on its own", ended
     assert "Timeout" not in ended.stderr
+
+
+def test_an_executable_that_will_not_stop_says_where_it_is_when_aborted():
+    """What the tests do to a process that does not exit: SIGABRT makes the executable's
+    faulthandler (``lifecycle.init``) print every thread's stack before it dies."""
+    with probe_node() as (node, spin):
+        proc = start_node("-r", "__ns:=/abort0", executable="envelope_detector")
+        try:
+            spin(lambda: "/abort0/envelope_detector" in {
+                f"{ns.rstrip('/')}/{n}" for n, ns in node.get_node_names_and_namespaces()},
+                timeout=bound(120))
+            out = abort(proc)
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+                proc.communicate()
+    assert proc.returncode == -signal.SIGABRT, (proc.returncode, out)
+    assert "Fatal Python error: Aborted" in out, out
+    assert "(most recent call first)" in out and "spin_until_shutdown" in out, out

@@ -102,8 +102,13 @@ def finished() -> None:
 def init(name: str, args=None) -> ShutdownSignals:
     """``rclpy.init(args=args)`` with the signal handling above (rclpy's own handlers
     left out); returns the handler."""
+    import faulthandler
+
     from rclpy.signals import SignalHandlerOptions
 
+    # A crash, or a SIGABRT sent to a process that will not stop, prints every
+    # thread's stack (faulthandler's C handler: it works with the GIL held elsewhere).
+    faulthandler.enable(file=sys.stderr, all_threads=True)
     handler = ShutdownSignals(name).install()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     return handler
