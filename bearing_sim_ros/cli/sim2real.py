@@ -136,10 +136,9 @@ def cmd_benchmark_sim2real(args) -> int:
                 if label != pred:
                     print(f"  {pipeline}: {name}: {label} -> {pred}")
     if args.seeds > 1:
-        import re
+        import yaml
 
-        m = re.search(r"^seed:\s*(\d+)", design.text, flags=re.M)
-        first = int(m.group(1)) if m else 0
+        first = int(yaml.safe_load(design.text).get("seed", 0))    # as the design read it
         per_seed = {first: results}
         for seed in range(first + 1, first + args.seeds):
             try:

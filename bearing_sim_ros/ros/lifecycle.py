@@ -28,6 +28,7 @@ process started (a ``&`` job of a non-interactive shell) stays ignored.
 
 from __future__ import annotations
 
+import faulthandler
 import signal
 import sys
 
@@ -82,8 +83,6 @@ def watch_teardown(limit: float = TEARDOWN_LIMIT) -> None:
     call hung in C may hold the GIL, so the watch is faulthandler's own thread, which
     needs none, and its dump says where the process hung.
     """
-    import faulthandler
-
     faulthandler.dump_traceback_later(limit, repeat=False, file=sys.stderr, exit=True)
 
 
@@ -91,8 +90,6 @@ def finished() -> None:
     """The clean-up is done: ignore SIGINT and SIGTERM from here to the process's exit
     (where :func:`init` handles them; a SIGINT ignored at start stays ignored), and
     stop watching the teardown (:func:`watch_teardown`)."""
-    import faulthandler
-
     faulthandler.cancel_dump_traceback_later()
     for sig in (signal.SIGINT, signal.SIGTERM):
         if isinstance(signal.getsignal(sig), ShutdownSignals):
@@ -102,8 +99,6 @@ def finished() -> None:
 def init(name: str, args=None) -> ShutdownSignals:
     """``rclpy.init(args=args)`` with the signal handling above (rclpy's own handlers
     left out); returns the handler."""
-    import faulthandler
-
     from rclpy.signals import SignalHandlerOptions
 
     # A crash, or a SIGABRT sent to a process that will not stop, prints every
